@@ -1,0 +1,65 @@
+// Declared plugin parameters and their resolved values.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "manitrack/sdk/export.hpp"
+
+namespace manitrack {
+
+enum class ParameterType { Int, Real, Bool, String };
+
+MANITRACK_SDK_API const char* to_string(ParameterType type);
+
+// One parameter a plugin accepts. `default_value` is written as it would be in an
+// INI file ("10", "0.5", "true", "scott"); `choices`, when not empty, lists every
+// value a String parameter may take.
+struct ParameterSpec {
+  std::string name;
+  ParameterType type = ParameterType::Real;
+  std::string default_value;
+  std::string doc;  // one line: what it does and when to change it
+  std::vector<std::string> choices;
+};
+
+// Checks `value` against `spec`; returns an empty string when it fits, else a
+// sentence saying what was expected ("expected an integer, found '1.5'").
+MANITRACK_SDK_API std::string check_value(const ParameterSpec& spec, const std::string& value);
+
+// Resolved parameters handed to a plugin factory: every declared parameter is present
+// (the engine fills defaults and validates types before construction), so the typed
+// getters only throw manitrack::Error on a name the plugin never declared.
+class MANITRACK_SDK_API ParameterValues {
+ public:
+  ParameterValues() = default;
+  explicit ParameterValues(std::map<std::string, std::string> values, std::string context = {});
+
+  // `context` names where the values came from (e.g. "[nadaraya_watson] in paper.ini")
+  // and is quoted by error messages.
+  const std::string& context() const { return context_; }
+  const std::map<std::string, std::string>& values() const { return values_; }
+
+  bool has(const std::string& name) const;
+  std::string get_string(const std::string& name) const;
+  long long get_int(const std::string& name) const;
+  double get_real(const std::string& name) const;
+  bool get_bool(const std::string& name) const;
+
+  void set(const std::string& name, const std::string& value) { values_[name] = value; }
+
+ private:
+  const std::string& raw(const std::string& name) const;
+  std::map<std::string, std::string> values_;
+  std::string context_;
+};
+
+// Fills defaults from `specs` into `given` and validates every value. Unknown names and
+// bad values throw manitrack::Error naming the parameter, the context and the nearest
+// declared name.
+MANITRACK_SDK_API ParameterValues resolve_parameters(const std::vector<ParameterSpec>& specs,
+                                                     const std::map<std::string, std::string>& given,
+                                                     const std::string& context);
+
+}  // namespace manitrack

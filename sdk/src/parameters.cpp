@@ -1,0 +1,156 @@
+#include "manitrack/sdk/parameters.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack {
+namespace {
+
+bool parse_int(const std::string& s, long long& out) {
+  if (s.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  out = std::strtoll(s.c_str(), &end, 10);
+  return errno == 0 && end == s.c_str() + s.size();
+}
+
+bool parse_real(const std::string& s, double& out) {
+  if (s.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  out = std::strtod(s.c_str(), &end);
+  return errno == 0 && end == s.c_str() + s.size() && std::isfinite(out);
+}
+
+bool parse_bool(const std::string& s, bool& out) {
+  if (s == "true" || s == "1" || s == "yes" || s == "on") { out = true; return true; }
+  if (s == "false" || s == "0" || s == "no" || s == "off") { out = false; return true; }
+  return false;
+}
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+}  // namespace
+
+const char* to_string(ParameterType type) {
+  switch (type) {
+    case ParameterType::Int: return "int";
+    case ParameterType::Real: return "real";
+    case ParameterType::Bool: return "bool";
+    case ParameterType::String: return "string";
+  }
+  return "unknown";
+}
+
+std::string check_value(const ParameterSpec& spec, const std::string& value) {
+  long long i = 0;
+  double d = 0;
+  bool b = false;
+  switch (spec.type) {
+    case ParameterType::Int:
+      if (!parse_int(value, i)) return "expected an integer, found '" + value + "'";
+      break;
+    case ParameterType::Real:
+      if (!parse_real(value, d)) return "expected a finite real number, found '" + value + "'";
+      break;
+    case ParameterType::Bool:
+      if (!parse_bool(value, b)) return "expected true or false, found '" + value + "'";
+      break;
+    case ParameterType::String:
+      if (!spec.choices.empty() &&
+          std::find(spec.choices.begin(), spec.choices.end(), value) == spec.choices.end()) {
+        std::string list;
+        for (const auto& c : spec.choices) list += (list.empty() ? "" : ", ") + c;
+        return "expected one of {" + list + "}, found '" + value + "'";
+      }
+      break;
+  }
+  return {};
+}
+
+ParameterValues::ParameterValues(std::map<std::string, std::string> values, std::string context)
+    : values_(std::move(values)), context_(std::move(context)) {}
+
+bool ParameterValues::has(const std::string& name) const { return values_.count(name) != 0; }
+
+const std::string& ParameterValues::raw(const std::string& name) const {
+  auto it = values_.find(name);
+  if (it == values_.end()) {
+    throw Error("parameter '" + name + "' is not set" + (context_.empty() ? "" : " in " + context_) +
+                " (a plugin asked for a parameter it did not declare)");
+  }
+  return it->second;
+}
+
+std::string ParameterValues::get_string(const std::string& name) const { return raw(name); }
+
+long long ParameterValues::get_int(const std::string& name) const {
+  long long v = 0;
+  if (!parse_int(raw(name), v)) {
+    throw Error("parameter '" + name + "'" + (context_.empty() ? "" : " in " + context_) +
+                ": expected an integer, found '" + raw(name) + "'");
+  }
+  return v;
+}
+
+double ParameterValues::get_real(const std::string& name) const {
+  double v = 0;
+  if (!parse_real(raw(name), v)) {
+    throw Error("parameter '" + name + "'" + (context_.empty() ? "" : " in " + context_) +
+                ": expected a finite real number, found '" + raw(name) + "'");
+  }
+  return v;
+}
+
+bool ParameterValues::get_bool(const std::string& name) const {
+  bool v = false;
+  if (!parse_bool(raw(name), v)) {
+    throw Error("parameter '" + name + "'" + (context_.empty() ? "" : " in " + context_) +
+                ": expected true or false, found '" + raw(name) + "'");
+  }
+  return v;
+}
+
+ParameterValues resolve_parameters(const std::vector<ParameterSpec>& specs,
+                                   const std::map<std::string, std::string>& given,
+                                   const std::string& context) {
+  std::map<std::string, std::string> out;
+  for (const auto& s : specs) out[s.name] = s.default_value;
+  for (const auto& [name, value] : given) {
+    auto it = std::find_if(specs.begin(), specs.end(), [&](const ParameterSpec& s) { return s.name == name; });
+    if (it == specs.end()) {
+      std::string nearest;
+      std::size_t best = static_cast<std::size_t>(-1);
+      for (const auto& s : specs) {
+        std::size_t d = edit_distance(name, s.name);
+        if (d < best) { best = d; nearest = s.name; }
+      }
+      throw Error("unknown parameter '" + name + "'" + (context.empty() ? "" : " in " + context) +
+                  (nearest.empty() ? std::string(" (this plugin takes no parameters)")
+                                   : "; did you mean '" + nearest + "'?"));
+    }
+    std::string problem = check_value(*it, value);
+    if (!problem.empty()) {
+      throw Error("parameter '" + name + "'" + (context.empty() ? "" : " in " + context) + ": " + problem);
+    }
+    out[name] = value;
+  }
+  return ParameterValues(std::move(out), context);
+}
+
+}  // namespace manitrack

@@ -1,0 +1,28 @@
+# Catch2 v2 (Debian's catch2 2.13): one shared main, one executable per test folder,
+# each TEST_CASE registered with CTest through catch_discover_tests.
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_library(manitrack_catch_main STATIC catch_main.cpp)
+target_link_libraries(manitrack_catch_main PUBLIC Catch2::Catch2)
+
+# manitrack_add_test(<name> SOURCES ... [LIBRARIES ...])
+function(manitrack_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE manitrack_catch_main ${ARG_LIBRARIES})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  target_compile_definitions(${name} PRIVATE
+    MANITRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    MANITRACK_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES ENVIRONMENT
+    "MANITRACK_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()
+
+file(GLOB _children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+list(SORT _children)
+foreach(_child IN LISTS _children)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_child}/CMakeLists.txt)
+    add_subdirectory(${_child})
+  endif()
+endforeach()
