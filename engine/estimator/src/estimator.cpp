@@ -1,0 +1,163 @@
+#include "manitrack/engine/estimator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <mutex>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::engine {
+namespace {
+
+struct MethodTable {
+  std::mutex mutex;
+  std::map<std::string, MethodEntry> entries;
+};
+
+MethodTable& table() {
+  static MethodTable t;
+  return t;
+}
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+}  // namespace
+
+Estimator::~Estimator() = default;
+
+TrainingSet TrainingSet::from_fold(const data::Fold& fold, std::vector<std::string> sensor_columns) {
+  TrainingSet set;
+  set.activities = fold.activities;
+  set.sensor_columns = std::move(sensor_columns);
+  set.recordings = fold.train;
+  for (const auto& rec : fold.train) {
+    auto it = std::find(fold.activities.begin(), fold.activities.end(), rec.activity);
+    if (it == fold.activities.end()) {
+      throw Error("fold '" + fold.name + "': training recording '" + rec.name + "' has activity '" +
+                  rec.activity + "', which is not in the fold's activity list");
+    }
+    set.activity_of.push_back(static_cast<int>(it - fold.activities.begin()));
+  }
+  return set;
+}
+
+void TrainingSet::validate() const {
+  if (activities.empty()) throw Error("training set: no activities");
+  if (recordings.empty()) throw Error("training set: no recordings");
+  if (activity_of.size() != recordings.size()) {
+    throw Error("training set: " + std::to_string(activity_of.size()) + " activity labels for " +
+                std::to_string(recordings.size()) + " recordings");
+  }
+  const Eigen::Index dy = recordings.front().poses.cols();
+  const Eigen::Index ds = recordings.front().sensors.cols();
+  if (!sensor_columns.empty() && static_cast<Eigen::Index>(sensor_columns.size()) != ds) {
+    throw Error("training set: " + std::to_string(sensor_columns.size()) + " sensor column names for " +
+                std::to_string(ds) + " sensor columns");
+  }
+  std::vector<Eigen::Index> frames(activities.size(), 0);
+  for (std::size_t r = 0; r < recordings.size(); ++r) {
+    const auto& rec = recordings[r];
+    if (activity_of[r] < 0 || activity_of[r] >= static_cast<int>(activities.size())) {
+      throw Error("training set: recording '" + rec.name + "' has activity index " +
+                  std::to_string(activity_of[r]) + ", expected 0.." + std::to_string(activities.size() - 1));
+    }
+    if (rec.poses.cols() != dy || rec.sensors.cols() != ds) {
+      throw Error("training set: recording '" + rec.name + "' has " + std::to_string(rec.poses.cols()) +
+                  " pose and " + std::to_string(rec.sensors.cols()) + " sensor columns, expected " +
+                  std::to_string(dy) + " and " + std::to_string(ds) + " like '" + recordings.front().name + "'");
+    }
+    if (rec.poses.rows() != rec.sensors.rows()) {
+      throw Error("training set: recording '" + rec.name + "' has " + std::to_string(rec.poses.rows()) +
+                  " pose rows but " + std::to_string(rec.sensors.rows()) + " sensor rows");
+    }
+    if (!rec.poses.allFinite()) {
+      throw Error("training set: recording '" + rec.name + "' has NaN or infinite pose values");
+    }
+    frames[activity_of[r]] += rec.poses.rows();
+  }
+  for (std::size_t a = 0; a < activities.size(); ++a) {
+    if (frames[a] == 0) throw Error("training set: activity '" + activities[a] + "' has no training frames");
+  }
+}
+
+void register_method(MethodEntry entry) {
+  if (entry.name.empty() || !entry.train || !entry.load) {
+    throw Error("register_method: a method needs a name, a train and a load function (got '" + entry.name + "')");
+  }
+  auto& t = table();
+  std::lock_guard<std::mutex> lock(t.mutex);
+  std::string name = entry.name;
+  t.entries[name] = std::move(entry);
+}
+
+const MethodEntry& find_method(const std::string& name) {
+  auto& t = table();
+  std::lock_guard<std::mutex> lock(t.mutex);
+  auto it = t.entries.find(name);
+  if (it != t.entries.end()) return it->second;
+  std::string list, nearest;
+  std::size_t best = static_cast<std::size_t>(-1);
+  for (const auto& [n, e] : t.entries) {
+    list += (list.empty() ? "" : ", ") + n;
+    std::size_t d = edit_distance(name, n);
+    if (d < best) { best = d; nearest = n; }
+  }
+  if (list.empty()) {
+    throw Error("unknown method '" + name + "': no methods are registered (the app must call "
+                "register_compound_methods() / register_baseline_methods() first)");
+  }
+  throw Error("unknown method '" + name + "'; registered methods: " + list + "; did you mean '" + nearest + "'?");
+}
+
+std::vector<std::string> method_names() {
+  auto& t = table();
+  std::lock_guard<std::mutex> lock(t.mutex);
+  std::vector<std::string> names;
+  for (const auto& [n, e] : t.entries) names.push_back(n);
+  return names;
+}
+
+// Nested entries are stored as "<prefix>/<key>"; the inner archive's identity as
+// "<prefix>:plugin", "<prefix>:state_version" and "<prefix>:plugin_version" (':' never
+// appears in a plugin's own keys at that level, so the two cannot collide).
+void put_nested(StateArchive& outer, const std::string& prefix, const StateArchive& inner,
+                const std::string& plugin_version) {
+  outer.put(prefix + ":plugin", inner.plugin);
+  outer.put(prefix + ":state_version", static_cast<std::int64_t>(inner.state_version));
+  outer.put(prefix + ":plugin_version", plugin_version);
+  for (const auto& [key, value] : inner.entries()) outer.entries()[prefix + "/" + key] = value;
+}
+
+StateArchive get_nested(const StateArchive& outer, const std::string& prefix) {
+  if (!outer.has(prefix + ":plugin")) {
+    throw Error("state of '" + outer.plugin + "' has no nested state '" + prefix +
+                "' (the model file is corrupt or was written by another version)");
+  }
+  StateArchive inner;
+  inner.plugin = outer.get_string(prefix + ":plugin");
+  inner.state_version = static_cast<int>(outer.get_int(prefix + ":state_version"));
+  const std::string lead = prefix + "/";
+  auto it = outer.entries().lower_bound(lead);
+  for (; it != outer.entries().end() && it->first.compare(0, lead.size(), lead) == 0; ++it) {
+    inner.entries()[it->first.substr(lead.size())] = it->second;
+  }
+  return inner;
+}
+
+std::string nested_plugin_version(const StateArchive& outer, const std::string& prefix) {
+  return outer.has(prefix + ":plugin_version") ? outer.get_string(prefix + ":plugin_version") : std::string();
+}
+
+}  // namespace manitrack::engine
