@@ -1,0 +1,57 @@
+// Sensor stream CSV (recorded or synthesised input to the tracker). Format:
+// docs/formats.md "Sensor CSV". Summary:
+//  * First line: header, comma separated column names. The first column is `frame`
+//    (integer index) or `time` (seconds). Then, per sensor, one group of columns:
+//      <sensor>.pitch,<sensor>.roll               degrees (sensors.hpp conventions)
+//      <sensor>.gx,<sensor>.gy,<sensor>.gz        gravity direction in the sensor frame
+//      <sensor>.qw,<sensor>.qx,<sensor>.qy,<sensor>.qz
+//          orientation quaternion, sensor -> world, world Z UP (ENU-like, the usual IMU
+//          convention); yaw/heading is ignored.
+//    Groups may come in any order; every sensor of the expected set must be present.
+//  * One line per frame, same number of cells as the header. An empty cell or `nan`
+//    (any case) is a missing value -> NaN (a dropout), never 0. A quaternion with any
+//    missing component is missing as a whole.
+//  * LF or CRLF line ends; blank lines at the end are ignored; `#` starts a comment line.
+// Errors: manitrack::Error "<file>:<line>:<column>: " + what was expected.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "manitrack/data/sensors.hpp"
+
+namespace manitrack::data {
+
+struct SensorStream {
+  std::string index_column;        // "frame" or "time"
+  Eigen::VectorXd index;           // per frame: the frame index or the time in seconds
+  Eigen::MatrixXd observations;    // N x (width * S) in the expected sensor order, NaN = missing
+  Observation kind = Observation::PitchRoll;
+  std::vector<std::string> sensors;
+};
+
+// Reads `path`, converting every sensor group to `kind` for the sensors named in
+// `sensor_names` (in that order). Throws on: missing file, empty file, missing or bad
+// header, unknown sensor or column, incomplete group, wrong cell count, non-number.
+SensorStream read_sensor_csv(const std::string& path, const std::vector<std::string>& sensor_names,
+                             Observation kind);
+SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
+                              const std::vector<std::string>& sensor_names, Observation kind);
+
+// Writes a stream (index column `frame` or `time`, then the observation columns of `kind`).
+// NaN is written as an empty cell. Numbers with 9 significant digits.
+void write_sensor_csv(const std::string& path, const SensorStream& stream);
+std::string format_sensor_csv(const SensorStream& stream);
+
+// Writes sensor orientations (N x 4S, sensor -> world Y-up, as SensorModel::orientations)
+// as quaternion columns in the Z-up convention of the format.
+std::string format_quaternion_csv(const std::vector<std::string>& sensor_names, const Eigen::MatrixXd& orient_yup,
+                                  double fps);
+
+// The fixed rotation from the BVH Y-up world to the CSV Z-up world:
+// (x, y, z)_yup -> (z, x, y)_zup, i.e. up +Y -> +Z.
+Eigen::Quaterniond yup_to_zup();
+
+}  // namespace manitrack::data

@@ -1,0 +1,93 @@
+// Virtual orientation sensors computed from motion capture, and the observation
+// conventions shared with recorded sensor input (sensor_csv.hpp). Full description with
+// numbers: docs/formats.md "Sensor conventions".
+//
+// Frames and angles:
+//  * World: the BVH world, +Y up. (A recorded quaternion is given in a Z-up world; see
+//    sensor_csv.hpp. Only the up axis matters: pitch/roll do not depend on heading.)
+//  * Sensor frame (x, y, z), right-handed. Mounting: z along the segment's bone pointing
+//    from the distal joint (`toward`) to the segment's own joint (proximal), i.e. UP when
+//    the limb hangs; x = the body's forward direction in the reference pose, made
+//    orthogonal to z; y = z cross x (the body's left at neutral).
+//  * Sensor orientation Q = G_segment * M (M: mounting, sensor -> segment frame).
+//  * u = Q^T * up  (the up direction in sensor coordinates).
+//    pitch = asin(-u_x), roll = atan2(u_y, u_z), in degrees: the z-y'-x'' (yaw, pitch,
+//    roll) angles of Q in a z-up world, with yaw dropped. Neutral pose (limb hanging,
+//    z up): pitch = roll = 0, 90 deg away from the gimbal lock (pitch = +-90, sensor x
+//    vertical) and 180 deg from the roll wrap (sensor upside down).
+//  * Gravity observation: g = Q^T * (0, -1, 0) = -u = (sin p, -sin r cos p, -cos r cos p).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "manitrack/data/pose.hpp"
+
+namespace manitrack::data {
+
+enum class Observation {
+  PitchRoll,  // 2 per sensor, degrees: <name>.pitch, <name>.roll (the paper's)
+  Gravity,    // 3 per sensor, unit vector: <name>.gx, <name>.gy, <name>.gz (continuous)
+};
+const char* observation_name(Observation o);                 // "pitch-roll" / "gravity"
+Observation parse_observation(const std::string& name);      // throws on other names
+int observation_width(Observation o);                        // 2 or 3
+
+struct SensorSpec {
+  std::string name;     // column prefix, e.g. "left_forearm"
+  std::string segment;  // joint whose global orientation the sensor follows, e.g. "LowerArm_L"
+  std::string toward;   // the segment's distal joint (defines the bone axis), e.g. "Hand_L"
+};
+
+struct NoiseOptions {
+  bool enabled = false;          // false: clean sensors, exactly from the mocap
+  std::uint64_t seed = 1;        // with the recording name, fixes every draw (same seed, same output)
+  double angle_sd_deg = 2.0;     // per frame Gaussian noise added to every pitch and roll
+  double mounting_sd_deg = 5.0;  // per recording mounting offset: rotation vector, this sd per axis
+  double drift_sd_deg_per_sqrt_s = 0.0;  // slow drift: random walk of the mounting offset
+                                         // (sd per axis after 1 s); 0 = off
+};
+
+// Up vector (in sensor coordinates) -> pitch/roll in degrees, and back. Batch versions
+// work on N x 3 / N x 2 rows.
+Eigen::Vector2d pitch_roll_from_up(const Eigen::Vector3d& up_in_sensor);
+Eigen::Vector3d gravity_from_pitch_roll(double pitch_deg, double roll_deg);
+Eigen::Vector2d pitch_roll_from_gravity(const Eigen::Vector3d& gravity_in_sensor);
+// Orientation of the sensor (sensor -> world, +Y up world) -> pitch/roll degrees.
+Eigen::Vector2d pitch_roll_from_orientation(const Eigen::Quaterniond& sensor_to_world_yup);
+
+class SensorModel {
+ public:
+  // Mountings from the body's reference pose (see above). Throws for an unknown joint or
+  // a `toward` joint that is not a descendant of `segment`.
+  SensorModel(const BodyModel& body, std::vector<SensorSpec> specs);
+
+  const std::vector<SensorSpec>& specs() const { return specs_; }
+  int size() const { return static_cast<int>(specs_.size()); }
+  const Eigen::Quaterniond& mounting(int i) const { return mounting_[i]; }  // sensor -> segment
+  std::vector<std::string> columns(Observation kind) const;  // e.g. "left_forearm.pitch"
+
+  // Sensor orientations (sensor -> world, +Y up) per frame: N x 4S quaternions.
+  // `mounting_offsets` (optional): per sensor rotation vector (S x 3, radians) applied as
+  // M * exp(offset), i.e. in the sensor frame.
+  Eigen::MatrixXd orientations(const GlobalPose& pose, const Eigen::MatrixXd* mounting_offsets = nullptr) const;
+
+  // Observation matrix N x (width * S). `recording_key` (e.g. the recording name) is mixed
+  // with noise.seed so that each recording draws its own, reproducible noise.
+  Eigen::MatrixXd observe(const GlobalPose& pose, double fps, Observation kind, const NoiseOptions& noise,
+                          const std::string& recording_key) const;
+
+ private:
+  std::vector<SensorSpec> specs_;
+  std::vector<int> segment_;
+  std::vector<Eigen::Quaterniond> mounting_;
+};
+
+// Converts an observation matrix between kinds (columns per sensor, same sensor order).
+Eigen::MatrixXd convert_observation(const Eigen::Ref<const Eigen::MatrixXd>& obs, Observation from, Observation to);
+
+}  // namespace manitrack::data
