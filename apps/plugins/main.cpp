@@ -1,0 +1,58 @@
+// manitrack-plugins: lists every plugin the registry finds (or details of one), the
+// broken and shadowed libraries, and the directories searched. All logic is in
+// manitrack::engine::PluginRegistry; this file parses options and prints.
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <boost/program_options.hpp>
+
+#include "manitrack/engine/config.hpp"
+#include "manitrack/engine/registry.hpp"
+
+namespace po = boost::program_options;
+
+int main(int argc, char** argv) {
+  std::vector<std::string> plugin_paths;
+  std::string name;
+  std::string config_file;
+  po::options_description options(
+      "Usage: manitrack-plugins [--plugin-path DIR]... [--config FILE] [--name PLUGIN]\n\n"
+      "Lists the plugins found, in search order: MANITRACK_PLUGIN_PATH, --plugin-path and the\n"
+      "config's [plugins] path, the build tree, the install prefix.\n\nOptions");
+  options.add_options()
+      ("help,h", "print this help")
+      ("plugin-path,p", po::value(&plugin_paths)->composing(),
+       "extra plugin directory, searched after MANITRACK_PLUGIN_PATH (repeatable)")
+      ("config,c", po::value(&config_file), "also search the directories of this config's [plugins] path")
+      ("name,n", po::value(&name), "print the details of one plugin (exit status 1 if it is missing or broken)");
+  try {
+    po::variables_map vm;
+    po::store(po::parse_command_line(argc, argv, options), vm);
+    po::notify(vm);
+    if (vm.count("help")) {
+      std::cout << options << "\n";
+      return 0;
+    }
+    manitrack::engine::PluginRegistry::Options registry_options;
+    registry_options.directories = plugin_paths;
+    if (!config_file.empty()) {
+      for (const auto& d : manitrack::engine::plugin_directories(manitrack::engine::Config::from_file(config_file))) {
+        registry_options.directories.push_back(d);
+      }
+    }
+    const manitrack::engine::PluginRegistry registry(registry_options);
+    if (!name.empty()) {
+      std::cout << registry.describe(name);
+    } else {
+      std::cout << registry.report();
+    }
+    return 0;
+  } catch (const po::error& e) {
+    std::cerr << "manitrack-plugins: " << e.what() << "\n" << options << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "manitrack-plugins: " << e.what() << "\n";
+    return 1;
+  }
+}

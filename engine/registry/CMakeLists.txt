@@ -1,0 +1,15 @@
+# manitrack::registry: discovers, checks and loads plugin libraries (Boost.DLL).
+add_library(manitrack_registry STATIC
+  src/registry.cpp
+  src/report.cpp)
+add_library(manitrack::registry ALIAS manitrack_registry)
+target_include_directories(manitrack_registry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# Boost.DLL is header-only but uses Boost.Filesystem for paths; dlerror() needs libdl.
+target_link_libraries(manitrack_registry
+  PUBLIC manitrack::sdk
+  PRIVATE Boost::boost Boost::filesystem ${CMAKE_DL_LIBS})
+set_target_properties(manitrack_registry PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The two fixed search locations, baked in (see "Discovery order" in registry.hpp).
+target_compile_definitions(manitrack_registry PRIVATE
+  MANITRACK_PLUGIN_BUILD_DIR="${MANITRACK_PLUGIN_BUILD_DIR}"
+  MANITRACK_PLUGIN_INSTALL_DIR="${CMAKE_INSTALL_PREFIX}/${MANITRACK_PLUGIN_INSTALL_DIR}")

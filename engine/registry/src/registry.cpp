@@ -1,0 +1,395 @@
+#include "manitrack/engine/registry.hpp"
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <set>
+#include <sstream>
+
+#include <boost/dll/shared_library.hpp>
+
+#include "manitrack/sdk/register.hpp"
+#include "manitrack/sdk/version.hpp"
+
+#ifndef MANITRACK_PLUGIN_BUILD_DIR
+#  error "MANITRACK_PLUGIN_BUILD_DIR must be defined by the build (engine/registry/CMakeLists.txt)"
+#endif
+#ifndef MANITRACK_PLUGIN_INSTALL_DIR
+#  error "MANITRACK_PLUGIN_INSTALL_DIR must be defined by the build (engine/registry/CMakeLists.txt)"
+#endif
+
+namespace manitrack::engine {
+
+namespace fs = std::filesystem;
+
+// An accepted library: the handle keeps it mapped, the descriptor lives inside it.
+namespace detail {
+struct LoadedPlugin {
+  std::shared_ptr<boost::dll::shared_library> library;
+  const PluginDescriptor* descriptor = nullptr;
+  PluginInfo info;  // directory is that of the first registry that loaded it
+};
+}  // namespace detail
+
+namespace {
+
+constexpr const char* kAbiSymbol = "manitrack_plugin_abi_version";
+constexpr const char* kDescriptorSymbol = "manitrack_plugin_descriptor";
+
+// Accepted libraries by canonical path, never erased: see "Lifetime" in registry.hpp.
+std::mutex& cache_mutex() {
+  static std::mutex m;
+  return m;
+}
+std::map<std::string, std::shared_ptr<detail::LoadedPlugin>>& library_cache();
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+bool is_snake_case(const std::string& s) {
+  if (s.empty() || !(s[0] >= 'a' && s[0] <= 'z')) return false;
+  return std::all_of(s.begin(), s.end(), [](char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_'; });
+}
+
+std::string article(PluginKind kind) { return kind == PluginKind::Embedder ? "an" : "a"; }
+
+std::string file_stem_name(const std::string& file) {
+  std::string stem = fs::path(file).filename().string();
+  if (stem.rfind("lib", 0) == 0) stem = stem.substr(3);
+  if (stem.size() > 3 && stem.compare(stem.size() - 3, 3, ".so") == 0) stem.resize(stem.size() - 3);
+  return stem;
+}
+
+// Result of examining one file: either `loaded` or `reason` (and maybe a name) is set.
+struct Examined {
+  std::shared_ptr<detail::LoadedPlugin> loaded;
+  std::string name;
+  std::string reason;
+};
+
+Examined broken(std::string reason, std::string name = {}) {
+  Examined e;
+  e.reason = std::move(reason);
+  e.name = std::move(name);
+  return e;
+}
+
+// Checks a descriptor's metadata and parameter specs; returns a reason or "".
+std::string check_descriptor(const PluginDescriptor& d, std::vector<ParameterSpec>& specs) {
+  if (d.name == nullptr || !is_snake_case(d.name)) {
+    return std::string("its descriptor has an invalid plugin name '") + (d.name ? d.name : "(null)") +
+           "' (expected snake_case: a lower-case letter, then letters, digits or '_')";
+  }
+  const int kind = static_cast<int>(d.kind);
+  if (kind < static_cast<int>(PluginKind::Embedder) || kind > static_cast<int>(PluginKind::Dynamics)) {
+    return "its descriptor has an invalid kind value " + std::to_string(kind);
+  }
+  if (d.version == nullptr || d.summary == nullptr || d.parameters == nullptr || d.create == nullptr) {
+    return "its descriptor has a null version, summary, parameters or create field";
+  }
+  try {
+    specs = d.parameters();
+  } catch (const std::exception& e) {
+    return std::string("its parameters() function threw: ") + e.what();
+  } catch (...) {
+    return "its parameters() function threw a non-standard exception";
+  }
+  std::set<std::string> seen;
+  for (const auto& spec : specs) {
+    if (!is_snake_case(spec.name)) return "it declares a parameter with an invalid name '" + spec.name + "'";
+    if (spec.name == "plugin") {
+      return "it declares a parameter named 'plugin', which config files reserve for choosing the plugin";
+    }
+    if (!seen.insert(spec.name).second) return "it declares parameter '" + spec.name + "' twice";
+    if (!spec.choices.empty() && spec.type != ParameterType::String) {
+      return "parameter '" + spec.name + "' lists choices but is not a string parameter";
+    }
+    const std::string problem = check_value(spec, spec.default_value);
+    if (!problem.empty()) return "the default of parameter '" + spec.name + "' is invalid: " + problem;
+  }
+  return {};
+}
+
+// Loads and checks one candidate file. Order matters: the ABI symbol is resolved and
+// called before the descriptor symbol is even looked up.
+Examined examine(const std::string& file) {
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex());
+    auto it = library_cache().find(file);
+    if (it != library_cache().end()) {
+      Examined e;
+      e.loaded = it->second;
+      return e;
+    }
+  }
+  auto library = std::make_shared<boost::dll::shared_library>();
+  boost::dll::fs::error_code ec;
+  dlerror();  // clear any stale message so the one read below belongs to this load
+  library->load(boost::dll::fs::path(file), boost::dll::load_mode::rtld_local | boost::dll::load_mode::rtld_now, ec);
+  if (ec || !library->is_loaded()) {
+    // Boost.DLL reports only a generic error code; the dynamic linker's own message
+    // (missing dependency, undefined symbol, not an ELF file) is what a user needs.
+    const char* message = dlerror();
+    return broken(std::string("the dynamic linker cannot load it: ") + (message ? message : ec.message()));
+  }
+  if (!library->has(kAbiSymbol)) {
+    return broken(std::string("it is not a manitrack plugin: it does not export the C symbol '") + kAbiSymbol +
+                  "' (a plugin is built with MANITRACK_REGISTER_PLUGIN and manitrack_add_plugin)");
+  }
+  int abi = 0;
+  try {
+    abi = library->get<int()>(kAbiSymbol)();
+  } catch (...) {
+    return broken(std::string("its '") + kAbiSymbol + "' function threw");
+  }
+  if (abi != MANITRACK_SDK_ABI_VERSION) {
+    return broken("it was built against SDK ABI version " + std::to_string(abi) + ", this engine expects version " +
+                  std::to_string(MANITRACK_SDK_ABI_VERSION) + "; rebuild the plugin against this SDK (" +
+                  MANITRACK_SDK_VERSION_STRING + ")");
+  }
+  if (!library->has(kDescriptorSymbol)) {
+    return broken(std::string("it exports '") + kAbiSymbol + "' but not the C symbol '" + kDescriptorSymbol +
+                  "' (use MANITRACK_REGISTER_PLUGIN, which exports both)");
+  }
+  const PluginDescriptor* descriptor = nullptr;
+  try {
+    descriptor = library->get<const PluginDescriptor*()>(kDescriptorSymbol)();
+  } catch (const std::exception& e) {
+    return broken(std::string("its '") + kDescriptorSymbol + "' function threw: " + e.what());
+  }
+  if (descriptor == nullptr) return broken(std::string("its '") + kDescriptorSymbol + "' function returned null");
+  std::vector<ParameterSpec> specs;
+  std::string problem = check_descriptor(*descriptor, specs);
+  if (!problem.empty()) {
+    return broken(problem, descriptor->name && is_snake_case(descriptor->name) ? descriptor->name : std::string());
+  }
+
+  auto loaded = std::make_shared<detail::LoadedPlugin>();
+  loaded->library = library;
+  loaded->descriptor = descriptor;
+  loaded->info.name = descriptor->name;
+  loaded->info.kind = descriptor->kind;
+  loaded->info.version = descriptor->version;
+  loaded->info.summary = descriptor->summary;
+  loaded->info.file = file;
+  loaded->info.parameters = std::move(specs);
+  std::lock_guard<std::mutex> lock(cache_mutex());
+  // Another thread may have loaded the same file meanwhile; keep the first.
+  auto inserted = library_cache().emplace(file, loaded);
+  Examined e;
+  e.loaded = inserted.first->second;
+  return e;
+}
+
+std::map<std::string, std::shared_ptr<detail::LoadedPlugin>>& library_cache() {
+  // Deliberately leaked: destroying it at exit would dlclose libraries while other static
+  // destructors (or still-running threads) may use objects they made.
+  static auto* cache = new std::map<std::string, std::shared_ptr<detail::LoadedPlugin>>();
+  return *cache;
+}
+
+std::vector<std::string> split_path_list(const std::string& list) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream in(list);
+  while (std::getline(in, item, ':')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& candidates,
+                                       std::size_t max_count) {
+  const std::size_t limit = std::max<std::size_t>(2, name.size() / 2);
+  std::vector<std::pair<std::size_t, std::string>> scored;
+  for (const auto& c : candidates) {
+    const std::size_t d = edit_distance(name, c);
+    if (d <= limit) scored.emplace_back(d, c);
+  }
+  std::sort(scored.begin(), scored.end());
+  scored.erase(std::unique(scored.begin(), scored.end()), scored.end());
+  std::vector<std::string> out;
+  for (const auto& [d, c] : scored) {
+    if (out.size() == max_count) break;
+    out.push_back(c);
+  }
+  return out;
+}
+
+std::string PluginRegistry::build_tree_directory() { return MANITRACK_PLUGIN_BUILD_DIR; }
+std::string PluginRegistry::install_prefix_directory() { return MANITRACK_PLUGIN_INSTALL_DIR; }
+
+PluginRegistry::PluginRegistry() : PluginRegistry(Options{}) {}
+
+PluginRegistry::PluginRegistry(Options options) {
+  std::vector<SearchDirectory> wanted;
+  if (options.use_environment) {
+    if (const char* env = std::getenv("MANITRACK_PLUGIN_PATH")) {
+      for (const auto& d : split_path_list(env)) wanted.push_back({d, "MANITRACK_PLUGIN_PATH"});
+    }
+  }
+  for (const auto& d : options.directories) {
+    if (!d.empty()) wanted.push_back({d, "option"});
+  }
+  if (options.use_build_tree) wanted.push_back({build_tree_directory(), "build tree"});
+  if (options.use_install_prefix) wanted.push_back({install_prefix_directory(), "install prefix"});
+
+  std::set<std::string> seen;
+  for (auto& dir : wanted) {
+    std::error_code ec;
+    fs::path absolute = fs::absolute(dir.path, ec);
+    dir.exists = fs::is_directory(absolute, ec);
+    // The canonical form merges "plugins", "./plugins" and symlinks into one entry.
+    dir.path = (dir.exists ? fs::canonical(absolute, ec) : absolute.lexically_normal()).string();
+    if (!seen.insert(dir.path).second) continue;
+    if (dir.exists) scan_directory(dir);
+    directories_.push_back(dir);
+  }
+  std::sort(plugins_.begin(), plugins_.end(),
+            [](const PluginInfo& a, const PluginInfo& b) { return a.name < b.name; });
+}
+
+void PluginRegistry::scan_directory(SearchDirectory& dir) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir.path, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string filename = it->path().filename().string();
+    if (filename.size() > 6 && filename.rfind("lib", 0) == 0 &&
+        filename.compare(filename.size() - 3, 3, ".so") == 0 && fs::is_regular_file(it->path())) {
+      files.push_back(fs::canonical(it->path()).string());
+    }
+  }
+  if (ec) {
+    throw Error("plugin directory '" + dir.path + "' (from " + dir.origin + ") exists but cannot be listed: " +
+                ec.message());
+  }
+  std::sort(files.begin(), files.end());
+  dir.libraries = static_cast<int>(files.size());
+  for (const auto& f : files) load_candidate(f, dir.path);
+}
+
+void PluginRegistry::load_candidate(const std::string& file, const std::string& directory) {
+  for (const auto& [name, loaded] : loaded_) {
+    if (loaded->info.file == file) return;  // the same file reached through a symlinked directory
+  }
+  Examined e = examine(file);
+  if (!e.loaded) {
+    broken_.push_back({file, e.name.empty() ? file_stem_name(file) : e.name, e.reason});
+    return;
+  }
+  const PluginInfo& info = e.loaded->info;
+  auto existing = loaded_.find(info.name);
+  if (existing != loaded_.end()) {
+    shadowed_.push_back({info.name, file, info.version, existing->second->info.file});
+    return;
+  }
+  loaded_[info.name] = e.loaded;
+  plugins_.push_back(info);
+  plugins_.back().directory = directory;
+}
+
+std::vector<std::string> PluginRegistry::searched_directories() const {
+  std::vector<std::string> out;
+  for (const auto& d : directories_) out.push_back(d.path);
+  return out;
+}
+
+bool PluginRegistry::has(const std::string& name) const { return loaded_.count(name) != 0; }
+
+const PluginInfo& PluginRegistry::info(const std::string& name) const {
+  for (const auto& p : plugins_) {
+    if (p.name == name) return p;
+  }
+  for (const auto& b : broken_) {
+    if (b.name == name) {
+      throw Error("plugin '" + name + "' was found in " + b.file + " but cannot be used: " + b.reason);
+    }
+  }
+  throw_not_found(name);
+}
+
+void PluginRegistry::throw_not_found(const std::string& name) const {
+  std::vector<std::string> names;
+  for (const auto& p : plugins_) names.push_back(p.name);
+  for (const auto& b : broken_) names.push_back(b.name);
+  std::ostringstream msg;
+  msg << "no plugin named '" << name << "'";
+  const auto near = nearest_names(name, names);
+  if (!near.empty()) {
+    msg << "; did you mean ";
+    for (std::size_t i = 0; i < near.size(); ++i) msg << (i ? ", '" : "'") << near[i] << "'";
+    msg << "?";
+  }
+  msg << "\nSearched, in order:";
+  if (directories_.empty()) msg << " no directory (every search location is switched off)";
+  for (std::size_t i = 0; i < directories_.size(); ++i) {
+    const auto& d = directories_[i];
+    msg << "\n  " << i + 1 << ". " << d.path << " (" << d.origin << "): ";
+    if (d.exists) {
+      msg << d.libraries << " lib*.so file" << (d.libraries == 1 ? "" : "s");
+    } else {
+      msg << "does not exist";
+    }
+  }
+  msg << "\nFound plugins:";
+  if (plugins_.empty()) msg << " none";
+  for (const auto& p : plugins_) msg << " " << p.name << " (" << to_string(p.kind) << ")";
+  for (const auto& b : broken_) msg << "\nBroken library " << b.file << ": " << b.reason;
+  msg << "\nAdd a directory with MANITRACK_PLUGIN_PATH, the config key [plugins] path or "
+         "manitrack-plugins --plugin-path.";
+  throw Error(msg.str());
+}
+
+std::shared_ptr<Plugin> PluginRegistry::create_plugin(const std::string& name, PluginKind expected,
+                                                      const std::map<std::string, std::string>& params,
+                                                      const std::string& context) const {
+  const PluginInfo& information = info(name);  // throws for unknown or broken names
+  const auto& loaded = *loaded_.at(name);
+  const std::string where = context.empty() ? std::string() : " (" + context + ")";
+  if (information.kind != expected) {
+    throw Error("plugin '" + name + "'" + where + " is " + article(information.kind) + " " +
+                to_string(information.kind) + ", but " + article(expected) + " " + to_string(expected) +
+                " is needed here; " + to_string(expected) + " plugins found:" + [&] {
+                  std::string list;
+                  for (const auto& p : plugins_) {
+                    if (p.kind == expected) list += " " + p.name;
+                  }
+                  return list.empty() ? std::string(" none") : list;
+                }());
+  }
+  const ParameterValues values = resolve_parameters(information.parameters, params, "plugin '" + name + "'" + where);
+  std::unique_ptr<Plugin> made;
+  try {
+    made = loaded.descriptor->create(values);
+  } catch (const std::exception& e) {
+    throw Error("plugin '" + name + "'" + where + " failed to construct: " + e.what());
+  } catch (...) {
+    throw Error("plugin '" + name + "'" + where + " failed to construct: its factory threw a non-standard exception");
+  }
+  if (!made) throw Error("plugin '" + name + "'" + where + ": its factory returned null");
+  if (made->kind() != expected) {
+    throw Error("plugin '" + name + "' is registered as " + to_string(expected) + " but made an object of kind " +
+                to_string(made->kind()) + " (a bug in the plugin)");
+  }
+  // The deleter owns a reference to the library: the object's destructor is code in that
+  // library, so the library must still be mapped when the last owner lets go.
+  std::shared_ptr<boost::dll::shared_library> library = loaded.library;
+  return std::shared_ptr<Plugin>(made.release(), [library](Plugin* p) { delete p; });
+}
+
+}  // namespace manitrack::engine
