@@ -1,0 +1,566 @@
+#include "laplacian_eigenmaps/laplacian_eigenmaps.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+#include <Eigen/SparseCholesky>
+#include <Spectra/MatOp/SparseSymMatProd.h>
+#include <Spectra/SymEigsShiftSolver.h>
+#include <Spectra/SymEigsSolver.h>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::plugins {
+namespace {
+
+using Index = Eigen::Index;
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+std::string where() { return std::string("plugin '") + LaplacianEigenmaps::kName + "'"; }
+
+// Rows per distance tile: 128 x N doubles stays in the tens of MB for N = 10^4..10^5.
+constexpr Index kTileRows = 128;
+
+// Calls visit(i, d2_row) for every row i of A, where d2_row[j] is the squared distance
+// |A_i - B_j|^2 computed as |a|^2 + |b|^2 - 2 a.b from one GEMM per tile (clamped at 0).
+// The expansion loses precision for near-duplicates, so callers recompute the few
+// distances they keep exactly (exact_d2).
+template <class Visit>
+void scan_distance_tiles(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Visit&& visit) {
+  const Eigen::MatrixXd Bt = B.transpose();
+  const Eigen::VectorXd nb = B.rowwise().squaredNorm();
+  RowMatrix G;
+  for (Index r0 = 0; r0 < A.rows(); r0 += kTileRows) {
+    const Index rows = std::min(kTileRows, A.rows() - r0);
+    G.noalias() = A.middleRows(r0, rows) * Bt;
+    for (Index r = 0; r < rows; ++r) {
+      const double na = A.row(r0 + r).squaredNorm();
+      double* g = G.row(r).data();
+      for (Index j = 0; j < B.rows(); ++j) g[j] = std::max(0.0, na + nb[j] - 2.0 * g[j]);
+      visit(r0 + r, static_cast<const double*>(g));
+    }
+  }
+}
+
+double exact_d2(const Eigen::MatrixXd& A, Index i, const Eigen::MatrixXd& B, Index j) {
+  return (A.row(i) - B.row(j)).squaredNorm();
+}
+
+// Neighbour lists: row i's neighbours are idx[i*k .. i*k+k), ascending distance.
+struct Neighbours {
+  int k = 0;
+  std::vector<Index> idx;
+  std::vector<double> d2;
+};
+
+// Exact k nearest rows of B for every row of A, skipping pairs with excluded(i, j).
+// Ties are broken by the lower index (candidates are scanned in index order and only a
+// strictly smaller distance displaces), so the result is deterministic.
+template <class Excluded>
+Neighbours knn(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, int k, Excluded&& excluded) {
+  Neighbours nb;
+  nb.k = k;
+  nb.idx.assign(static_cast<std::size_t>(A.rows()) * k, -1);
+  nb.d2.assign(static_cast<std::size_t>(A.rows()) * k, std::numeric_limits<double>::infinity());
+  scan_distance_tiles(A, B, [&](Index i, const double* d2) {
+    Index* bi = nb.idx.data() + i * k;
+    double* bd = nb.d2.data() + i * k;
+    for (Index j = 0; j < B.rows(); ++j) {
+      if (!(d2[j] < bd[k - 1]) || excluded(i, j)) continue;
+      int p = k - 1;
+      while (p > 0 && d2[j] < bd[p - 1]) {
+        bd[p] = bd[p - 1];
+        bi[p] = bi[p - 1];
+        --p;
+      }
+      bd[p] = d2[j];
+      bi[p] = j;
+    }
+    if (bi[k - 1] < 0) {
+      throw Error(where() + ": graph row " + std::to_string(i) + " has fewer than k = " +
+                  std::to_string(k) +
+                  " allowed neighbour candidates (temporal_exclusion removes too many); lower k or "
+                  "temporal_exclusion");
+    }
+    for (int p = 0; p < k; ++p) bd[p] = exact_d2(A, i, B, bi[p]);
+  });
+  return nb;
+}
+
+struct UnionFind {
+  std::vector<Index> parent;
+  explicit UnionFind(Index n) : parent(static_cast<std::size_t>(n)) {
+    std::iota(parent.begin(), parent.end(), Index{0});
+  }
+  Index find(Index x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  bool unite(Index a, Index b) {
+    a = find(a);
+    b = find(b);
+    if (a == b) return false;
+    if (a > b) std::swap(a, b);  // the smaller index is the root: deterministic labels
+    parent[b] = a;
+    return true;
+  }
+};
+
+struct Edge {
+  Index i, j;  // i < j
+  double d2;
+};
+
+std::vector<Edge> union_edges(const Neighbours& nb, Index n) {
+  std::vector<Edge> edges;
+  edges.reserve(static_cast<std::size_t>(n) * nb.k);
+  for (Index i = 0; i < n; ++i) {
+    for (int p = 0; p < nb.k; ++p) {
+      const Index j = nb.idx[i * nb.k + p];
+      edges.push_back({std::min(i, j), std::max(i, j), nb.d2[i * nb.k + p]});
+    }
+  }
+  std::sort(edges.begin(), edges.end(),
+            [](const Edge& a, const Edge& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+  edges.erase(std::unique(edges.begin(), edges.end(),
+                          [](const Edge& a, const Edge& b) { return a.i == b.i && a.j == b.j; }),
+              edges.end());
+  return edges;
+}
+
+// Component label (root index) per row and the component sizes, largest first.
+std::vector<Index> component_sizes(UnionFind& uf, Index n) {
+  std::vector<Index> count(static_cast<std::size_t>(n), 0);
+  for (Index i = 0; i < n; ++i) ++count[uf.find(i)];
+  std::vector<Index> sizes;
+  for (Index c : count)
+    if (c > 0) sizes.push_back(c);
+  std::sort(sizes.rbegin(), sizes.rend());
+  return sizes;
+}
+
+std::string sizes_text(const std::vector<Index>& sizes) {
+  std::ostringstream os;
+  for (std::size_t c = 0; c < sizes.size() && c < 8; ++c) os << (c ? ", " : "") << sizes[c];
+  if (sizes.size() > 8) os << ", ...";
+  return os.str();
+}
+
+// Spectra shift-and-invert operator: y = (A - sigma I)^-1 x by a sparse LDL^T
+// factorisation (A = L_sym is symmetric positive semi-definite, sigma < 0 makes the
+// shifted matrix positive definite, so LDL^T needs no pivoting).
+class ShiftInvertLdlt {
+ public:
+  using Scalar = double;
+  explicit ShiftInvertLdlt(const Eigen::SparseMatrix<double>& A) : A_(A) {}
+  Index rows() const { return A_.rows(); }
+  Index cols() const { return A_.cols(); }
+  void set_shift(double sigma) {
+    Eigen::SparseMatrix<double> I(A_.rows(), A_.cols());
+    I.setIdentity();
+    const Eigen::SparseMatrix<double> shifted = A_ - sigma * I;
+    ldlt_.compute(shifted);
+    if (ldlt_.info() != Eigen::Success) {
+      throw Error(where() + ": the sparse LDL^T factorisation of the shifted normalised Laplacian "
+                            "failed (numerically singular graph); try eigensolver = lanczos");
+    }
+  }
+  void perform_op(const double* x_in, double* y_out) const {
+    Eigen::Map<const Eigen::VectorXd> x(x_in, A_.rows());
+    Eigen::Map<Eigen::VectorXd> y(y_out, A_.rows());
+    y = ldlt_.solve(x);
+  }
+
+ private:
+  const Eigen::SparseMatrix<double>& A_;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;
+};
+
+// Wraps a Spectra operator so that it acts on the complement of u0 (unit norm): y =
+// P op(P x), P = I - u0 u0^T. Deflating the trivial eigenvector u0 = D^1/2 1 / |.|
+// exactly keeps it out of the result even when the graph is nearly disconnected and a
+// second eigenvalue is numerically indistinguishable from 0.
+template <class Op>
+class Deflated {
+ public:
+  using Scalar = double;
+  Deflated(Op& op, const Eigen::VectorXd& u0) : op_(op), u0_(u0), tmp_(u0.size()) {}
+  Index rows() const { return op_.rows(); }
+  Index cols() const { return op_.cols(); }
+  void set_shift(double sigma) { op_.set_shift(sigma); }
+  void perform_op(const double* x_in, double* y_out) const {
+    Eigen::Map<const Eigen::VectorXd> x(x_in, u0_.size());
+    Eigen::Map<Eigen::VectorXd> y(y_out, u0_.size());
+    tmp_ = x - u0_ * u0_.dot(x);
+    op_.perform_op(tmp_.data(), y_out);
+    y -= u0_ * u0_.dot(y);
+  }
+
+ private:
+  Op& op_;
+  const Eigen::VectorXd& u0_;
+  mutable Eigen::VectorXd tmp_;
+};
+
+const char* info_text(Spectra::CompInfo info) {
+  switch (info) {
+    case Spectra::CompInfo::Successful: return "successful";
+    case Spectra::CompInfo::NotComputed: return "not computed";
+    case Spectra::CompInfo::NotConverging: return "did not converge";
+    case Spectra::CompInfo::NumericalIssue: return "numerical issue";
+  }
+  return "unknown";
+}
+
+}  // namespace
+
+std::vector<ParameterSpec> LaplacianEigenmaps::parameters() {
+  return {
+      {"k", ParameterType::Int, "10",
+       "neighbours per graph row before union symmetrisation; raise when the graph falls apart", {}},
+      {"t", ParameterType::Real, "0",
+       "heat-kernel width in squared pose distance; 0 = auto (mean squared kNN distance)", {}},
+      {"d_x", ParameterType::Int, "2", "latent dimension (the paper: 2)", {}},
+      {"temporal_exclusion", ParameterType::Int, "0",
+       "rows of one recording within +-n frames are not neighbours (0 = the paper)", {}},
+      {"subsample", ParameterType::Int, "1",
+       "graph on every n-th frame per recording; other rows interpolated by heat-weighted kNN", {}},
+      {"connect", ParameterType::String, "join",
+       "disconnected graph: join (shortest edges between components), grow (double k), error",
+       {"join", "grow", "error"}},
+      {"normalisation", ParameterType::String, "unit_variance",
+       "unit_variance: zero-mean unit-variance columns; degree: v^T D v = 1; sign: largest |entry| > 0",
+       {"unit_variance", "degree"}},
+      {"eigensolver", ParameterType::String, "shift_invert",
+       "shift_invert (Spectra shift-invert, sparse LDL^T) or lanczos (Spectra products only)",
+       {"shift_invert", "lanczos"}},
+  };
+}
+
+LaplacianEigenmaps::LaplacianEigenmaps(const ParameterValues& values) {
+  const auto k = values.get_int("k");
+  const auto d_x = values.get_int("d_x");
+  const auto excl = values.get_int("temporal_exclusion");
+  const auto sub = values.get_int("subsample");
+  t_ = values.get_real("t");
+  connect_ = values.get_string("connect");
+  normalisation_ = values.get_string("normalisation");
+  eigensolver_ = values.get_string("eigensolver");
+  const std::string ctx = values.context().empty() ? where() : values.context();
+  if (k < 1 || k > 100000) throw Error(ctx + ": parameter 'k' must be in [1, 100000], found " + std::to_string(k));
+  if (d_x < 1 || d_x > 1000) throw Error(ctx + ": parameter 'd_x' must be in [1, 1000], found " + std::to_string(d_x));
+  if (excl < 0) throw Error(ctx + ": parameter 'temporal_exclusion' must be >= 0, found " + std::to_string(excl));
+  if (sub < 1) throw Error(ctx + ": parameter 'subsample' must be >= 1, found " + std::to_string(sub));
+  if (t_ < 0) throw Error(ctx + ": parameter 't' must be >= 0 (0 = auto), found " + std::to_string(t_));
+  if (connect_ != "join" && connect_ != "grow" && connect_ != "error")
+    throw Error(ctx + ": parameter 'connect' must be join, grow or error, found '" + connect_ + "'");
+  if (normalisation_ != "unit_variance" && normalisation_ != "degree")
+    throw Error(ctx + ": parameter 'normalisation' must be unit_variance or degree, found '" + normalisation_ + "'");
+  if (eigensolver_ != "shift_invert" && eigensolver_ != "lanczos")
+    throw Error(ctx + ": parameter 'eigensolver' must be shift_invert or lanczos, found '" + eigensolver_ + "'");
+  k_ = static_cast<int>(k);
+  d_x_ = static_cast<Index>(d_x);
+  temporal_exclusion_ = static_cast<int>(excl);
+  subsample_ = static_cast<int>(sub);
+}
+
+Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
+                                                  const std::vector<Index>& sequence_starts) {
+  const Index N = Y.rows();
+  if (Y.cols() < 1) throw Error(where() + ": fit_transform needs poses with at least one column, found 0");
+  for (Index c = 0; c < Y.cols(); ++c)
+    for (Index r = 0; r < N; ++r)
+      if (!std::isfinite(Y(r, c)))
+        throw Error(where() + ": pose row " + std::to_string(r) + ", column " + std::to_string(c) +
+                    " is not finite; clean NaN/inf poses before fitting");
+  if (sequence_starts.empty() || sequence_starts.front() != 0)
+    throw Error(where() + ": sequence_starts must begin with row 0 (one entry per recording)");
+  for (std::size_t s = 1; s < sequence_starts.size(); ++s)
+    if (sequence_starts[s] <= sequence_starts[s - 1] || sequence_starts[s] >= N)
+      throw Error(where() + ": sequence_starts must be strictly increasing row indices below N = " +
+                  std::to_string(N) + ", entry " + std::to_string(s) + " is " +
+                  std::to_string(sequence_starts[s]));
+
+  // Recording id per row; graph rows = every subsample-th frame of each recording.
+  std::vector<int> recording(static_cast<std::size_t>(N));
+  std::vector<Index> graph_rows, other_rows;
+  for (std::size_t s = 0; s < sequence_starts.size(); ++s) {
+    const Index begin = sequence_starts[s];
+    const Index end = s + 1 < sequence_starts.size() ? sequence_starts[s + 1] : N;
+    for (Index r = begin; r < end; ++r) {
+      recording[r] = static_cast<int>(s);
+      ((r - begin) % subsample_ == 0 ? graph_rows : other_rows).push_back(r);
+    }
+  }
+  const Index n = static_cast<Index>(graph_rows.size());
+  if (n < k_ + 1)
+    throw Error(where() + ": k = " + std::to_string(k_) + " needs at least " + std::to_string(k_ + 1) +
+                " graph rows, found " + std::to_string(n) + " (N = " + std::to_string(N) +
+                ", subsample = " + std::to_string(subsample_) + ")");
+  if (n < d_x_ + 3)
+    throw Error(where() + ": d_x = " + std::to_string(d_x_) + " needs at least " + std::to_string(d_x_ + 3) +
+                " graph rows, found " + std::to_string(n));
+
+  Eigen::MatrixXd P(n, Y.cols());
+  for (Index i = 0; i < n; ++i) P.row(i) = Y.row(graph_rows[i]);
+  const int excl = temporal_exclusion_;
+  auto excluded = [&](Index i, Index j) {
+    if (i == j) return true;
+    if (excl == 0) return false;
+    const Index a = graph_rows[i], b = graph_rows[j];
+    return recording[a] == recording[b] && std::abs(a - b) <= excl;
+  };
+
+  std::ostringstream report;
+  report << "laplacian_eigenmaps: N = " << N << " rows x " << Y.cols() << " dims, " << sequence_starts.size()
+         << " recordings, graph on " << n << " rows (subsample " << subsample_ << ", temporal_exclusion "
+         << excl << ")\n";
+
+  // kNN graph; `grow` retries with doubled k until one component remains.
+  int k = k_;
+  Neighbours nb;
+  std::vector<Edge> edges;
+  UnionFind uf(n);
+  std::vector<Index> sizes;
+  for (;;) {
+    nb = knn(P, P, k, excluded);
+    edges = union_edges(nb, n);
+    uf = UnionFind(n);
+    for (const Edge& e : edges) uf.unite(e.i, e.j);
+    sizes = component_sizes(uf, n);
+    if (sizes.size() == 1 || connect_ != "grow") break;
+    if (k >= n - 1)
+      throw Error(where() + ": the kNN graph stays disconnected (" + std::to_string(sizes.size()) +
+                  " components) even at k = " + std::to_string(k) +
+                  " because temporal_exclusion forbids every joining edge; lower temporal_exclusion");
+    report << "  k = " << k << ": " << sizes.size() << " components (" << sizes_text(sizes)
+           << "), growing k\n";
+    k = static_cast<int>(std::min<Index>(2 * static_cast<Index>(k), n - 1));
+  }
+  k_used_ = k;
+
+  double t = t_;
+  if (t == 0.0) {
+    double sum = 0;
+    for (double d : nb.d2) sum += d;
+    t = sum / static_cast<double>(nb.d2.size());
+    if (!(t > 0))
+      throw Error(where() + ": every k-nearest-neighbour distance is zero (the poses are duplicates of "
+                            "each other), so t cannot be chosen from the data; remove duplicate poses");
+  }
+  t_used_ = t;
+  report << "  kNN graph: k = " << k << ", " << edges.size() << " undirected edges after union, t = " << t
+         << (t_ == 0.0 ? " (auto: mean squared kNN distance)" : " (given)") << "\n";
+
+  if (sizes.size() > 1) {
+    if (connect_ == "error")
+      throw Error(where() + ": the kNN graph has " + std::to_string(sizes.size()) + " components (sizes " +
+                  sizes_text(sizes) + "); raise k, set temporal_exclusion/subsample, or connect = join|grow");
+    // Boruvka rounds: each component adds its shortest allowed edge to another component.
+    report << "  graph has " << sizes.size() << " components (" << sizes_text(sizes) << "); joining\n";
+    std::size_t added = 0;
+    double longest = 0;
+    while (sizes.size() > 1) {
+      std::vector<Index> label(static_cast<std::size_t>(n));
+      for (Index i = 0; i < n; ++i) label[i] = uf.find(i);
+      std::vector<Edge> best(static_cast<std::size_t>(n), Edge{-1, -1, std::numeric_limits<double>::infinity()});
+      scan_distance_tiles(P, P, [&](Index i, const double* d2) {
+        Edge& b = best[label[i]];
+        for (Index j = 0; j < n; ++j)
+          if (d2[j] < b.d2 && label[j] != label[i] && !excluded(i, j)) b = Edge{i, j, d2[j]};
+      });
+      bool progress = false;
+      for (Index c = 0; c < n; ++c) {
+        Edge e = best[c];
+        if (e.i < 0) continue;
+        if (uf.unite(e.i, e.j)) {
+          e.d2 = exact_d2(P, e.i, P, e.j);
+          if (e.i > e.j) std::swap(e.i, e.j);
+          edges.push_back(e);
+          longest = std::max(longest, e.d2);
+          ++added;
+          progress = true;
+        }
+      }
+      if (!progress)
+        throw Error(where() + ": cannot join the graph's components: temporal_exclusion forbids every "
+                              "edge between them; lower temporal_exclusion");
+      sizes = component_sizes(uf, n);
+    }
+    report << "  joined with " << added << " edges (longest squared distance " << longest << " = "
+           << longest / t << " t, weight " << std::exp(-longest / t) << ")\n";
+  } else {
+    report << "  graph is connected\n";
+  }
+
+  // W (symmetric), degrees, L_sym = I - D^-1/2 W D^-1/2. Weights are floored at the
+  // smallest normal double so a very long join edge cannot underflow to a cut.
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(edges.size() * 2);
+  Eigen::VectorXd degree = Eigen::VectorXd::Zero(n);
+  for (const Edge& e : edges) {
+    const double w = std::max(std::exp(-e.d2 / t), std::numeric_limits<double>::min());
+    triplets.emplace_back(e.i, e.j, w);
+    triplets.emplace_back(e.j, e.i, w);
+    degree[e.i] += w;
+    degree[e.j] += w;
+  }
+  affinity_.resize(n, n);
+  affinity_.setFromTriplets(triplets.begin(), triplets.end());
+  const Eigen::VectorXd inv_sqrt_deg = degree.cwiseSqrt().cwiseInverse();
+
+  // The trivial eigenvector of L_sym (lambda = 0) is u0 = D^1/2 1; it is deflated
+  // exactly, so the solvers look for the d_x wanted eigenpairs only.
+  const Eigen::VectorXd u0 = degree.cwiseSqrt().normalized();
+  const Index nev = d_x_;
+  const Index ncv = std::min<Index>(n, std::max<Index>(2 * nev + 1, 20));
+  Eigen::VectorXd lambda;
+  Eigen::MatrixXd U;
+  Index iterations = 0;
+  if (eigensolver_ == "shift_invert") {
+    Eigen::SparseMatrix<double> Lsym = -(inv_sqrt_deg.asDiagonal() * affinity_ * inv_sqrt_deg.asDiagonal());
+    Eigen::SparseMatrix<double> I(n, n);
+    I.setIdentity();
+    Lsym += I;
+    ShiftInvertLdlt inner(Lsym);
+    Deflated<ShiftInvertLdlt> op(inner, u0);
+    // sigma slightly below the smallest eigenvalue 0: the shifted matrix is positive
+    // definite and the wanted small eigenvalues map to well separated large ones.
+    const double sigma = -1e-8;
+    Spectra::SymEigsShiftSolver<Deflated<ShiftInvertLdlt>> eigs(op, nev, ncv, sigma);
+    eigs.init();
+    eigs.compute(Spectra::SortRule::LargestMagn, 1000, 1e-10, Spectra::SortRule::SmallestAlge);
+    if (eigs.info() != Spectra::CompInfo::Successful)
+      throw Error(where() + ": Spectra shift-invert eigensolver " + info_text(eigs.info()) +
+                  "; try eigensolver = lanczos or a larger k");
+    lambda = eigs.eigenvalues();
+    U = eigs.eigenvectors();
+    iterations = eigs.num_iterations();
+  } else {
+    const Eigen::SparseMatrix<double> M = inv_sqrt_deg.asDiagonal() * affinity_ * inv_sqrt_deg.asDiagonal();
+    Spectra::SparseSymMatProd<double> inner(M);
+    Deflated<Spectra::SparseSymMatProd<double>> op(inner, u0);
+    Spectra::SymEigsSolver<Deflated<Spectra::SparseSymMatProd<double>>> eigs(
+        op, nev, std::min<Index>(n, std::max<Index>(ncv, 4 * nev + 20)));
+    eigs.init();
+    eigs.compute(Spectra::SortRule::LargestAlge, 20000, 1e-10, Spectra::SortRule::LargestAlge);
+    if (eigs.info() != Spectra::CompInfo::Successful)
+      throw Error(where() + ": Spectra Lanczos eigensolver " + info_text(eigs.info()) +
+                  " (clustered small eigenvalues); use eigensolver = shift_invert");
+    lambda = 1.0 - eigs.eigenvalues().array();
+    U = eigs.eigenvectors();
+    iterations = eigs.num_iterations();
+  }
+  std::vector<Index> order(static_cast<std::size_t>(nev));
+  std::iota(order.begin(), order.end(), Index{0});
+  std::sort(order.begin(), order.end(), [&](Index a, Index b) { return lambda[a] < lambda[b]; });
+  eigenvalues_.resize(d_x_);
+  Eigen::MatrixXd Vg(n, d_x_);
+  for (Index c = 0; c < d_x_; ++c) {
+    eigenvalues_[c] = lambda[order[c]];
+    Vg.col(c) = inv_sqrt_deg.cwiseProduct(U.col(order[c]));
+  }
+  report << "  eigensolver " << eigensolver_ << " (trivial eigenvector deflated): " << iterations
+         << " restarts, lambda =";
+  for (Index c = 0; c < d_x_; ++c) report << " " << eigenvalues_[c];
+  report << "\n";
+
+  // Every training row: graph rows directly, the others by heat-weighted kNN over graph rows.
+  Eigen::MatrixXd X(N, d_x_);
+  for (Index i = 0; i < n; ++i) X.row(graph_rows[i]) = Vg.row(i);
+  if (!other_rows.empty()) {
+    Eigen::MatrixXd Q(static_cast<Index>(other_rows.size()), Y.cols());
+    for (Index q = 0; q < Q.rows(); ++q) Q.row(q) = Y.row(other_rows[q]);
+    const int ki = static_cast<int>(std::min<Index>(k, n));
+    const Neighbours qn = knn(Q, P, ki, [](Index, Index) { return false; });
+    for (Index q = 0; q < Q.rows(); ++q) {
+      const double d0 = qn.d2[q * ki];
+      Eigen::RowVectorXd acc = Eigen::RowVectorXd::Zero(d_x_);
+      double wsum = 0;
+      for (int p = 0; p < ki; ++p) {
+        const double w = std::exp(-(qn.d2[q * ki + p] - d0) / t);  // relative to the nearest: no underflow
+        acc += w * Vg.row(qn.idx[q * ki + p]);
+        wsum += w;
+      }
+      X.row(other_rows[q]) = acc / wsum;
+    }
+    report << "  " << other_rows.size() << " skipped rows interpolated from their " << ki
+           << " nearest graph rows\n";
+  }
+
+  for (Index c = 0; c < d_x_; ++c) {
+    auto col = X.col(c);
+    if (normalisation_ == "unit_variance") {
+      col.array() -= col.mean();
+      const double sd = std::sqrt(col.squaredNorm() / static_cast<double>(N));
+      if (!(sd > 0))
+        throw Error(where() + ": latent column " + std::to_string(c) + " is constant; the graph is degenerate");
+      col /= sd;
+    }
+    Index arg = 0;
+    col.cwiseAbs().maxCoeff(&arg);
+    if (col[arg] < 0) col = -col;
+  }
+  report << "  normalisation " << normalisation_ << " (sign: largest |entry| of each column positive)";
+
+  embedding_ = X;
+  graph_rows_ = graph_rows;
+  report_ = report.str();
+  fitted_ = true;
+  return X;
+}
+
+void LaplacianEigenmaps::require_fitted(const char* what) const {
+  if (!fitted_)
+    throw Error(where() + ": " + what + " called before fit_transform() or load()");
+}
+
+const Eigen::MatrixXd& LaplacianEigenmaps::embedding() const {
+  require_fitted("embedding()");
+  return embedding_;
+}
+const Eigen::VectorXd& LaplacianEigenmaps::eigenvalues() const {
+  require_fitted("eigenvalues()");
+  return eigenvalues_;
+}
+double LaplacianEigenmaps::heat_t() const {
+  require_fitted("heat_t()");
+  return t_used_;
+}
+const std::string& LaplacianEigenmaps::fit_report() const {
+  require_fitted("fit_report()");
+  return report_;
+}
+
+void LaplacianEigenmaps::save(StateArchive& archive) const {
+  require_fitted("save()");
+  archive.plugin = kName;
+  archive.state_version = kStateVersion;
+  archive.put("embedding", embedding_);
+  archive.put("eigenvalues", Eigen::MatrixXd(eigenvalues_));
+  archive.put("t", t_used_);
+  archive.put("k_used", k_used_);
+  archive.put("report", report_);
+}
+
+void LaplacianEigenmaps::load(const StateArchive& archive) {
+  archive.require_version(kName, kStateVersion);
+  const Eigen::MatrixXd& X = archive.get_matrix("embedding");
+  const Eigen::MatrixXd& ev = archive.get_matrix("eigenvalues");
+  if (X.cols() != d_x_ || ev.rows() != d_x_ || ev.cols() != 1)
+    throw Error(where() + ": saved embedding has " + std::to_string(X.cols()) +
+                " columns but this instance has d_x = " + std::to_string(d_x_));
+  embedding_ = X;
+  eigenvalues_ = ev.col(0);
+  t_used_ = archive.get_real("t");
+  k_used_ = static_cast<int>(archive.get_int("k_used"));
+  report_ = archive.get_string("report");
+  affinity_.resize(0, 0);
+  graph_rows_.clear();
+  fitted_ = true;
+}
+
+}  // namespace manitrack::plugins
