@@ -1,0 +1,700 @@
+#include "nadaraya_watson.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include <nanoflann.hpp>
+#include <nlopt.hpp>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::plugins {
+namespace {
+
+using RowMatrix = NadarayaWatson::RowMatrix;
+
+// Rows a query falls back to when no training row lies inside the truncation radius:
+// far from the data the exact sum is dominated by the nearest rows, so a few dozen of
+// them with shifted weights reproduce its limit.
+constexpr int kFallbackNeighbours = 32;
+// Queries per block of the dense (exact) evaluation: the block's distance matrix
+// (block x N doubles) stays a few MB for N in the tens of thousands.
+constexpr Eigen::Index kExactBlock = 32;
+constexpr Eigen::Index kMinRows = 3;
+
+[[noreturn]] void fail(const std::string& message) {
+  throw Error(std::string(NadarayaWatson::kName) + ": " + message);
+}
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+void require_finite(const MatrixRef& M, const char* name) {
+  if (M.allFinite()) return;
+  for (Eigen::Index i = 0; i < M.rows(); ++i)
+    for (Eigen::Index j = 0; j < M.cols(); ++j)
+      if (!std::isfinite(M(i, j)))
+        fail(std::string(name) + " must be finite, found " + fmt(M(i, j)) + " at row " +
+             std::to_string(i) + ", column " + std::to_string(j));
+}
+
+// nanoflann dataset adaptor over the rows of a row-major matrix.
+struct RowsAdaptor {
+  const RowMatrix& points;
+  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points.rows()); }
+  double kdtree_get_pt(std::size_t i, std::size_t d) const {
+    return points(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d));
+  }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, RowsAdaptor>,
+                                                   RowsAdaptor, -1, std::uint32_t>;
+
+// nanoflann result set that accumulates the kernel sums directly during the radius
+// search (no neighbour list, no sort): den += w, num += w z_i with w = exp(-|u|^2/2).
+struct KernelAccumulator {
+  double radius2;
+  const double* Z;       // row-major targets
+  Eigen::Index d_out;
+  std::int64_t skip;     // training row to leave out (LOO), or -1
+  double* num;           // d_out
+  double den = 0.0;
+  std::size_t count = 0;
+
+  std::size_t size() const { return count; }
+  bool full() const { return true; }
+  double worstDist() const { return radius2; }
+  bool addPoint(double dist2, std::uint32_t i) {
+    if (dist2 >= radius2 || static_cast<std::int64_t>(i) == skip) return true;
+    const double w = std::exp(-0.5 * dist2);
+    den += w;
+    const double* z = Z + static_cast<Eigen::Index>(i) * d_out;
+    for (Eigen::Index c = 0; c < d_out; ++c) num[c] += w * z[c];
+    ++count;
+    return true;
+  }
+};
+
+}  // namespace
+
+// kd-tree over the training inputs divided by h (so the kernel is isotropic there).
+struct NadarayaWatson::Index {
+  RowMatrix scaled;
+  RowsAdaptor adaptor;
+  KdTree tree;
+  Index(const RowMatrix& X, const Eigen::VectorXd& h)
+      : scaled(X * h.cwiseInverse().asDiagonal()),
+        adaptor{scaled},
+        tree(static_cast<int>(X.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+};
+
+// Numerator (columns 1..d_out) and denominator (column 0) of f on a regular grid,
+// padded to three dimensions (unused dimensions have one node).
+struct NadarayaWatson::Grid {
+  int dim = 0;
+  std::array<Eigen::Index, 3> nodes{1, 1, 1};
+  std::array<Eigen::Index, 3> stride{0, 0, 0};
+  std::array<double, 3> lo{0, 0, 0};
+  std::array<double, 3> inv_spacing{1, 1, 1};
+  Eigen::Index width = 0;     // d_out + 1
+  std::vector<float> table;   // node-major: node * width + column
+};
+
+std::vector<ParameterSpec> NadarayaWatson::parameters() {
+  using T = ParameterType;
+  return {
+      {"bandwidth_mode", T::String, "per_dim",
+       "per_dim: one kernel std per input dimension (inputs in different units); scalar: one "
+       "for all (inputs already commensurate, fewer parameters to tune)",
+       {"per_dim", "scalar"}},
+      {"bandwidth_rule", T::String, "loo",
+       "loo: NLopt LN_BOBYQA minimising leave-one-out squared error; scott/silverman: rules of "
+       "thumb (fast, smoother); fixed: use `bandwidth`",
+       {"loo", "scott", "silverman", "fixed"}},
+      {"bandwidth", T::Real, "1.0",
+       "kernel std in input units, every dimension, used only when bandwidth_rule = fixed", {}},
+      {"bandwidth_scale", T::Real, "1.0",
+       "multiplies the selected bandwidth; > 1 gives a smoother map than LOO (whose bandwidths "
+       "come out small, almost a lookup) when the tracker needs smoothness",
+       {}},
+      {"loo_max_points", T::Int, "2000",
+       "rows at which the LOO error is evaluated (seeded random subset); 0 = all rows (O(N) "
+       "per evaluation times neighbours)",
+       {}},
+      {"loo_max_evaluations", T::Int, "200",
+       "NLopt stop: at most this many LOO evaluations (BOBYQA needs 2n+1 to start)", {}},
+      {"evaluation", T::String, "truncated",
+       "exact: dense sums (reference, slow); truncated: kd-tree, kernels cut at "
+       "truncation_radius; grid: interpolated grid, input dim <= 3 (fastest, tracker default)",
+       {"exact", "truncated", "grid"}},
+      {"truncation_radius", T::Real, "4.0",
+       "kernel cut-off in units of h (truncated/grid and the LOO sums): dropped weight per row "
+       "< exp(-r^2/2); raise for accuracy, lower for speed",
+       {}},
+      {"grid_nodes_per_bandwidth", T::Real, "4.0",
+       "grid nodes per kernel std (evaluation = grid): bilinear error falls with its square", {}},
+      {"grid_max_nodes", T::Int, "65536",
+       "cap on grid nodes (memory = nodes * (outputs + 1) * 4 bytes); the spacing grows when the "
+       "cap binds",
+       {}},
+      {"seed", T::Int, "0", "seed of the LOO evaluation subset", {}},
+  };
+}
+
+NadarayaWatson::Options NadarayaWatson::options_from(const ParameterValues& values) {
+  Options o;
+  const std::string where = values.context().empty() ? std::string() : " in " + values.context();
+  const std::string mode = values.get_string("bandwidth_mode");
+  if (mode == "scalar") o.bandwidth_mode = BandwidthMode::Scalar;
+  else if (mode == "per_dim") o.bandwidth_mode = BandwidthMode::PerDim;
+  else fail("bandwidth_mode must be scalar or per_dim, found '" + mode + "'" + where);
+  const std::string rule = values.get_string("bandwidth_rule");
+  if (rule == "loo") o.bandwidth_rule = BandwidthRule::Loo;
+  else if (rule == "scott") o.bandwidth_rule = BandwidthRule::Scott;
+  else if (rule == "silverman") o.bandwidth_rule = BandwidthRule::Silverman;
+  else if (rule == "fixed") o.bandwidth_rule = BandwidthRule::Fixed;
+  else fail("bandwidth_rule must be loo, scott, silverman or fixed, found '" + rule + "'" + where);
+  const std::string eval = values.get_string("evaluation");
+  if (eval == "exact") o.evaluation = Evaluation::Exact;
+  else if (eval == "truncated") o.evaluation = Evaluation::Truncated;
+  else if (eval == "grid") o.evaluation = Evaluation::Grid;
+  else fail("evaluation must be exact, truncated or grid, found '" + eval + "'" + where);
+  o.bandwidth = values.get_real("bandwidth");
+  o.bandwidth_scale = values.get_real("bandwidth_scale");
+  o.loo_max_points = values.get_int("loo_max_points");
+  o.loo_max_evaluations = values.get_int("loo_max_evaluations");
+  o.truncation_radius = values.get_real("truncation_radius");
+  o.grid_nodes_per_bandwidth = values.get_real("grid_nodes_per_bandwidth");
+  o.grid_max_nodes = values.get_int("grid_max_nodes");
+  const long long seed = values.get_int("seed");
+  if (seed < 0) fail("seed must be >= 0, found " + std::to_string(seed) + where);
+  o.seed = static_cast<std::uint64_t>(seed);
+  return o;
+}
+
+NadarayaWatson::NadarayaWatson(const ParameterValues& values) : NadarayaWatson(options_from(values)) {}
+
+NadarayaWatson::NadarayaWatson(Options options) : options_(options) {
+  const Options& o = options_;
+  if (!(o.bandwidth > 0)) fail("bandwidth must be > 0, found " + fmt(o.bandwidth));
+  if (!(o.bandwidth_scale > 0)) fail("bandwidth_scale must be > 0, found " + fmt(o.bandwidth_scale));
+  if (!(o.truncation_radius > 0))
+    fail("truncation_radius must be > 0 (in units of h), found " + fmt(o.truncation_radius));
+  if (o.loo_max_points < 0 || o.loo_max_points == 1 || o.loo_max_points == 2)
+    fail("loo_max_points must be 0 (all rows) or >= 3, found " + std::to_string(o.loo_max_points));
+  if (o.loo_max_evaluations < 1)
+    fail("loo_max_evaluations must be >= 1, found " + std::to_string(o.loo_max_evaluations));
+  if (!(o.grid_nodes_per_bandwidth > 0))
+    fail("grid_nodes_per_bandwidth must be > 0, found " + fmt(o.grid_nodes_per_bandwidth));
+  if (o.grid_max_nodes < 8)
+    fail("grid_max_nodes must be >= 8, found " + std::to_string(o.grid_max_nodes));
+}
+
+NadarayaWatson::~NadarayaWatson() = default;
+
+void NadarayaWatson::require_fitted(const char* what) const {
+  if (!fitted()) fail(std::string(what) + " called before fit() or load()");
+}
+
+// ---------------------------------------------------------------------------------
+// Kernel sums
+
+namespace {
+
+// Truncated kernel sum at one scaled query u (= x / h) with row `skip` left out. Writes
+// f(u) into out (d_out). Rows beyond the radius are dropped; with none inside, the
+// nearest rows carry shifted weights (the exact sum's far-field limit).
+void truncated_row(const KdTree& tree, const RowMatrix& Z, double radius2, const double* u,
+                   std::int64_t skip, double* out) {
+  const Eigen::Index d_out = Z.cols();
+  std::fill(out, out + d_out, 0.0);
+  KernelAccumulator acc{radius2, Z.data(), d_out, skip, out};
+  tree.findNeighbors(acc, u, nanoflann::SearchParams(32, 0.0f, false));
+  if (acc.count > 0) {
+    const double inv = 1.0 / acc.den;
+    for (Eigen::Index c = 0; c < d_out; ++c) out[c] *= inv;
+    return;
+  }
+  const std::size_t n = tree.size(tree);
+  const std::size_t k = std::min<std::size_t>(n, kFallbackNeighbours + (skip >= 0 ? 1 : 0));
+  std::vector<std::uint32_t> idx(k);
+  std::vector<double> dist2(k);
+  const std::size_t found = tree.knnSearch(u, k, idx.data(), dist2.data());
+  double dmin = std::numeric_limits<double>::infinity();
+  for (std::size_t j = 0; j < found; ++j)
+    if (static_cast<std::int64_t>(idx[j]) != skip) dmin = std::min(dmin, dist2[j]);
+  double den = 0.0;
+  for (std::size_t j = 0; j < found; ++j) {
+    if (static_cast<std::int64_t>(idx[j]) == skip) continue;
+    const double w = std::exp(-0.5 * (dist2[j] - dmin));
+    den += w;
+    const double* z = Z.data() + static_cast<Eigen::Index>(idx[j]) * d_out;
+    for (Eigen::Index c = 0; c < d_out; ++c) out[c] += w * z[c];
+  }
+  for (Eigen::Index c = 0; c < d_out; ++c) out[c] /= den;
+}
+
+// Dense kernel sums for the scaled queries U (m x d) against the scaled training inputs
+// (given transposed, d x N, so each dimension is contiguous). skip[q] >= 0 leaves that
+// training row out of query q's sum. Writes m x d_out into out.
+void exact_rows(const RowMatrix& XsT, const RowMatrix& Z, const RowMatrix& U,
+                const std::vector<std::int64_t>* skip, Eigen::Ref<Eigen::MatrixXd> out) {
+  const Eigen::Index n = XsT.cols(), d = XsT.rows(), m = U.rows();
+  RowMatrix D2(std::min(kExactBlock, m), n);
+  for (Eigen::Index b0 = 0; b0 < m; b0 += kExactBlock) {
+    const Eigen::Index b = std::min(kExactBlock, m - b0);
+    for (Eigen::Index q = 0; q < b; ++q) {
+      auto row = D2.row(q).array();
+      row.setZero();
+      for (Eigen::Index k = 0; k < d; ++k) row += (XsT.row(k).array() - U(b0 + q, k)).square();
+      if (skip) {
+        const std::int64_t s = (*skip)[static_cast<std::size_t>(b0 + q)];
+        if (s >= 0) row(s) = std::numeric_limits<double>::infinity();
+      }
+      // Shift by the smallest distance so the largest weight is 1: no underflow to 0/0
+      // far from the data, and the ratio is unchanged.
+      const double dmin = row.minCoeff();
+      row = (-0.5 * (row - dmin)).exp();
+    }
+    auto W = D2.topRows(b);
+    const Eigen::VectorXd den = W.rowwise().sum();
+    out.middleRows(b0, b).noalias() = W * Z;
+    out.middleRows(b0, b).array().colwise() /= den.array();
+  }
+}
+
+}  // namespace
+
+double NadarayaWatson::loo_error(const Eigen::VectorXd& h, const std::vector<Eigen::Index>& rows,
+                                 bool truncated) const {
+  require_fitted("loo_error");
+  if (h.size() != X_.cols()) fail("loo_error: bandwidth has " + std::to_string(h.size()) +
+                                  " entries, expected " + std::to_string(X_.cols()));
+  const Eigen::Index d_out = Z_.cols();
+  double total = 0.0;
+  if (truncated) {
+    const Index index(X_, h);
+    const double radius2 = options_.truncation_radius * options_.truncation_radius;
+    Eigen::VectorXd pred(d_out);
+    for (const Eigen::Index j : rows) {
+      truncated_row(index.tree, Z_, radius2, index.scaled.row(j).data(), j, pred.data());
+      total += (Z_.row(j).transpose() - pred).squaredNorm();
+    }
+  } else {
+    const RowMatrix XsT = (X_ * h.cwiseInverse().asDiagonal()).transpose();
+    RowMatrix U(static_cast<Eigen::Index>(rows.size()), X_.cols());
+    std::vector<std::int64_t> skip(rows.size());
+    for (std::size_t q = 0; q < rows.size(); ++q) {
+      U.row(static_cast<Eigen::Index>(q)) = X_.row(rows[q]).cwiseQuotient(h.transpose());
+      skip[q] = rows[q];
+    }
+    Eigen::MatrixXd pred(U.rows(), d_out);
+    exact_rows(XsT, Z_, U, &skip, pred);
+    for (std::size_t q = 0; q < rows.size(); ++q)
+      total += (Z_.row(rows[q]) - pred.row(static_cast<Eigen::Index>(q))).squaredNorm();
+  }
+  return total / static_cast<double>(rows.size());
+}
+
+// ---------------------------------------------------------------------------------
+// Fit
+
+Eigen::VectorXd NadarayaWatson::select_bandwidth() {
+  const Eigen::Index n = X_.rows(), d = X_.cols();
+  const Eigen::RowVectorXd mean = X_.colwise().mean();
+  Eigen::VectorXd sigma = ((X_.rowwise() - mean).array().square().colwise().sum() /
+                           static_cast<double>(n - 1)).sqrt().transpose();
+  const bool scalar = options_.bandwidth_mode == BandwidthMode::Scalar;
+  if (scalar) sigma.setConstant(std::sqrt(sigma.array().square().mean()));
+  const double dd = static_cast<double>(d);
+  const double scott = std::pow(static_cast<double>(n), -1.0 / (dd + 4.0));
+  const Eigen::VectorXd h_scott = sigma * scott;
+
+  summary_.start_bandwidth = h_scott;
+  switch (options_.bandwidth_rule) {
+    case BandwidthRule::Fixed:
+      summary_.rule = "fixed";
+      return Eigen::VectorXd::Constant(d, options_.bandwidth);
+    case BandwidthRule::Scott: summary_.rule = "scott"; return h_scott;
+    case BandwidthRule::Silverman:
+      summary_.rule = "silverman";
+      return h_scott * std::pow(4.0 / (dd + 2.0), 1.0 / (dd + 4.0));
+    case BandwidthRule::Loo: break;
+  }
+  summary_.rule = "loo";
+
+  // Evaluation rows: all, or a seeded subset (partial Fisher-Yates with our own modulo
+  // draw so the subset does not depend on the standard library's distributions).
+  std::vector<Eigen::Index> rows(static_cast<std::size_t>(n));
+  std::iota(rows.begin(), rows.end(), Eigen::Index{0});
+  if (options_.loo_max_points > 0 && options_.loo_max_points < n) {
+    Rng rng(options_.seed);
+    const auto m = static_cast<std::size_t>(options_.loo_max_points);
+    for (std::size_t i = 0; i < m; ++i) {
+      const std::size_t j = i + static_cast<std::size_t>(rng() % (rows.size() - i));
+      std::swap(rows[i], rows[j]);
+    }
+    rows.resize(m);
+    std::sort(rows.begin(), rows.end());
+  }
+  summary_.loo_points = static_cast<std::int64_t>(rows.size());
+  const bool truncated = options_.evaluation != Evaluation::Exact;
+
+  // Optimise over theta = log h (one entry in scalar mode): positivity for free and a
+  // scale-free step; BOBYQA builds a quadratic model, which suits the smooth CV curve.
+  const unsigned nparam = scalar ? 1u : static_cast<unsigned>(d);
+  auto to_h = [&](const std::vector<double>& theta) {
+    Eigen::VectorXd h(d);
+    for (Eigen::Index k = 0; k < d; ++k) h(k) = std::exp(theta[scalar ? 0 : static_cast<std::size_t>(k)]);
+    return h;
+  };
+  struct Context {
+    const NadarayaWatson* self;
+    const std::vector<Eigen::Index>* rows;
+    bool truncated;
+    decltype(to_h)* bandwidth_of;
+    int evaluations;
+  } ctx{this, &rows, truncated, &to_h, 0};
+  auto objective = [](const std::vector<double>& theta, std::vector<double>&, void* data) {
+    auto* c = static_cast<Context*>(data);
+    ++c->evaluations;
+    return c->self->loo_error((*c->bandwidth_of)(theta), *c->rows, c->truncated);
+  };
+
+  nlopt::opt opt(nlopt::LN_BOBYQA, nparam);
+  std::vector<double> theta(nparam), lower(nparam), upper(nparam), step(nparam, 0.5);
+  for (unsigned k = 0; k < nparam; ++k) {
+    theta[k] = std::log(h_scott(static_cast<Eigen::Index>(k)));
+    lower[k] = theta[k] - std::log(1000.0);
+    upper[k] = theta[k] + std::log(10.0);
+  }
+  opt.set_lower_bounds(lower);
+  opt.set_upper_bounds(upper);
+  opt.set_initial_step(step);
+  opt.set_xtol_abs(1e-3);
+  opt.set_ftol_rel(1e-9);
+  opt.set_maxeval(static_cast<int>(options_.loo_max_evaluations));
+  opt.set_min_objective(objective, &ctx);
+  double best = 0.0;
+  nlopt::result result;
+  try {
+    result = opt.optimize(theta, best);
+  } catch (const std::exception& e) {
+    fail(std::string("NLopt LN_BOBYQA failed while minimising the LOO error: ") + e.what());
+  }
+  summary_.loo_error = best;
+  summary_.evaluations = ctx.evaluations;
+  summary_.nlopt_result = static_cast<int>(result);
+  return to_h(theta);
+}
+
+void NadarayaWatson::fit(const MatrixRef& X, const MatrixRef& Z) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (X.rows() != Z.rows())
+    fail("fit: X has " + std::to_string(X.rows()) + " rows but Z has " + std::to_string(Z.rows()) +
+         "; each input row needs one target row");
+  if (X.rows() < kMinRows)
+    fail("fit needs at least " + std::to_string(kMinRows) + " training rows, found " +
+         std::to_string(X.rows()));
+  if (X.cols() < 1 || Z.cols() < 1)
+    fail("fit: X and Z need at least one column, found " + std::to_string(X.cols()) + " and " +
+         std::to_string(Z.cols()));
+  if (options_.evaluation == Evaluation::Grid && X.cols() > 3)
+    fail("evaluation = grid supports input dimension <= 3, found " + std::to_string(X.cols()) +
+         "; use evaluation = truncated");
+  require_finite(X, "fit: X");
+  require_finite(Z, "fit: Z");
+  if (options_.bandwidth_rule != BandwidthRule::Fixed) {
+    for (Eigen::Index k = 0; k < X.cols(); ++k)
+      if (X.col(k).maxCoeff() == X.col(k).minCoeff())
+        fail("fit: input column " + std::to_string(k) + " is constant (" + fmt(X(0, k)) +
+             "); a data-driven bandwidth needs spread in every input dimension (drop the column "
+             "or use bandwidth_rule = fixed)");
+  }
+  if (options_.bandwidth_rule == BandwidthRule::Loo) {
+    // Identical inputs make leave-one-out see the twin and pull h towards 0.
+    std::vector<Eigen::Index> order(static_cast<std::size_t>(X.rows()));
+    std::iota(order.begin(), order.end(), Eigen::Index{0});
+    auto less = [&](Eigen::Index a, Eigen::Index b) {
+      for (Eigen::Index k = 0; k < X.cols(); ++k)
+        if (X(a, k) != X(b, k)) return X(a, k) < X(b, k);
+      return false;
+    };
+    std::sort(order.begin(), order.end(), less);
+    for (std::size_t i = 1; i < order.size(); ++i)
+      if (!less(order[i - 1], order[i]))
+        fail("fit: input rows " + std::to_string(std::min(order[i - 1], order[i])) + " and " +
+             std::to_string(std::max(order[i - 1], order[i])) +
+             " are identical; leave-one-out bandwidth selection would collapse towards 0 "
+             "(remove or merge duplicate rows, or use bandwidth_rule = scott|silverman|fixed)");
+  }
+
+  summary_ = FitSummary{};
+  index_.reset();
+  grid_.reset();
+  X_ = X;
+  Z_ = Z;
+  h_.resize(0);
+  try {
+    const Eigen::VectorXd h = select_bandwidth();
+    summary_.tuned_bandwidth = h;
+    h_ = h * options_.bandwidth_scale;
+    build_accelerators();
+  } catch (...) {
+    X_.resize(0, 0);
+    Z_.resize(0, 0);
+    throw;
+  }
+  summary_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// ---------------------------------------------------------------------------------
+// Accelerators: kd-tree (truncated, and grid fallback) and the grid.
+
+void NadarayaWatson::build_accelerators() {
+  index_.reset();
+  grid_.reset();
+  if (options_.evaluation == Evaluation::Exact) return;
+  index_ = std::make_unique<Index>(X_, h_);
+  if (options_.evaluation != Evaluation::Grid) return;
+
+  const int dim = static_cast<int>(X_.cols());
+  const double r = options_.truncation_radius;
+  auto g = std::make_unique<Grid>();
+  g->dim = dim;
+  g->width = Z_.cols() + 1;
+  std::array<double, 3> spacing{1, 1, 1};
+  std::array<double, 3> extent{0, 0, 0};
+  for (int k = 0; k < dim; ++k) {
+    const double pad = r * h_(k);
+    g->lo[k] = X_.col(k).minCoeff() - pad;
+    extent[k] = X_.col(k).maxCoeff() + pad - g->lo[k];
+    spacing[k] = h_(k) / options_.grid_nodes_per_bandwidth;
+  }
+  // Widen the spacing uniformly until the node count fits the cap.
+  auto count_nodes = [&] {
+    double total = 1;
+    for (int k = 0; k < dim; ++k) {
+      g->nodes[k] = static_cast<Eigen::Index>(std::ceil(extent[k] / spacing[k])) + 1;
+      total *= static_cast<double>(g->nodes[k]);
+    }
+    return total;
+  };
+  const double cap = static_cast<double>(options_.grid_max_nodes);
+  double total = count_nodes();
+  if (total > cap) {
+    const double grow = std::pow(total / cap, 1.0 / dim);
+    for (int k = 0; k < dim; ++k) spacing[k] *= grow;
+    while ((total = count_nodes()) > cap)
+      for (int k = 0; k < dim; ++k) spacing[k] *= 1.01;
+  }
+  for (int k = 0; k < 3; ++k) g->inv_spacing[k] = 1.0 / spacing[k];
+  g->stride = {g->nodes[1] * g->nodes[2], g->nodes[2], 1};
+  const auto n_nodes = static_cast<Eigen::Index>(total);
+  summary_.grid_nodes = n_nodes;
+
+  // Splat each training row onto the nodes inside its truncation ball. The Gaussian is
+  // separable: per dimension the 1-D factors are computed once per row and multiplied.
+  const Eigen::Index width = g->width, d_out = Z_.cols();
+  std::vector<double> acc(static_cast<std::size_t>(n_nodes * width), 0.0);
+  const double r2 = r * r;
+  std::array<std::vector<double>, 3> e2, gauss;  // scaled squared distance, exp(-e2/2)
+  std::array<Eigen::Index, 3> first{0, 0, 0}, count{1, 1, 1};
+  for (Eigen::Index i = 0; i < X_.rows(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      if (k >= dim) {
+        first[k] = 0; count[k] = 1;
+        e2[k].assign(1, 0.0); gauss[k].assign(1, 1.0);
+        continue;
+      }
+      const double x = X_(i, k), reach = r * h_(k);
+      const Eigen::Index a = std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil((x - reach - g->lo[k]) * g->inv_spacing[k])));
+      const Eigen::Index b = std::min<Eigen::Index>(g->nodes[k] - 1, static_cast<Eigen::Index>(std::floor((x + reach - g->lo[k]) * g->inv_spacing[k])));
+      first[k] = a;
+      count[k] = std::max<Eigen::Index>(0, b - a + 1);
+      e2[k].resize(static_cast<std::size_t>(count[k]));
+      gauss[k].resize(static_cast<std::size_t>(count[k]));
+      for (Eigen::Index j = 0; j < count[k]; ++j) {
+        const double u = (g->lo[k] + static_cast<double>(a + j) * spacing[k] - x) / h_(k);
+        e2[k][static_cast<std::size_t>(j)] = u * u;
+        gauss[k][static_cast<std::size_t>(j)] = std::exp(-0.5 * u * u);
+      }
+    }
+    const double* z = Z_.data() + i * d_out;
+    for (Eigen::Index j0 = 0; j0 < count[0]; ++j0)
+      for (Eigen::Index j1 = 0; j1 < count[1]; ++j1) {
+        const double e01 = e2[0][j0] + e2[1][j1];
+        if (e01 >= r2) continue;
+        const double g01 = gauss[0][j0] * gauss[1][j1];
+        for (Eigen::Index j2 = 0; j2 < count[2]; ++j2) {
+          if (e01 + e2[2][j2] >= r2) continue;
+          const double w = g01 * gauss[2][j2];
+          const Eigen::Index node = (first[0] + j0) * g->stride[0] + (first[1] + j1) * g->stride[1] +
+                                    (first[2] + j2);
+          double* cell = acc.data() + node * width;
+          cell[0] += w;
+          for (Eigen::Index c = 0; c < d_out; ++c) cell[1 + c] += w * z[c];
+        }
+      }
+  }
+  g->table.assign(acc.begin(), acc.end());
+  grid_ = std::move(g);
+}
+
+// ---------------------------------------------------------------------------------
+// Predict
+
+void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
+  require_fitted("predict");
+  if (Xq.cols() != X_.cols())
+    fail("predict: queries have " + std::to_string(Xq.cols()) + " columns, the model was fitted on " +
+         std::to_string(X_.cols()));
+  if (out.rows() != Xq.rows() || out.cols() != Z_.cols())
+    fail("predict: output is " + std::to_string(out.rows()) + " x " + std::to_string(out.cols()) +
+         ", expected " + std::to_string(Xq.rows()) + " x " + std::to_string(Z_.cols()));
+  require_finite(Xq, "predict: queries");
+  if (Xq.rows() == 0) return;
+  switch (options_.evaluation) {
+    case Evaluation::Exact: predict_exact(Xq, out); return;
+    case Evaluation::Truncated: predict_truncated(Xq, {}, out); return;
+    case Evaluation::Grid: predict_grid(Xq, out); return;
+  }
+}
+
+void NadarayaWatson::predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
+  const RowMatrix XsT = (X_ * h_.cwiseInverse().asDiagonal()).transpose();
+  const RowMatrix U = Xq * h_.cwiseInverse().asDiagonal();
+  exact_rows(XsT, Z_, U, nullptr, out);
+}
+
+// `rows` empty: every query row; else only those rows of Xq (the grid's fallbacks).
+void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Eigen::Index>& rows,
+                                       Eigen::Ref<Eigen::MatrixXd> out) const {
+  const Eigen::Index d = X_.cols(), d_out = Z_.cols();
+  const double radius2 = options_.truncation_radius * options_.truncation_radius;
+  Eigen::VectorXd u(d), f(d_out);
+  const Eigen::Index m = rows.empty() ? Xq.rows() : static_cast<Eigen::Index>(rows.size());
+  for (Eigen::Index j = 0; j < m; ++j) {
+    const Eigen::Index q = rows.empty() ? j : rows[static_cast<std::size_t>(j)];
+    u = Xq.row(q).transpose().cwiseQuotient(h_);
+    truncated_row(index_->tree, Z_, radius2, u.data(), -1, f.data());
+    out.row(q) = f.transpose();
+  }
+}
+
+namespace {
+
+// Multilinear interpolation of one grid row at cell `base` with fractional offsets t.
+// Returns false when a corner has zero denominator (no training row reaches it).
+template <int D>
+bool interpolate(const float* table, Eigen::Index width, const std::array<Eigen::Index, 3>& stride,
+                 Eigen::Index base, const std::array<double, 3>& t, double* acc) {
+  constexpr int corners = 1 << D;
+  const float* row[corners];
+  double w[corners];
+  for (int c = 0; c < corners; ++c) {
+    Eigen::Index offset = base;
+    double wc = 1.0;
+    for (int k = 0; k < D; ++k) {
+      const bool upper = (c >> k) & 1;
+      offset += upper ? stride[k] : 0;
+      wc *= upper ? t[k] : 1.0 - t[k];
+    }
+    row[c] = table + offset * width;
+    if (row[c][0] == 0.0f) return false;
+    w[c] = wc;
+  }
+  for (Eigen::Index col = 0; col < width; ++col) {
+    double s = 0.0;
+    for (int c = 0; c < corners; ++c) s += w[c] * static_cast<double>(row[c][col]);
+    acc[col] = s;
+  }
+  return true;
+}
+
+}  // namespace
+
+void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
+  const Grid& g = *grid_;
+  const Eigen::Index d_out = Z_.cols();
+  std::vector<Eigen::Index> fallback;
+  std::vector<double> acc(static_cast<std::size_t>(g.width));
+  for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
+    Eigen::Index base = 0;
+    std::array<double, 3> t{0, 0, 0};
+    bool inside = true;
+    for (int k = 0; k < g.dim; ++k) {
+      const double u = (Xq(q, k) - g.lo[k]) * g.inv_spacing[k];
+      const double cell = std::floor(u);
+      if (!(cell >= 0 && cell < static_cast<double>(g.nodes[k] - 1))) { inside = false; break; }
+      base += static_cast<Eigen::Index>(cell) * g.stride[k];
+      t[k] = u - cell;
+    }
+    bool ok = false;
+    if (inside) {
+      switch (g.dim) {
+        case 1: ok = interpolate<1>(g.table.data(), g.width, g.stride, base, t, acc.data()); break;
+        case 2: ok = interpolate<2>(g.table.data(), g.width, g.stride, base, t, acc.data()); break;
+        default: ok = interpolate<3>(g.table.data(), g.width, g.stride, base, t, acc.data()); break;
+      }
+    }
+    if (!ok) { fallback.push_back(q); continue; }
+    const double inv = 1.0 / acc[0];
+    for (Eigen::Index c = 0; c < d_out; ++c) out(q, c) = acc[static_cast<std::size_t>(1 + c)] * inv;
+  }
+  if (!fallback.empty()) predict_truncated(Xq, fallback, out);
+}
+
+// ---------------------------------------------------------------------------------
+// State
+
+void NadarayaWatson::save(StateArchive& archive) const {
+  require_fitted("save");
+  archive.plugin = kName;
+  archive.state_version = kStateVersion;
+  archive.put("X", Eigen::MatrixXd(X_));
+  archive.put("Z", Eigen::MatrixXd(Z_));
+  archive.put("bandwidth", Eigen::MatrixXd(h_));
+  archive.put("bandwidth_rule", summary_.rule);
+  if (summary_.tuned_bandwidth.size() == h_.size())
+    archive.put("tuned_bandwidth", Eigen::MatrixXd(summary_.tuned_bandwidth));
+  archive.put("loo_error", summary_.loo_error);
+}
+
+void NadarayaWatson::load(const StateArchive& archive) {
+  archive.require_version(kName, kStateVersion);
+  const Eigen::MatrixXd& X = archive.get_matrix("X");
+  const Eigen::MatrixXd& Z = archive.get_matrix("Z");
+  const Eigen::MatrixXd& h = archive.get_matrix("bandwidth");
+  if (X.rows() < kMinRows || Z.rows() != X.rows() || X.cols() < 1 || Z.cols() < 1)
+    fail("load: archive holds X " + std::to_string(X.rows()) + " x " + std::to_string(X.cols()) +
+         " and Z " + std::to_string(Z.rows()) + " x " + std::to_string(Z.cols()) +
+         "; expected the same number (>= 3) of rows");
+  if (h.cols() != 1 || h.rows() != X.cols() || !(h.array() > 0).all() || !h.allFinite())
+    fail("load: 'bandwidth' must be a positive " + std::to_string(X.cols()) + " x 1 column");
+  if (options_.evaluation == Evaluation::Grid && X.cols() > 3)
+    fail("load: evaluation = grid supports input dimension <= 3, the archive has " +
+         std::to_string(X.cols()) + "; use evaluation = truncated");
+  X_ = X;
+  Z_ = Z;
+  h_ = h.col(0);
+  summary_ = FitSummary{};
+  summary_.rule = archive.has("bandwidth_rule") ? archive.get_string("bandwidth_rule") : "";
+  if (archive.has("tuned_bandwidth")) summary_.tuned_bandwidth = archive.get_matrix("tuned_bandwidth").col(0);
+  if (archive.has("loo_error")) summary_.loo_error = archive.get_real("loo_error");
+  build_accelerators();
+}
+
+}  // namespace manitrack::plugins

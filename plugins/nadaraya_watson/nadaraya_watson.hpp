@@ -1,0 +1,148 @@
+// Gaussian-kernel Nadaraya-Watson regression (the paper's f_{x->y}, f_{x->s} and the
+// direct sensors->pose baseline).
+//
+//   f(x) = sum_i k(x, x_i) z_i / sum_i k(x, x_i),
+//   k(x, x_i) = exp(-1/2 sum_d (x_d - x_id)^2 / h_d^2)
+//
+// h_d is the standard deviation of the Gaussian kernel along input dimension d — the
+// same convention as statsmodels' KernelReg `bw` (and scipy), so bandwidths compare
+// one to one. In `scalar` mode every h_d is the same number.
+//
+// Bandwidth selection (inside fit):
+//  * loo: minimise the leave-one-out squared error
+//      CV(h) = 1/|S| sum_{j in S} || z_j - f_{-j}(x_j) ||^2
+//    (f_{-j} omits training row j; the squared norm sums over all output columns, so
+//    outputs in larger units weigh more) over log h with NLopt LN_BOBYQA, started at
+//    Scott's rule, bounded to [h_scott/1000, 10 h_scott], stopped when a step changes
+//    every log h_d by less than 1e-3 (0.1 % of h) or the relative change of CV is
+//    below 1e-9, or after `loo_max_evaluations` objective evaluations.
+//    S is all rows, or a seeded random subset of `loo_max_points` rows; with
+//    evaluation = truncated|grid the kernel sums inside CV are truncated at radius
+//    `truncation_radius` (in units of h) and found with a nanoflann kd-tree, so one
+//    evaluation costs O(|S| * neighbours), never O(N^2).
+//  * scott:     h_d = sigma_d N^(-1/(d+4))
+//  * silverman: h_d = sigma_d (4/(d+2))^(1/(d+4)) N^(-1/(d+4))
+//  * fixed:     h_d = `bandwidth`
+//  (scalar mode uses sigma = sqrt(mean_d sigma_d^2) for the rules.)
+// The chosen h is then multiplied by `bandwidth_scale`.
+//
+// Evaluation of f at a batch of queries:
+//  * exact:     dense sums over all N training rows (blocked; weights shifted by the
+//               smallest distance per query so nothing underflows, which also gives
+//               the correct far-field limit: the nearest rows dominate).
+//  * truncated: only rows within radius r*h of the query (kd-tree on x/h). The
+//               dropped weight per row is below exp(-r^2/2) of the nearest one. A
+//               query with no row inside the radius falls back to its 32 nearest
+//               rows with shifted weights (the far-field limit of the exact sum).
+//  * grid:      (input dimension <= 3) the numerator and denominator of f are
+//               splatted once onto a regular grid over the training box (padded by
+//               r*h) and interpolated multilinearly; queries outside the grid or in a
+//               cell with a corner that no training row reaches use `truncated`.
+//               Memory: nodes * (outputs + 1) * 4 bytes (float storage).
+//
+// Fitted state (save/load): X, Z and h. The kd-tree and the grid are rebuilt
+// deterministically on load, so predictions after load are bit-identical. The
+// evaluation options belong to the instance, not to the fitted state: an archive fitted
+// with one evaluation mode may be loaded into an instance that uses another.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "manitrack/sdk/plugin.hpp"
+
+namespace manitrack::plugins {
+
+class NadarayaWatson final : public Regressor {
+ public:
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+  enum class BandwidthMode { Scalar, PerDim };
+  enum class BandwidthRule { Loo, Scott, Silverman, Fixed };
+  enum class Evaluation { Exact, Truncated, Grid };
+
+  // Hyper-parameters; each mirrors one declared parameter (see parameters()).
+  struct Options {
+    BandwidthMode bandwidth_mode = BandwidthMode::PerDim;
+    BandwidthRule bandwidth_rule = BandwidthRule::Loo;
+    double bandwidth = 1.0;          // used only when bandwidth_rule = fixed; > 0
+    double bandwidth_scale = 1.0;    // multiplier after selection; > 0
+    std::int64_t loo_max_points = 2000;      // |S|; 0 = every row
+    std::int64_t loo_max_evaluations = 200;  // NLopt maxeval
+    Evaluation evaluation = Evaluation::Truncated;
+    double truncation_radius = 4.0;  // r, in units of h; > 0
+    double grid_nodes_per_bandwidth = 4.0;   // grid spacing = h / this (before the cap)
+    std::int64_t grid_max_nodes = 65536;     // cap on the total number of grid nodes
+    std::uint64_t seed = 0;          // seeds the LOO subset
+  };
+
+  // What fit() did, for reports.
+  struct FitSummary {
+    std::string rule;                 // "loo", "scott", ...
+    Eigen::VectorXd start_bandwidth;  // rule-of-thumb start (Scott) for loo
+    Eigen::VectorXd tuned_bandwidth;  // before bandwidth_scale
+    double loo_error = 0.0;           // CV at tuned_bandwidth (loo only; on S)
+    int evaluations = 0;              // CV evaluations (loo only)
+    int nlopt_result = 0;             // nlopt::result code (loo only)
+    std::int64_t loo_points = 0;      // |S|
+    std::int64_t grid_nodes = 0;      // nodes of the grid (evaluation = grid)
+    double seconds = 0.0;
+  };
+
+  static std::vector<ParameterSpec> parameters();
+  static Options options_from(const ParameterValues& values);
+
+  explicit NadarayaWatson(const ParameterValues& values);
+  explicit NadarayaWatson(Options options);
+  ~NadarayaWatson() override;
+
+  void fit(const MatrixRef& X, const MatrixRef& Z) override;
+  void predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const override;
+  using Regressor::predict;
+  Eigen::Index input_dim() const override { return X_.cols(); }
+  Eigen::Index output_dim() const override { return Z_.cols(); }
+
+  void save(StateArchive& archive) const override;
+  void load(const StateArchive& archive) override;
+
+  // Leave-one-out squared error (as CV above) at bandwidth h (size input_dim) over the
+  // rows `rows` of the fitted data, with exact or truncated kernel sums. Exposed so
+  // that tools can measure what subsampling and truncation cost.
+  double loo_error(const Eigen::VectorXd& h, const std::vector<Eigen::Index>& rows,
+                   bool truncated) const;
+
+  const Options& options() const { return options_; }
+  const FitSummary& fit_summary() const { return summary_; }
+  // Per-dimension kernel standard deviations in use (after bandwidth_scale).
+  const Eigen::VectorXd& bandwidth() const { return h_; }
+  bool fitted() const { return X_.rows() > 0; }
+
+  static constexpr const char* kName = "nadaraya_watson";
+  static constexpr int kStateVersion = 1;
+
+ private:
+  struct Index;  // kd-tree on X / h
+  struct Grid;   // splatted numerator/denominator
+
+  void require_fitted(const char* what) const;
+  void build_accelerators();
+  void predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
+  void predict_truncated(const MatrixRef& Xq, const std::vector<Eigen::Index>& rows,
+                         Eigen::Ref<Eigen::MatrixXd> out) const;
+  void predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
+  Eigen::VectorXd select_bandwidth();
+
+  Options options_;
+  RowMatrix X_;        // N x d, training inputs (rows contiguous)
+  RowMatrix Z_;        // N x d_out, training targets
+  Eigen::VectorXd h_;  // d, kernel std per input dimension
+  std::unique_ptr<Index> index_;
+  std::unique_ptr<Grid> grid_;
+  FitSummary summary_;
+};
+
+}  // namespace manitrack::plugins

@@ -1,0 +1,284 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "manitrack/sdk/error.hpp"
+#include "manitrack/sdk/parameters.hpp"
+#include "nadaraya_watson.hpp"
+#include "test_support.hpp"
+
+using manitrack::Error;
+using manitrack::ParameterValues;
+using manitrack::StateArchive;
+using manitrack::plugins::NadarayaWatson;
+namespace mt = manitrack::test;
+
+namespace {
+
+NadarayaWatson make_nw(std::map<std::string, std::string> overrides = {}) {
+  auto values = mt::defaults_of(NadarayaWatson::parameters());
+  for (auto& [k, v] : overrides) values[k] = v;
+  return NadarayaWatson(manitrack::resolve_parameters(NadarayaWatson::parameters(), values, "[test]"));
+}
+
+// Brute-force NW at one point, straight from the formula (no shift, no truncation).
+Eigen::RowVectorXd nw_formula(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Z,
+                              const Eigen::VectorXd& h, const Eigen::RowVectorXd& q) {
+  Eigen::RowVectorXd num = Eigen::RowVectorXd::Zero(Z.cols());
+  double den = 0;
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    const double u2 = ((X.row(i) - q).transpose().cwiseQuotient(h)).squaredNorm();
+    const double w = std::exp(-0.5 * u2);
+    num += w * Z.row(i);
+    den += w;
+  }
+  return num / den;
+}
+
+}  // namespace
+
+TEST_CASE("nadaraya_watson declares every parameter with a valid default and a doc") {
+  const auto specs = NadarayaWatson::parameters();
+  std::set<std::string> names;
+  for (const auto& s : specs) {
+    INFO(s.name);
+    CHECK(manitrack::check_value(s, s.default_value).empty());
+    CHECK(!s.doc.empty());
+    CHECK(names.insert(s.name).second);
+  }
+  for (const char* expected : {"bandwidth_mode", "bandwidth_rule", "bandwidth", "bandwidth_scale",
+                               "loo_max_points", "evaluation", "truncation_radius"})
+    CHECK(names.count(expected) == 1);
+  const NadarayaWatson nw = make_nw();
+  CHECK(nw.options().bandwidth_rule == NadarayaWatson::BandwidthRule::Loo);
+  CHECK(nw.options().evaluation == NadarayaWatson::Evaluation::Truncated);
+}
+
+TEST_CASE("nadaraya_watson rejects bad parameters with the parameter's name") {
+  CHECK_THROWS_WITH(make_nw({{"bandwidth_scale", "0"}}), Catch::Contains("bandwidth_scale"));
+  CHECK_THROWS_WITH(make_nw({{"bandwidth", "-1"}}), Catch::Contains("bandwidth must be > 0"));
+  CHECK_THROWS_WITH(make_nw({{"truncation_radius", "0"}}), Catch::Contains("truncation_radius"));
+  CHECK_THROWS_WITH(make_nw({{"loo_max_points", "2"}}), Catch::Contains("loo_max_points"));
+  CHECK_THROWS_WITH(make_nw({{"seed", "-3"}}), Catch::Contains("seed"));
+  CHECK_THROWS_AS(make_nw({{"evaluation", "fast"}}), Error);  // not a declared choice
+}
+
+TEST_CASE("nadaraya_watson exact evaluation equals the formula and rules follow their definitions") {
+  const auto data = mt::noisy_curve(300, 4, 0.05, 1);
+  NadarayaWatson nw = make_nw({{"bandwidth_rule", "scott"}, {"evaluation", "exact"}});
+  nw.fit(data.X, data.Z);
+  // Scott's rule per dimension: sigma_d n^(-1/(d+4)).
+  const Eigen::RowVectorXd mean = data.X.colwise().mean();
+  for (Eigen::Index k = 0; k < 2; ++k) {
+    const double sd = std::sqrt((data.X.col(k).array() - mean(k)).square().sum() / 299.0);
+    CHECK(nw.bandwidth()(k) == Approx(sd * std::pow(300.0, -1.0 / 6.0)).epsilon(1e-12));
+  }
+  Eigen::MatrixXd q(3, 2);
+  q << 0.3, 0.9, -1.0, 0.1, 0.0, 0.0;
+  const Eigen::MatrixXd pred = nw.predict(q);
+  for (Eigen::Index i = 0; i < q.rows(); ++i) {
+    const Eigen::RowVectorXd ref = nw_formula(data.X, data.Z, nw.bandwidth(), q.row(i));
+    CHECK((pred.row(i) - ref).cwiseAbs().maxCoeff() < 1e-12);
+  }
+
+  NadarayaWatson silver = make_nw({{"bandwidth_rule", "silverman"}, {"bandwidth_mode", "scalar"},
+                                   {"bandwidth_scale", "2"}});
+  silver.fit(data.X, data.Z);
+  CHECK(silver.bandwidth()(0) == silver.bandwidth()(1));
+  CHECK(silver.bandwidth()(0) == Approx(2.0 * silver.fit_summary().tuned_bandwidth(0)));
+
+  NadarayaWatson fixed = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.125"}});
+  fixed.fit(data.X, data.Z);
+  CHECK(fixed.bandwidth()(0) == 0.125);
+  CHECK(fixed.bandwidth()(1) == 0.125);
+}
+
+TEST_CASE("nadaraya_watson far from the data predicts the nearest training target") {
+  // With the weights shifted per query nothing underflows to 0/0; the limit is the
+  // nearest row (here far beyond the truncation radius, so the fallback path runs).
+  Eigen::MatrixXd X(4, 1), Z(4, 2);
+  X << 0, 1, 2, 3;
+  Z << 0, 10, 1, 11, 2, 12, 3, 13;
+  for (const char* eval : {"exact", "truncated", "grid"}) {
+    INFO(eval);
+    NadarayaWatson nw = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.1"}, {"evaluation", eval}});
+    nw.fit(X, Z);
+    Eigen::MatrixXd q(2, 1);
+    q << 50.0, -40.0;
+    const Eigen::MatrixXd pred = nw.predict(q);
+    CHECK(pred(0, 0) == Approx(3.0));
+    CHECK(pred(0, 1) == Approx(13.0));
+    CHECK(pred(1, 0) == Approx(0.0).margin(1e-12));
+    CHECK(pred.allFinite());
+  }
+}
+
+TEST_CASE("nadaraya_watson LOO bandwidth agrees with statsmodels KernelReg(cv_ls)") {
+  // Same data to both: 1-D and 2-D inputs, N = 150, every row in the LOO sum, exact sums.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  for (int d : {1, 2}) {
+    INFO("input dimension " << d);
+    const Eigen::Index n = 150;
+    Eigen::MatrixXd X(n, d), Z(n, 1);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      for (int k = 0; k < d; ++k) X(i, k) = uni(rng) * (k == 0 ? 1.0 : 2.0);
+      Z(i, 0) = std::sin(2 * M_PI * X(i, 0)) + (d == 2 ? 0.5 * std::cos(1.5 * X(i, 1)) : 0.0) + noise(rng);
+    }
+    Eigen::MatrixXd Q(40, d);
+    for (Eigen::Index i = 0; i < Q.rows(); ++i)
+      for (int k = 0; k < d; ++k) Q(i, k) = (0.05 + 0.9 * uni(rng)) * (k == 0 ? 1.0 : 2.0);
+
+    mt::TempDir tmp;
+    Eigen::MatrixXd train(n, d + 1);
+    train << X, Z;
+    mt::write_csv(tmp.file("train.csv"), train);
+    mt::write_csv(tmp.file("query.csv"), Q);
+    const int rc = mt::run_oracle("nw_oracle.py", {tmp.file("train.csv"), tmp.file("query.csv"), tmp.file("out.csv")});
+    REQUIRE(rc == 0);  // fails, not skips, when python3 or statsmodels is missing
+    const auto rows = mt::read_csv(tmp.file("out.csv"));
+    REQUIRE(rows.size() == static_cast<std::size_t>(Q.rows() + 1));
+    REQUIRE(rows[0].size() == static_cast<std::size_t>(d));
+
+    NadarayaWatson nw = make_nw({{"evaluation", "exact"}, {"loo_max_points", "0"}});
+    nw.fit(X, Z);
+    const Eigen::MatrixXd pred = nw.predict(Q);
+    const double range = Z.maxCoeff() - Z.minCoeff();
+    double worst = 0;
+    for (Eigen::Index i = 0; i < Q.rows(); ++i)
+      worst = std::max(worst, std::abs(pred(i, 0) - rows[static_cast<std::size_t>(i + 1)][0]));
+    for (int k = 0; k < d; ++k) {
+      INFO("dimension " << k << ": ours " << nw.bandwidth()(k) << ", statsmodels " << rows[0][static_cast<std::size_t>(k)]);
+      CHECK(std::abs(nw.bandwidth()(k) / rows[0][static_cast<std::size_t>(k)] - 1.0) < 0.10);
+    }
+    INFO("max |ours - statsmodels| / range = " << worst / range);
+    CHECK(worst / range < 0.01);
+    CHECK(nw.fit_summary().evaluations > 0);
+  }
+}
+
+TEST_CASE("nadaraya_watson truncated and grid evaluation stay close to the exact sum") {
+  const auto data = mt::noisy_curve(2000, 6, 0.03, 3);
+  const double range = data.Z.maxCoeff() - data.Z.minCoeff();
+  NadarayaWatson exact = make_nw({{"bandwidth_rule", "scott"}, {"evaluation", "exact"}});
+  exact.fit(data.X, data.Z);
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<Eigen::Index> pick(0, data.X.rows() - 1);
+  std::normal_distribution<double> jitter(0.0, 0.05);
+  Eigen::MatrixXd Q(300, 2);
+  for (Eigen::Index i = 0; i < Q.rows(); ++i)
+    Q.row(i) = data.X.row(pick(rng)) + Eigen::RowVector2d(jitter(rng), jitter(rng));
+  const Eigen::MatrixXd ref = exact.predict(Q);
+  for (const char* eval : {"truncated", "grid"}) {
+    INFO(eval);
+    NadarayaWatson nw = make_nw({{"bandwidth_rule", "scott"}, {"evaluation", eval}});
+    nw.fit(data.X, data.Z);
+    REQUIRE(nw.bandwidth().isApprox(exact.bandwidth()));
+    const double err = (nw.predict(Q) - ref).cwiseAbs().maxCoeff() / range;
+    INFO("max abs error / range = " << err);
+    CHECK(err < 5e-3);
+  }
+}
+
+TEST_CASE("nadaraya_watson subsampled truncated LOO lands near the exact LOO bandwidth") {
+  const auto data = mt::noisy_curve(1500, 3, 0.03, 11);
+  NadarayaWatson exact = make_nw({{"evaluation", "exact"}, {"loo_max_points", "0"}});
+  exact.fit(data.X, data.Z);
+  NadarayaWatson fast = make_nw({{"loo_max_points", "400"}});
+  fast.fit(data.X, data.Z);
+  CHECK(fast.fit_summary().loo_points == 400);
+  for (Eigen::Index k = 0; k < 2; ++k)
+    CHECK(fast.bandwidth()(k) == Approx(exact.bandwidth()(k)).epsilon(0.25));
+  // The LOO error at the fast bandwidth, measured exactly on every row, is close to the optimum.
+  std::vector<Eigen::Index> all(static_cast<std::size_t>(data.X.rows()));
+  std::iota(all.begin(), all.end(), Eigen::Index{0});
+  const double at_exact = exact.loo_error(exact.bandwidth(), all, false);
+  const double at_fast = exact.loo_error(fast.bandwidth(), all, false);
+  CHECK(at_fast <= at_exact * 1.02);
+  CHECK(at_fast >= at_exact * (1 - 1e-9));  // the exact optimum is (locally) optimal
+}
+
+TEST_CASE("nadaraya_watson save/load gives bit-identical predictions") {
+  const auto data = mt::noisy_curve(500, 5, 0.03, 2);
+  Eigen::MatrixXd Q = data.X.topRows(50).array() + 0.01;
+  Q.row(0) << 9.0, 9.0;  // outside the grid: the fallback path
+  for (const char* eval : {"exact", "truncated", "grid"}) {
+    INFO(eval);
+    NadarayaWatson nw = make_nw({{"evaluation", eval}, {"loo_max_points", "200"}});
+    nw.fit(data.X, data.Z);
+    StateArchive archive;
+    nw.save(archive);
+    CHECK(archive.plugin == "nadaraya_watson");
+    NadarayaWatson loaded = make_nw({{"evaluation", eval}});
+    loaded.load(archive);
+    const Eigen::MatrixXd a = nw.predict(Q), b = loaded.predict(Q);
+    CHECK((a.array() == b.array()).all());
+    CHECK(loaded.input_dim() == 2);
+    CHECK(loaded.output_dim() == 5);
+  }
+  StateArchive wrong;
+  wrong.plugin = "rbf_regression";
+  wrong.state_version = NadarayaWatson::kStateVersion;
+  NadarayaWatson nw = make_nw();
+  CHECK_THROWS_AS(nw.load(wrong), Error);
+  StateArchive old;
+  old.plugin = "nadaraya_watson";
+  old.state_version = 99;
+  CHECK_THROWS_AS(nw.load(old), Error);
+}
+
+TEST_CASE("nadaraya_watson bad fits and bad queries are clear errors") {
+  const auto data = mt::noisy_curve(50, 3, 0.03, 4);
+  NadarayaWatson nw = make_nw();
+  Eigen::MatrixXd out(2, 3);
+  CHECK_THROWS_WITH(nw.predict(data.X.topRows(2), out), Catch::Contains("before fit"));
+  CHECK_THROWS_WITH(nw.fit(data.X, data.Z.topRows(49)), Catch::Contains("49"));
+  CHECK_THROWS_WITH(nw.fit(data.X.topRows(2), data.Z.topRows(2)), Catch::Contains("at least 3"));
+  Eigen::MatrixXd bad = data.X;
+  bad(7, 1) = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_WITH(nw.fit(bad, data.Z), Catch::Contains("row 7, column 1"));
+  Eigen::MatrixXd badz = data.Z;
+  badz(3, 0) = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_WITH(nw.fit(data.X, badz), Catch::Contains("Z must be finite"));
+  Eigen::MatrixXd dup = data.X;
+  dup.row(20) = dup.row(5);
+  CHECK_THROWS_WITH(nw.fit(dup, data.Z), Catch::Contains("rows 5 and 20 are identical"));
+  Eigen::MatrixXd constant = data.X;
+  constant.col(0).setConstant(1.0);
+  CHECK_THROWS_WITH(nw.fit(constant, data.Z), Catch::Contains("column 0 is constant"));
+  NadarayaWatson grid = make_nw({{"evaluation", "grid"}});
+  CHECK_THROWS_WITH(grid.fit(Eigen::MatrixXd::Random(20, 4), Eigen::MatrixXd::Random(20, 1)),
+                    Catch::Contains("input dimension <= 3"));
+
+  nw.fit(data.X, data.Z);
+  CHECK_THROWS_WITH(nw.predict(Eigen::MatrixXd::Zero(2, 3), out), Catch::Contains("3 columns"));
+  Eigen::MatrixXd small(2, 2);
+  CHECK_THROWS_WITH(nw.predict(data.X.topRows(2), small), Catch::Contains("expected 2 x 3"));
+  Eigen::MatrixXd q = data.X.topRows(2);
+  q(1, 0) = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_WITH(nw.predict(q, out), Catch::Contains("queries must be finite"));
+}
+
+TEST_CASE("nadaraya_watson handles 12-D inputs (the direct sensors -> pose baseline)") {
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Index n = 3000;
+  Eigen::MatrixXd latent(n, 2), X(n, 12), Z(n, 20);
+  for (Eigen::Index i = 0; i < n; ++i) latent.row(i) << normal(rng), normal(rng);
+  const Eigen::MatrixXd A = Eigen::MatrixXd::Random(2, 12), B = Eigen::MatrixXd::Random(2, 20);
+  X = (latent * A).array().sin();
+  Z = (latent * B).array().cos();
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index k = 0; k < 12; ++k) X(i, k) += 0.02 * normal(rng);
+  NadarayaWatson nw = make_nw({{"loo_max_points", "500"}, {"loo_max_evaluations", "120"}});
+  nw.fit(X.topRows(2500), Z.topRows(2500));
+  const Eigen::MatrixXd pred = nw.predict(X.bottomRows(500));
+  const double rmse = std::sqrt((pred - Z.bottomRows(500)).array().square().mean());
+  const double sd = std::sqrt((Z.bottomRows(500).rowwise() - Z.bottomRows(500).colwise().mean()).array().square().mean());
+  INFO("held-out RMSE " << rmse << " vs target sd " << sd);
+  CHECK(rmse < 0.5 * sd);
+  CHECK(nw.fit_summary().evaluations <= 120);
+}
