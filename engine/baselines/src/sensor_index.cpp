@@ -1,0 +1,106 @@
+#include "manitrack/baselines/sensor_index.hpp"
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <nanoflann.hpp>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::baselines {
+
+// One kd-tree over the training points projected onto the coordinates of `mask`.
+struct SensorIndex::Tree {
+  // nanoflann dataset adaptor over a row-major matrix (rows contiguous, as the tree reads them).
+  struct Adaptor {
+    const RowMatrix* points = nullptr;
+    std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->rows()); }
+    double kdtree_get_pt(std::size_t row, std::size_t dim) const {
+      return (*points)(static_cast<Eigen::Index>(row), static_cast<Eigen::Index>(dim));
+    }
+    template <class BoundingBox>
+    bool kdtree_get_bbox(BoundingBox&) const {
+      return false;
+    }
+  };
+  using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor,
+                                                     -1, std::size_t>;
+
+  Tree(const RowMatrix& all, std::uint64_t mask) {
+    for (Eigen::Index d = 0; d < all.cols(); ++d)
+      if (mask >> d & 1u) columns.push_back(d);
+    if (columns.size() == static_cast<std::size_t>(all.cols())) {
+      adaptor.points = &all;  // full mask: no copy
+    } else {
+      projected.resize(all.rows(), static_cast<Eigen::Index>(columns.size()));
+      for (std::size_t c = 0; c < columns.size(); ++c) projected.col(c) = all.col(columns[c]);
+      adaptor.points = &projected;
+    }
+    tree = std::make_unique<KdTree>(columns.size(), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  }
+
+  std::vector<Eigen::Index> columns;  // present coordinates, ascending
+  RowMatrix projected;                // empty for the full mask
+  Adaptor adaptor;
+  std::unique_ptr<KdTree> tree;
+};
+
+SensorIndex::SensorIndex(RowMatrix points) : points_(std::move(points)) {
+  if (points_.rows() == 0 || points_.cols() == 0 || points_.cols() > 63)
+    throw Error("nearest-neighbour index: expected at least one training point with 1..63 coordinates, found " +
+                std::to_string(points_.rows()) + " x " + std::to_string(points_.cols()) + ".");
+  if (!points_.allFinite())
+    throw Error("nearest-neighbour index: training points must be finite (rows with missing sensor values are "
+                "dropped before indexing).");
+  full_mask_ = (std::uint64_t{1} << points_.cols()) - 1;
+  trees_[full_mask_] = std::make_unique<Tree>(points_, full_mask_);
+}
+
+SensorIndex::~SensorIndex() = default;
+
+std::size_t SensorIndex::trees_built() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return trees_.size();
+}
+
+const SensorIndex::Tree& SensorIndex::tree_for(std::uint64_t mask) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = trees_.find(mask);
+  if (it == trees_.end()) it = trees_.emplace(mask, std::make_unique<Tree>(points_, mask)).first;
+  return *it->second;  // trees are never erased, so the reference stays valid after unlock
+}
+
+Eigen::Index SensorIndex::nearest(const double* query, double* squared_distance) const {
+  std::uint64_t mask = 0;
+  for (Eigen::Index d = 0; d < points_.cols(); ++d)
+    if (!std::isnan(query[d])) mask |= std::uint64_t{1} << d;
+  if (mask == 0) {
+    if (squared_distance) *squared_distance = std::nan("");
+    return -1;
+  }
+  const Tree& tree = tree_for(mask);
+  double projected[64];
+  const double* point = query;
+  if (mask != full_mask_) {
+    for (std::size_t c = 0; c < tree.columns.size(); ++c) projected[c] = query[tree.columns[c]];
+    point = projected;
+  }
+  std::size_t index = 0;
+  double distance = 0;
+  tree.tree->knnSearch(point, 1, &index, &distance);
+  if (squared_distance) *squared_distance = distance;
+  return static_cast<Eigen::Index>(index);
+}
+
+Eigen::VectorXi SensorIndex::nearest(const Eigen::Ref<const RowMatrix>& queries) const {
+  if (queries.cols() != points_.cols())
+    throw Error("nearest-neighbour index: queries have " + std::to_string(queries.cols()) +
+                " coordinates, the training points " + std::to_string(points_.cols()) + ".");
+  Eigen::VectorXi out(queries.rows());
+  for (Eigen::Index i = 0; i < queries.rows(); ++i)
+    out[i] = static_cast<int>(nearest(queries.row(i).data()));
+  return out;
+}
+
+}  // namespace manitrack::baselines
