@@ -1,0 +1,14 @@
+# manitrack_model: the compound motion model (training, save/load) and the model file.
+if(NOT TARGET manitrack::data OR NOT TARGET manitrack::config)
+  message(STATUS "engine/model: skipped until manitrack::data and manitrack::config exist")
+  return()
+endif()
+add_library(manitrack_model STATIC
+  src/compound_model.cpp
+  src/model_file.cpp
+  src/train.cpp)
+add_library(manitrack::model ALIAS manitrack_model)
+target_include_directories(manitrack_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(manitrack_model PUBLIC manitrack::estimator manitrack::data manitrack::config
+  manitrack::registry manitrack::sdk Eigen3::Eigen)
+set_target_properties(manitrack_model PROPERTIES POSITION_INDEPENDENT_CODE ON)

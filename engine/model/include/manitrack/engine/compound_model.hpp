@@ -1,0 +1,106 @@
+// The compound motion model (method.md "Learning"): one low-dimensional manifold per
+// activity with its mappings, prior and dynamics, plus the switching prior that lets the
+// tracker move between manifolds near the standing pose.
+//
+// Per activity α the model holds
+//   embedder          Y^α → X^α (training only; kept for reports and the model file)
+//   pose_regressor    f^α_{x→y}: latent → pose vector y
+//   sensor_regressor  f^α_{x→s}: latent → sensor observation s
+//   prior             p^α_pose(x), a density on the latent space
+//   dynamics          the within-activity step x_{t-1} → x_t
+// and the diagonal covariances Σ^α_x (of X^α), Σ^α_s (of S^α, and of the sensor
+// regressor's training residual S^α - f^α_{x→s}(X^α)), Σ^α_y (of Y^α). The tracker chooses
+// which Σ_s it uses ([tracker] sensor_covariance), so one trained model serves both the
+// literal and the tuned tracker.
+//
+// The switching prior p^α_switch(x) = N(f^α_{x→y}(x); y0, Σ^α_y) + p_k is evaluated by the
+// tracker from f_{x→y}; the model supplies y0 (standing_pose()) and Σ^α_y.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "manitrack/data/contract.hpp"
+#include "manitrack/sdk/archive.hpp"
+#include "manitrack/sdk/plugin.hpp"
+
+namespace manitrack::engine {
+
+class PluginRegistry;
+
+// Which plugin fills one role of one activity, as the config chose it.
+struct ComponentRecord {
+  std::string role;        // "embedder", "pose_regressor", "sensor_regressor", "prior", "dynamics"
+  std::string plugin;      // plugin name
+  std::string version;     // plugin version when trained
+  std::map<std::string, std::string> parameters;  // resolved parameters given to the factory
+};
+
+struct ActivityModel {
+  std::string name;
+  Eigen::Index frames = 0;     // training frames
+  Eigen::Index latent_dim = 0; // d_x of this manifold
+
+  std::shared_ptr<Embedder> embedder;
+  std::shared_ptr<Regressor> pose_regressor;
+  std::shared_ptr<Regressor> sensor_regressor;
+  std::shared_ptr<Prior> prior;
+  std::shared_ptr<Dynamics> dynamics;
+  std::vector<ComponentRecord> components;  // the five roles, in the order above
+
+  Eigen::VectorXd var_x;           // diagonal of Σ^α_x: variance of X^α per latent dim
+  Eigen::VectorXd var_s_data;      // diagonal of Σ^α_s as in method.md: variance of S^α per column
+  Eigen::VectorXd var_s_residual;  // variance of S^α - f_{x→s}(X^α) per column
+  Eigen::VectorXd var_y;           // diagonal of Σ^α_y: variance of Y^α per column
+
+  // The training embedding (frames x d_x) and per-row activity index of the source
+  // recording. Used by the global manifold (activity of the nearest training frame) and
+  // by reports; small (2 numbers per frame).
+  Eigen::MatrixXd latent_train;
+  Eigen::VectorXi activity_train;
+
+  std::string embedding_report;  // the embedder's own report (e.g. graph connectivity), if it keeps one
+};
+
+struct CompoundModel {
+  std::vector<std::string> activities;      // the reported activity names (index = activity id)
+  std::vector<ActivityModel> manifolds;     // one per activity; ONE for the global manifold
+  bool global_manifold = false;             // manifolds[0] covers every activity
+  std::vector<std::string> sensor_columns;  // names of the d_s sensor columns
+  Eigen::Index pose_dim = 0;                // d_y
+  Eigen::Index sensor_dim = 0;              // d_s
+  Eigen::VectorXd standing_pose;            // y0, d_y entries
+
+  Eigen::Index max_latent_dim() const;
+  // Stores everything (plugins through put_nested under "manifold.<i>.<role>").
+  void save(StateArchive& archive) const;
+  // Restores a model saved by save(): creates each plugin through the registry and loads its
+  // state. Throws manitrack::Error naming the activity, role and plugin when a plugin is
+  // missing, has another major version, or its state does not load.
+  static CompoundModel load(const StateArchive& archive, const PluginRegistry& registry);
+};
+
+// y0, the standing pose: the mean of the first `lead_frames` frames of every recording that
+// STARTS standing. A recording starts standing when its mean frame-to-frame pose change over
+// those frames is at most `max_lead_speed_ratio` times the median of that figure over all
+// recordings (bandai-10's walk clips start mid-stride and move several times faster than a
+// standing lead-in; method.md "What was learned there"). When `activities` is not empty,
+// only recordings of those activities are used instead of the automatic test. Used by the
+// switching prior and by the evaluator's idle-frame detection, so both agree on y0.
+struct StandingPoseOptions {
+  int lead_frames = 10;               // frames at the start of a clip that define its lead-in
+  double max_lead_speed_ratio = 2.0;  // see above; raise if too many clips are rejected
+  std::vector<std::string> activities;  // explicit list of activities that start standing
+};
+struct StandingPoseResult {
+  Eigen::VectorXd pose;                   // y0
+  std::vector<std::string> used, rejected;  // recording names
+};
+StandingPoseResult standing_pose(const std::vector<data::Recording>& recordings,
+                                 const StandingPoseOptions& options = {});
+
+}  // namespace manitrack::engine

@@ -1,0 +1,208 @@
+#include "manitrack/engine/compound_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "manitrack/engine/estimator.hpp"
+#include "manitrack/engine/registry.hpp"
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::engine {
+namespace {
+
+constexpr const char* kArchiveName = "manitrack.compound";
+constexpr int kArchiveVersion = 1;
+
+const char* const kRoles[] = {"embedder", "pose_regressor", "sensor_regressor", "prior", "dynamics"};
+
+void put_strings(StateArchive& ar, const std::string& key, const std::vector<std::string>& list) {
+  ar.put(key + ".count", static_cast<std::int64_t>(list.size()));
+  for (std::size_t i = 0; i < list.size(); ++i) ar.put(key + "." + std::to_string(i), list[i]);
+}
+
+std::vector<std::string> get_strings(const StateArchive& ar, const std::string& key) {
+  const std::int64_t n = ar.get_int(key + ".count");
+  if (n < 0 || n > 1'000'000) throw Error("model state: '" + key + ".count' is " + std::to_string(n));
+  std::vector<std::string> list;
+  for (std::int64_t i = 0; i < n; ++i) list.push_back(ar.get_string(key + "." + std::to_string(i)));
+  return list;
+}
+
+Eigen::MatrixXd as_column(const Eigen::VectorXd& v) { return v; }
+
+Eigen::VectorXd get_vector(const StateArchive& ar, const std::string& key, Eigen::Index expected) {
+  const Eigen::MatrixXd& m = ar.get_matrix(key);
+  if (m.cols() != 1 || (expected >= 0 && m.rows() != expected)) {
+    throw Error("model state: '" + key + "' is " + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) +
+                ", expected " + std::to_string(expected) + " x 1");
+  }
+  return m.col(0);
+}
+
+int major_version(const std::string& v) { return std::atoi(v.c_str()); }
+
+template <class T>
+std::shared_ptr<T> restore(const StateArchive& ar, const std::string& prefix, const std::string& activity,
+                           const char* role, const PluginRegistry& registry, ComponentRecord& record) {
+  StateArchive inner = get_nested(ar, prefix);
+  record.role = role;
+  record.plugin = inner.plugin;
+  record.version = nested_plugin_version(ar, prefix);
+  const std::string lead = prefix + ":param.";
+  for (auto it = ar.entries().lower_bound(lead);
+       it != ar.entries().end() && it->first.compare(0, lead.size(), lead) == 0; ++it) {
+    record.parameters[it->first.substr(lead.size())] = std::get<std::string>(it->second);
+  }
+  const std::string where = "activity '" + activity + "', role " + role + ", plugin '" + record.plugin + "'";
+  if (!registry.has(record.plugin)) {
+    std::string dirs;
+    for (const auto& d : registry.searched_directories()) dirs += (dirs.empty() ? "" : ", ") + d;
+    throw Error("the model needs plugin '" + record.plugin + "' (version " + record.version + ") for " + where +
+                ", which is not installed; searched: " + dirs + " (set MANITRACK_PLUGIN_PATH or [plugins] path)");
+  }
+  const PluginInfo& info = registry.info(record.plugin);
+  if (!record.version.empty() && major_version(info.version) != major_version(record.version)) {
+    throw Error("the model was trained with plugin '" + record.plugin + "' version " + record.version + " (" +
+                where + "), the installed one is version " + info.version + " (" + info.file +
+                "); a different major version cannot read the state: retrain the model");
+  }
+  std::shared_ptr<T> object = registry.create<T>(record.plugin, record.parameters, "model file, " + where);
+  try {
+    object->load(inner);
+  } catch (const Error& e) {
+    throw Error("cannot restore " + where + " from the model file: " + e.what());
+  }
+  return object;
+}
+
+}  // namespace
+
+Eigen::Index CompoundModel::max_latent_dim() const {
+  Eigen::Index d = 0;
+  for (const auto& m : manifolds) d = std::max(d, m.latent_dim);
+  return d;
+}
+
+void CompoundModel::save(StateArchive& ar) const {
+  ar.plugin = kArchiveName;
+  ar.state_version = kArchiveVersion;
+  put_strings(ar, "activities", activities);
+  put_strings(ar, "sensor_columns", sensor_columns);
+  ar.put("global_manifold", static_cast<std::int64_t>(global_manifold));
+  ar.put("pose_dim", static_cast<std::int64_t>(pose_dim));
+  ar.put("sensor_dim", static_cast<std::int64_t>(sensor_dim));
+  ar.put("standing_pose", as_column(standing_pose));
+  ar.put("manifolds", static_cast<std::int64_t>(manifolds.size()));
+  for (std::size_t i = 0; i < manifolds.size(); ++i) {
+    const ActivityModel& a = manifolds[i];
+    const std::string p = "manifold." + std::to_string(i);
+    ar.put(p + ".name", a.name);
+    ar.put(p + ".frames", static_cast<std::int64_t>(a.frames));
+    ar.put(p + ".latent_dim", static_cast<std::int64_t>(a.latent_dim));
+    ar.put(p + ".var_x", as_column(a.var_x));
+    ar.put(p + ".var_s_data", as_column(a.var_s_data));
+    ar.put(p + ".var_s_residual", as_column(a.var_s_residual));
+    ar.put(p + ".var_y", as_column(a.var_y));
+    ar.put(p + ".latent_train", a.latent_train);
+    ar.put(p + ".activity_train", Eigen::MatrixXd(a.activity_train.cast<double>()));
+    ar.put(p + ".embedding_report", a.embedding_report);
+    const Plugin* objects[] = {a.embedder.get(), a.pose_regressor.get(), a.sensor_regressor.get(), a.prior.get(),
+                               a.dynamics.get()};
+    if (a.components.size() != 5) throw Error("CompoundModel::save: manifold '" + a.name + "' lacks its component records");
+    for (int r = 0; r < 5; ++r) {
+      if (objects[r] == nullptr) {
+        throw Error("CompoundModel::save: manifold '" + a.name + "' has no " + kRoles[r]);
+      }
+      StateArchive inner;
+      objects[r]->save(inner);
+      const std::string q = p + "." + kRoles[r];
+      put_nested(ar, q, inner, a.components[r].version);
+      for (const auto& [k, v] : a.components[r].parameters) ar.put(q + ":param." + k, v);
+    }
+  }
+}
+
+CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& registry) {
+  ar.require_version(kArchiveName, kArchiveVersion);
+  CompoundModel model;
+  model.activities = get_strings(ar, "activities");
+  model.sensor_columns = get_strings(ar, "sensor_columns");
+  model.global_manifold = ar.get_int("global_manifold") != 0;
+  model.pose_dim = ar.get_int("pose_dim");
+  model.sensor_dim = ar.get_int("sensor_dim");
+  model.standing_pose = get_vector(ar, "standing_pose", model.pose_dim);
+  const std::int64_t count = ar.get_int("manifolds");
+  if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));
+  for (std::int64_t i = 0; i < count; ++i) {
+    ActivityModel a;
+    const std::string p = "manifold." + std::to_string(i);
+    a.name = ar.get_string(p + ".name");
+    a.frames = ar.get_int(p + ".frames");
+    a.latent_dim = ar.get_int(p + ".latent_dim");
+    a.var_x = get_vector(ar, p + ".var_x", a.latent_dim);
+    a.var_s_data = get_vector(ar, p + ".var_s_data", model.sensor_dim);
+    a.var_s_residual = get_vector(ar, p + ".var_s_residual", model.sensor_dim);
+    a.var_y = get_vector(ar, p + ".var_y", model.pose_dim);
+    a.latent_train = ar.get_matrix(p + ".latent_train");
+    a.activity_train = ar.get_matrix(p + ".activity_train").col(0).cast<int>();
+    a.embedding_report = ar.get_string(p + ".embedding_report");
+    a.components.resize(5);
+    a.embedder = restore<Embedder>(ar, p + ".embedder", a.name, kRoles[0], registry, a.components[0]);
+    a.pose_regressor = restore<Regressor>(ar, p + ".pose_regressor", a.name, kRoles[1], registry, a.components[1]);
+    a.sensor_regressor =
+        restore<Regressor>(ar, p + ".sensor_regressor", a.name, kRoles[2], registry, a.components[2]);
+    a.prior = restore<Prior>(ar, p + ".prior", a.name, kRoles[3], registry, a.components[3]);
+    a.dynamics = restore<Dynamics>(ar, p + ".dynamics", a.name, kRoles[4], registry, a.components[4]);
+    model.manifolds.push_back(std::move(a));
+  }
+  return model;
+}
+
+StandingPoseResult standing_pose(const std::vector<data::Recording>& recordings, const StandingPoseOptions& options) {
+  if (recordings.empty()) throw Error("standing_pose: no recordings");
+  if (options.lead_frames < 1) throw Error("standing_pose: lead_frames must be at least 1");
+  const Eigen::Index dy = recordings.front().poses.cols();
+  const Eigen::Index lead = options.lead_frames;
+
+  std::vector<double> speed(recordings.size(), 0.0);
+  for (std::size_t r = 0; r < recordings.size(); ++r) {
+    const Eigen::MatrixXd& y = recordings[r].poses;
+    const Eigen::Index n = std::min<Eigen::Index>(lead, y.rows());
+    double sum = 0;
+    for (Eigen::Index i = 1; i < n; ++i) sum += (y.row(i) - y.row(i - 1)).norm();
+    speed[r] = n > 1 ? sum / static_cast<double>(n - 1) : 0.0;
+  }
+  std::vector<double> sorted = speed;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+
+  StandingPoseResult result;
+  result.pose = Eigen::VectorXd::Zero(dy);
+  Eigen::Index used_frames = 0;
+  for (std::size_t r = 0; r < recordings.size(); ++r) {
+    const data::Recording& rec = recordings[r];
+    bool use;
+    if (!options.activities.empty()) {
+      use = std::find(options.activities.begin(), options.activities.end(), rec.activity) != options.activities.end();
+    } else {
+      use = speed[r] <= options.max_lead_speed_ratio * median;
+    }
+    if (!use || rec.poses.rows() == 0) {
+      result.rejected.push_back(rec.name);
+      continue;
+    }
+    const Eigen::Index n = std::min<Eigen::Index>(lead, rec.poses.rows());
+    result.pose += rec.poses.topRows(n).colwise().sum().transpose();
+    used_frames += n;
+    result.used.push_back(rec.name);
+  }
+  if (used_frames == 0) {
+    throw Error(options.activities.empty()
+                    ? std::string("standing_pose: no recording starts standing (all lead-ins move)")
+                    : "standing_pose: no recording of the listed standing activities");
+  }
+  result.pose /= static_cast<double>(used_frames);
+  return result;
+}
+
+}  // namespace manitrack::engine

@@ -1,0 +1,330 @@
+#include "manitrack/engine/train.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ostream>
+#include <sstream>
+
+#include "manitrack/engine/registry.hpp"
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::engine {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::string cur;
+  auto flush = [&] {
+    auto b = cur.find_first_not_of(" \t");
+    auto e = cur.find_last_not_of(" \t");
+    if (b != std::string::npos) out.push_back(cur.substr(b, e - b + 1));
+    cur.clear();
+  };
+  for (char c : text) {
+    if (c == ',') flush();
+    else cur += c;
+  }
+  flush();
+  return out;
+}
+
+Eigen::VectorXd column_variance(const Eigen::MatrixXd& m) {
+  if (m.rows() < 2) return Eigen::VectorXd::Zero(m.cols());
+  const Eigen::RowVectorXd mean = m.colwise().mean();
+  return ((m.rowwise() - mean).array().square().colwise().sum() / static_cast<double>(m.rows() - 1)).transpose();
+}
+
+std::string format_values(const Eigen::MatrixXd& m) {
+  std::string s;
+  char buf[32];
+  const Eigen::Index n = std::min<Eigen::Index>(m.size(), 4);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    std::snprintf(buf, sizeof buf, "%s%.4g", i ? " " : "", m.data()[i]);
+    s += buf;
+  }
+  if (m.size() > n) s += " ...";
+  return s;
+}
+
+// Bandwidth-like numbers a plugin keeps in its state (keys containing "bandwidth"), for the
+// summary; plugin-agnostic, so it shows whatever each plugin calls its bandwidth.
+void collect_bandwidths(const Plugin& plugin, const std::string& role,
+                        std::vector<std::pair<std::string, std::string>>& out) {
+  StateArchive ar;
+  plugin.save(ar);
+  for (const auto& [key, value] : ar.entries()) {
+    if (key.find("bandwidth") == std::string::npos) continue;
+    if (const double* d = std::get_if<double>(&value)) {
+      out.emplace_back(role + "." + key, format_values(Eigen::MatrixXd::Constant(1, 1, *d)));
+    } else if (const Eigen::MatrixXd* m = std::get_if<Eigen::MatrixXd>(&value)) {
+      if (m->size() <= 16) out.emplace_back(role + "." + key, format_values(*m));
+    }
+  }
+}
+
+template <class T>
+std::shared_ptr<T> make_component(const TrainContext& ctx, Role role, const std::string& activity,
+                                  ComponentRecord& record) {
+  ComponentChoice choice = component(ctx.config, role, activity);
+  const PluginInfo& info = ctx.registry.info(choice.plugin);
+  record.role = section_name(role);
+  record.plugin = choice.plugin;
+  record.version = info.version;
+  // Resolved parameters (defaults filled in) so the model file recreates exactly this object
+  // even if a later plugin build changes a default.
+  record.parameters = resolve_parameters(info.parameters, choice.parameters, choice.context).values();
+  return ctx.registry.create<T>(choice.plugin, record.parameters, choice.context);
+}
+
+struct Rows {
+  Eigen::MatrixXd y, s;
+  Eigen::VectorXi activity;
+  std::vector<Eigen::Index> starts;
+};
+
+Rows gather(const TrainingSet& set, int activity, int frame_step) {
+  Eigen::Index total = 0;
+  for (std::size_t r = 0; r < set.recordings.size(); ++r) {
+    if (activity >= 0 && set.activity_of[r] != activity) continue;
+    total += (set.recordings[r].poses.rows() + frame_step - 1) / frame_step;
+  }
+  Rows rows;
+  const Eigen::Index dy = set.recordings.front().poses.cols();
+  const Eigen::Index ds = set.recordings.front().sensors.cols();
+  rows.y.resize(total, dy);
+  rows.s.resize(total, ds);
+  rows.activity.resize(total);
+  Eigen::Index at = 0;
+  for (std::size_t r = 0; r < set.recordings.size(); ++r) {
+    if (activity >= 0 && set.activity_of[r] != activity) continue;
+    const data::Recording& rec = set.recordings[r];
+    if (rec.poses.rows() == 0) continue;
+    rows.starts.push_back(at);
+    for (Eigen::Index i = 0; i < rec.poses.rows(); i += frame_step, ++at) {
+      rows.y.row(at) = rec.poses.row(i);
+      rows.s.row(at) = rec.sensors.row(i);
+      rows.activity[at] = set.activity_of[r];
+    }
+  }
+  return rows;
+}
+
+ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, int activity, const std::string& name,
+                             const TrainOptions& options, ManifoldReport& rep) {
+  ActivityModel a;
+  a.name = name;
+  const std::string config_activity = activity >= 0 ? name : std::string();
+  Rows rows = gather(set, activity, options.frame_step);
+  a.frames = rows.y.rows();
+  rep.name = name;
+  rep.frames = a.frames;
+  a.components.resize(5);
+  a.embedder = make_component<Embedder>(ctx, Role::Embedder, config_activity, a.components[0]);
+  a.pose_regressor = make_component<Regressor>(ctx, Role::PoseRegressor, config_activity, a.components[1]);
+  a.sensor_regressor = make_component<Regressor>(ctx, Role::SensorRegressor, config_activity, a.components[2]);
+  a.prior = make_component<Prior>(ctx, Role::Prior, config_activity, a.components[3]);
+  a.dynamics = make_component<Dynamics>(ctx, Role::Dynamics, config_activity, a.components[4]);
+
+  auto stage = [&](const char* what) {
+    if (ctx.log && ctx.progress) *ctx.log << "\r  " << name << ": " << what << "...\x1b[K" << std::flush;
+  };
+  auto t0 = Clock::now();
+  stage("embedding");
+  a.latent_train = a.embedder->fit_transform(rows.y, rows.starts);
+  a.activity_train = rows.activity;
+  a.latent_dim = a.latent_train.cols();
+  if (a.latent_train.rows() != a.frames || !a.latent_train.allFinite()) {
+    throw Error("embedder '" + a.components[0].plugin + "' for activity '" + name + "' returned a " +
+                std::to_string(a.latent_train.rows()) + " x " + std::to_string(a.latent_train.cols()) +
+                " embedding (expected " + std::to_string(a.frames) + " finite rows)");
+  }
+  rep.seconds_embed = seconds_since(t0);
+  {
+    StateArchive ar;
+    a.embedder->save(ar);
+    if (ar.has("report")) {
+      if (const auto* s = std::get_if<std::string>(&ar.entries().at("report"))) a.embedding_report = *s;
+    }
+  }
+
+  t0 = Clock::now();
+  stage("pose regression");
+  a.pose_regressor->fit(a.latent_train, rows.y);
+  rep.seconds_pose = seconds_since(t0);
+
+  // Sensor regression on the rows whose sensors are complete (training sensors are virtual and
+  // complete unless the recording has dropouts).
+  t0 = Clock::now();
+  stage("sensor regression");
+  std::vector<Eigen::Index> complete;
+  for (Eigen::Index i = 0; i < rows.s.rows(); ++i) {
+    if (rows.s.row(i).allFinite()) complete.push_back(i);
+  }
+  if (complete.size() < 2) {
+    throw Error("activity '" + name + "': fewer than 2 training frames have a complete sensor observation");
+  }
+  Eigen::MatrixXd xs(complete.size(), a.latent_dim), ss(complete.size(), rows.s.cols());
+  for (std::size_t k = 0; k < complete.size(); ++k) {
+    xs.row(k) = a.latent_train.row(complete[k]);
+    ss.row(k) = rows.s.row(complete[k]);
+  }
+  a.sensor_regressor->fit(xs, ss);
+  rep.seconds_sensor = seconds_since(t0);
+
+  t0 = Clock::now();
+  stage("prior");
+  a.prior->fit(a.latent_train);
+  rep.seconds_prior = seconds_since(t0);
+  t0 = Clock::now();
+  stage("dynamics");
+  a.dynamics->fit(a.latent_train, rows.starts);
+  rep.seconds_dynamics = seconds_since(t0);
+
+  a.var_x = column_variance(a.latent_train);
+  a.var_y = column_variance(rows.y);
+  a.var_s_data = column_variance(ss);
+  a.var_s_residual = column_variance(ss - a.sensor_regressor->predict(xs));
+
+  rep.latent_dim = a.latent_dim;
+  rep.embedding_report = a.embedding_report;
+  collect_bandwidths(*a.pose_regressor, "pose_regressor", rep.bandwidths);
+  collect_bandwidths(*a.sensor_regressor, "sensor_regressor", rep.bandwidths);
+  collect_bandwidths(*a.prior, "prior", rep.bandwidths);
+  if (ctx.log && ctx.progress) *ctx.log << "\r\x1b[K" << std::flush;
+  return a;
+}
+
+}  // namespace
+
+SectionSpec model_section() {
+  return {"model",
+          {{"method", ParameterType::String, "compound",
+            "the method trained: compound | global_manifold | nearest_neighbour | direct_regression",
+            {}}},
+          "which method this config trains"};
+}
+
+std::string model_method(const Config& config) { return section_values(config, model_section()).get_string("method"); }
+
+SectionSpec train_section() {
+  using T = ParameterType;
+  return {"train",
+          {{"standing_activities", T::String, "",
+            "activities whose clips start standing, for y0 (comma separated; empty = automatic)", {}},
+           {"standing_lead_frames", T::Int, "10", "frames at the start of a clip averaged into y0", {}},
+           {"frame_step", T::Int, "1", "keep every k-th training frame for every component (1 = all)", {}}},
+          "how the compound model is trained"};
+}
+
+TrainOptions TrainOptions::from(const ParameterValues& v) {
+  TrainOptions o;
+  o.standing_activities = split_list(v.get_string("standing_activities"));
+  o.standing_lead_frames = static_cast<int>(v.get_int("standing_lead_frames"));
+  o.frame_step = static_cast<int>(v.get_int("frame_step"));
+  if (o.standing_lead_frames < 1) throw Error("[train] standing_lead_frames: expected at least 1");
+  if (o.frame_step < 1) throw Error("[train] frame_step: expected at least 1");
+  return o;
+}
+
+SectionSpec data_section() {
+  using T = ParameterType;
+  return {"data",
+          {{"observation", T::String, "pitch-roll",
+            "sensor observation: pitch-roll (2 per sensor, the paper's) or gravity (3 per sensor)",
+            {"pitch-roll", "gravity"}},
+           {"noise", T::Bool, "false", "noisy virtual sensors (per-frame angle noise + mounting offset)", {}},
+           {"noise_seed", T::Int, "1", "seed of the sensor noise", {}},
+           {"noise_angle_sd", T::Real, "2", "per-frame Gaussian noise on every angle, degrees", {}},
+           {"noise_mounting_sd", T::Real, "5", "per-recording mounting offset, degrees per axis", {}},
+           {"fps", T::Real, "30", "frame rate every recording is brought to", {}},
+           {"frame_step", T::Int, "1", "keep every k-th frame of every recording (quick runs)", {}},
+           {"order_seed", T::Int, "1", "seed of the activity order in test sequences", {}}},
+          "how recordings are built from the mocap files"};
+}
+
+data::FoldOptions fold_options(const ParameterValues& v) {
+  data::FoldOptions o;
+  o.observation = data::parse_observation(v.get_string("observation"));
+  o.noise.enabled = v.get_bool("noise");
+  o.noise.seed = static_cast<std::uint64_t>(v.get_int("noise_seed"));
+  o.noise.angle_sd_deg = v.get_real("noise_angle_sd");
+  o.noise.mounting_sd_deg = v.get_real("noise_mounting_sd");
+  o.fps = v.get_real("fps");
+  o.frame_step = static_cast<int>(v.get_int("frame_step"));
+  o.order_seed = static_cast<std::uint64_t>(v.get_int("order_seed"));
+  if (o.frame_step < 1) throw Error("[data] frame_step: expected at least 1, found " + std::to_string(o.frame_step));
+  return o;
+}
+
+CompoundModel train_compound_model(const TrainingSet& set, const TrainContext& ctx, bool global, TrainReport* report) {
+  set.validate();
+  const auto t_start = Clock::now();
+  const TrainOptions options = TrainOptions::from(section_values(ctx.config, train_section()));
+  TrainReport local;
+  TrainReport& rep = report ? *report : local;
+  rep = {};
+
+  CompoundModel model;
+  model.activities = set.activities;
+  model.global_manifold = global;
+  model.pose_dim = set.recordings.front().poses.cols();
+  model.sensor_dim = set.recordings.front().sensors.cols();
+  model.sensor_columns = set.sensor_columns;
+
+  StandingPoseOptions sp;
+  sp.lead_frames = options.standing_lead_frames;
+  sp.activities = options.standing_activities;
+  StandingPoseResult standing = standing_pose(set.recordings, sp);
+  model.standing_pose = standing.pose;
+  rep.standing_used = standing.used;
+  rep.standing_rejected = standing.rejected;
+
+  const int count = global ? 1 : static_cast<int>(set.activities.size());
+  for (int m = 0; m < count; ++m) {
+    const std::string name = global ? std::string("all") : set.activities[m];
+    if (ctx.log) {
+      *ctx.log << "training " << (global ? "global manifold" : "activity") << " " << (m + 1) << "/" << count << ": "
+               << name << (ctx.progress ? "" : "\n") << std::flush;
+      if (ctx.progress) *ctx.log << "\n";
+    }
+    ManifoldReport mrep;
+    model.manifolds.push_back(train_manifold(set, ctx, global ? -1 : m, name, options, mrep));
+    rep.manifolds.push_back(std::move(mrep));
+  }
+  rep.seconds_total = seconds_since(t_start);
+  return model;
+}
+
+std::string TrainReport::brief() const {
+  Eigen::Index frames = 0;
+  for (const auto& m : manifolds) frames += m.frames;
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "trained %zu manifold(s) on %lld frames in %.1f s; y0 from %zu clip(s), %zu rejected",
+                manifolds.size(), static_cast<long long>(frames), seconds_total, standing_used.size(),
+                standing_rejected.size());
+  return buf;
+}
+
+std::string TrainReport::full() const {
+  std::ostringstream out;
+  char buf[256];
+  for (const auto& m : manifolds) {
+    std::snprintf(buf, sizeof buf,
+                  "%-20s %6lld frames  d_x=%lld  time: embed %.2fs pose %.2fs sensor %.2fs prior %.2fs dynamics %.2fs\n",
+                  m.name.c_str(), static_cast<long long>(m.frames), static_cast<long long>(m.latent_dim),
+                  m.seconds_embed, m.seconds_pose, m.seconds_sensor, m.seconds_prior, m.seconds_dynamics);
+    out << buf;
+    if (!m.embedding_report.empty()) out << "    embedding: " << m.embedding_report << "\n";
+    for (const auto& [k, v] : m.bandwidths) out << "    " << k << " = " << v << "\n";
+  }
+  out << brief() << "\n";
+  return out.str();
+}
+
+}  // namespace manitrack::engine

@@ -1,0 +1,168 @@
+// The switching particle filter of method.md, equations (1)-(4) and section 2.3.
+//
+// State per particle: latent pose x (a row of d_x numbers) and activity index α. Each frame
+//   1. resample systematically by the previous weights;
+//   2. propagate (eq. 2, 3): with probability p^α_switch(x_{t-1}) a particle jumps to a
+//      uniformly chosen OTHER activity and draws x_t from that activity's prior p_pose;
+//      otherwise x_t comes from the activity's dynamics plugin (the random walk N(x_{t-1}, Σ_x));
+//   3. weight (eq. 4), in log space:
+//        log w = sensor_weight     · log N(s_t; f_{x→s}(x_t), c_s Σ_s)      (observed entries of s only)
+//              + smoothness_weight · log N(y_{t-1}; f_{x→y}(x_t), c_y Σ_y)  (y_{t-1}: previous estimate)
+//              + prior_weight      · log p_pose(x_t)
+//   4. estimate: the activity most frequent among the top_fraction·n highest-weight particles;
+//      the latent x̂ = weight-normalised mean of that activity's particles among them; the pose
+//      ŷ = f_{x→y}(x̂).
+// The switching probability of a particle is p_switch(x) = min(1, g(f_{x→y}(x)) + p_k) with
+//   g = N(f_{x→y}(x); y0, c_w Σ_y) as a density             (switch_prior = literal; method.md)
+//   g = exp(-½ (f-y0)ᵀ (c_w Σ_y)⁻¹ (f-y0)), the density / its peak  (switch_prior = peak_normalised)
+// The literal density in ~60 dimensions peaks near e^100; the min(1, ·) keeps it a probability.
+//
+// When every weight vanishes (all -inf or NaN) the filter re-initialises from the priors, weights
+// again without the smoothness term (whose reference was the lost estimate) and flags the frame.
+//
+// Hot path: particles are kept grouped by activity in contiguous row blocks, so each frame makes
+// one batch call per activity per component; all buffers are allocated in reset(), none per frame
+// (beyond what a plugin does internally). Deterministic for a seed.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "manitrack/engine/compound_model.hpp"
+#include "manitrack/engine/estimator.hpp"
+#include "manitrack/sdk/parameters.hpp"
+#include "manitrack/sdk/plugin.hpp"
+
+namespace manitrack::engine {
+
+// The [tracker] section. Defaults are the literal method (share/configs/paper.ini); the
+// tuned values of share/configs/default.ini are given as "default.ini:" where they differ.
+struct TrackerOptions {
+  // n, the number of particles over all activities (method.md: 400 for 10 activities; scale it
+  // linearly with the number of activities). At start they are split evenly across manifolds.
+  int particles = 400;
+  // Exponent of the sensor term N(s; f_{x→s}(x), Σ_s). Lower it (<1) to temper a sharp
+  // likelihood that collapses the particle set.
+  double sensor_weight = 1.0;
+  // Which Σ_s: "data" = diagonal covariance of the training sensors S^α (method.md);
+  // "residual" = covariance of S^α - f_{x→s}(X^α), i.e. what the map fails to explain, which
+  // is the quantity a likelihood needs. default.ini: residual.
+  std::string sensor_covariance = "data";
+  // Multiplies Σ_s. Raise it when test sensors are noisier than training sensors.
+  double sensor_covariance_scale = 1.0;
+  // Lower bound on every sensor standard deviation (observation units, degrees for pitch/roll),
+  // applied after the scale: keeps a near-perfect training fit from making the likelihood a
+  // needle. 0 = none (paper). default.ini: about the sensor noise.
+  double sensor_std_floor = 0.0;
+  // Exponent of the smoothness term N(y_{t-1}; f_{x→y}(x), Σ_y). 1 = paper. With ~60 pose
+  // dimensions against 12 sensor values it dominates and locks the filter onto its current
+  // activity (method.md); 0 switches it off. default.ini: 0.
+  double smoothness_weight = 1.0;
+  // Multiplies Σ_y in the smoothness term (tempering: >1 flattens it).
+  double smoothness_covariance_scale = 1.0;
+  // Exponent of p_pose(x) in the weight. 1 = paper; 0 leaves the prior to the initialisation and
+  // switching only.
+  double prior_weight = 1.0;
+  // "literal" = N(f(x); y0, Σ_y) as a density, clamped so p_switch ≤ 1 (method.md);
+  // "peak_normalised" = the same Gaussian scaled to peak 1 before adding p_k. default.ini:
+  // peak_normalised.
+  std::string switch_prior = "literal";
+  // Multiplies Σ_y in the switching prior; >1 widens the region around y0 where particles switch.
+  double switch_covariance_scale = 1.0;
+  // p_k, the constant minimum switching probability per particle and frame. Higher finds a new
+  // activity sooner but spends more particles away from the current one.
+  double switch_floor = 0.01;
+  // Fraction of the n particles, highest weight first, that decide the estimate (at least 1).
+  double top_fraction = 0.1;
+
+  static std::vector<ParameterSpec> parameters();
+  // From resolved [tracker] values (every key present; see resolve_parameters).
+  static TrackerOptions from(const ParameterValues& values);
+  ParameterValues to_values() const;
+  // Throws manitrack::Error naming the [tracker] key and the accepted range.
+  void validate() const;
+};
+
+// Per-frame figures for diagnostics and tests.
+struct FilterDiagnostics {
+  double max_log_weight = 0;     // before normalisation
+  double effective_sample_size = 0;  // 1 / Σ w_i² of the normalised weights
+  int switched = 0;              // particles that switched activity this frame
+  bool reinitialised = false;
+};
+
+class ParticleFilter {
+ public:
+  // The model must outlive the filter (shared ownership).
+  ParticleFilter(std::shared_ptr<const CompoundModel> model, TrackerOptions options);
+
+  // Start of a new sequence: reseeds, forgets the previous estimate; the next step()
+  // initialises the particles across all manifolds from their priors.
+  void reset(std::uint64_t seed);
+  // One frame. `s` has model.sensor_dim entries, NaN = missing (left out of the sensor term).
+  // out.activity is the MANIFOLD index (equal to the activity for the compound model).
+  void step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out);
+
+  const TrackerOptions& options() const { return options_; }
+  const CompoundModel& model() const { return *model_; }
+  const FilterDiagnostics& diagnostics() const { return diag_; }
+  // Particle state after the last step (rows grouped by manifold; see block()).
+  const Eigen::MatrixXd& particles() const { return x_; }
+  const Eigen::VectorXd& log_weights() const { return logw_; }
+  // First row and row count of manifold `m`'s block.
+  Eigen::Index block_start(int m) const { return offset_[m]; }
+  Eigen::Index block_size(int m) const { return offset_[m + 1] - offset_[m]; }
+
+ private:
+  void initialise();
+  void propagate();
+  void weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use_smoothness);
+  void estimate(FrameEstimate& out);
+  double max_log_weight() const;
+
+  std::shared_ptr<const CompoundModel> model_;
+  TrackerOptions options_;
+  int m_ = 0;             // manifolds
+  Eigen::Index n_ = 0;    // particles
+  Eigen::Index dx_ = 0;   // widest latent dimension (buffers are n x dx_)
+  Eigen::Index dy_ = 0, ds_ = 0;
+
+  // Per manifold constants of the log terms, computed once.
+  struct Terms {
+    Eigen::ArrayXd sensor_inv_var, sensor_log_var;  // ds
+    Eigen::ArrayXd smooth_inv_var;                  // dy
+    double smooth_log_norm = 0;                     // -½ Σ log(2π σ²)
+    Eigen::ArrayXd switch_inv_var;                  // dy
+    double switch_log_norm = 0;                     // 0 for peak_normalised
+  };
+  std::vector<Terms> terms_;
+
+  Rng rng_;
+  bool started_ = false;
+  bool have_previous_ = false;
+  Eigen::VectorXd previous_pose_;
+
+  // Particle buffers (double-buffered for resampling).
+  Eigen::MatrixXd x_, x_next_;
+  std::vector<int> manifold_, manifold_next_;
+  std::vector<Eigen::Index> offset_;     // m_+1 block boundaries
+  Eigen::VectorXd logw_, weights_, switch_prob_;
+  Eigen::MatrixXd pred_s_, pred_y_;      // f_{x→s}, f_{x→y} per particle
+  Eigen::VectorXd log_prior_, acc_a_, acc_b_;
+  std::vector<Eigen::Index> ancestor_;
+  std::vector<char> switched_;
+  std::vector<int> target_;
+  std::vector<Eigen::Index> count_switch_, count_stay_, cursor_switch_, cursor_stay_;
+  std::vector<Eigen::Index> order_;
+  std::vector<int> votes_;
+  std::vector<double> vote_weight_;
+  Eigen::ArrayXd obs_, obs_mask_;        // ds: observed value (0 if missing), 1/0 mask
+  Eigen::VectorXd latent_est_;
+  FilterDiagnostics diag_;
+};
+
+}  // namespace manitrack::engine

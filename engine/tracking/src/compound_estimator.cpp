@@ -1,0 +1,115 @@
+#include "manitrack/engine/compound_estimator.hpp"
+
+#include <nanoflann.hpp>
+
+#include "manitrack/engine/train.hpp"
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::engine {
+
+struct CompoundEstimator::LatentIndex {
+  using Tree = nanoflann::KDTreeEigenMatrixAdaptor<Eigen::MatrixXd, -1, nanoflann::metric_L2_Simple>;
+  explicit LatentIndex(const Eigen::MatrixXd& points)
+      : points(points), tree(points.cols(), std::cref(this->points), 16) {
+    tree.index->buildIndex();
+  }
+  Eigen::MatrixXd points;
+  Tree tree;
+  std::vector<Eigen::Index> idx = std::vector<Eigen::Index>(kGlobalVoteNeighbours);
+  std::vector<double> dist = std::vector<double>(kGlobalVoteNeighbours);
+};
+
+SectionSpec tracker_section() {
+  return {"tracker", TrackerOptions::parameters(), "the switching particle filter (method.md eq. 1-4)"};
+}
+
+std::vector<SectionSpec> engine_sections() {
+  return {model_section(), data_section(), train_section(), tracker_section()};
+}
+
+CompoundEstimator::CompoundEstimator(std::shared_ptr<const CompoundModel> model, TrackerOptions options)
+    : model_(std::move(model)) {
+  filter_ = std::make_unique<ParticleFilter>(model_, std::move(options));
+  if (model_->global_manifold) {
+    const ActivityModel& m = model_->manifolds.front();
+    if (m.latent_train.rows() != m.activity_train.size() || m.latent_train.rows() == 0) {
+      throw Error("global_manifold: the model lacks its training embedding and labels");
+    }
+    index_ = std::make_unique<LatentIndex>(m.latent_train);
+    votes_.assign(model_->activities.size(), 0);
+  }
+}
+
+CompoundEstimator::~CompoundEstimator() = default;
+
+std::string CompoundEstimator::method() const { return model_->global_manifold ? "global_manifold" : "compound"; }
+
+void CompoundEstimator::reset(std::uint64_t seed) { filter_->reset(seed); }
+
+void CompoundEstimator::set_options(const TrackerOptions& options) {
+  filter_ = std::make_unique<ParticleFilter>(model_, options);
+}
+
+void CompoundEstimator::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
+  filter_->step(s, out);
+  if (!index_) return;
+  const Eigen::Index k = std::min<Eigen::Index>(kGlobalVoteNeighbours, index_->points.rows());
+  const std::size_t found = index_->tree.index->knnSearch(out.latent.data(), k, index_->idx.data(), index_->dist.data());
+  std::fill(votes_.begin(), votes_.end(), 0);
+  const Eigen::VectorXi& labels = model_->manifolds.front().activity_train;
+  for (std::size_t i = 0; i < found; ++i) ++votes_[labels[index_->idx[i]]];
+  // Ties go to the label of the nearest frame among the tied ones (results come sorted by distance).
+  int best = labels[index_->idx[0]];
+  for (std::size_t i = 0; i < found; ++i) {
+    const int a = labels[index_->idx[i]];
+    if (votes_[a] > votes_[best]) best = a;
+  }
+  out.activity = best;
+  out.confidence = found ? static_cast<double>(votes_[best]) / static_cast<double>(found) : 0.0;
+}
+
+void CompoundEstimator::save(StateArchive& archive) const {
+  archive.plugin = method();
+  archive.state_version = 1;
+  StateArchive model;
+  model_->save(model);
+  put_nested(archive, "model", model);
+  for (const auto& [k, v] : filter_->options().to_values().values()) archive.put("tracker." + k, v);
+}
+
+std::unique_ptr<CompoundEstimator> CompoundEstimator::load(const StateArchive& archive,
+                                                           const PluginRegistry& registry) {
+  if (archive.plugin != "compound" && archive.plugin != "global_manifold") {
+    throw Error("state of method '" + archive.plugin + "' cannot be loaded as the compound tracker");
+  }
+  archive.require_version(archive.plugin, 1);
+  auto model = std::make_shared<CompoundModel>(CompoundModel::load(get_nested(archive, "model"), registry));
+  std::map<std::string, std::string> given;
+  for (const auto& spec : TrackerOptions::parameters()) {
+    if (archive.has("tracker." + spec.name)) given[spec.name] = archive.get_string("tracker." + spec.name);
+  }
+  TrackerOptions options =
+      TrackerOptions::from(resolve_parameters(TrackerOptions::parameters(), given, "[tracker] stored in the model file"));
+  return std::make_unique<CompoundEstimator>(std::move(model), options);
+}
+
+void register_compound_methods() {
+  auto train = [](bool global) {
+    return [global](const TrainingSet& set, const TrainContext& ctx) -> std::unique_ptr<Estimator> {
+      TrackerOptions options = TrackerOptions::from(section_values(ctx.config, tracker_section()));
+      TrainReport report;
+      auto model = std::make_shared<CompoundModel>(train_compound_model(set, ctx, global, &report));
+      if (ctx.log) *ctx.log << report.full();
+      return std::make_unique<CompoundEstimator>(std::move(model), options);
+    };
+  };
+  auto load = [](const StateArchive& ar, const PluginRegistry& registry) -> std::unique_ptr<Estimator> {
+    return CompoundEstimator::load(ar, registry);
+  };
+  register_method({"compound", "one manifold per activity + switching particle filter (Schwarz et al.)",
+                   train(false), load});
+  register_method({"global_manifold", "one manifold for all activities + particle filter (the paper's motivation)",
+                   train(true), load});
+}
+
+}  // namespace manitrack::engine

@@ -1,0 +1,431 @@
+#include "manitrack/engine/particle_filter.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::engine {
+namespace {
+
+constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+const double kLog2Pi = std::log(2.0 * M_PI);
+
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Options
+
+std::vector<ParameterSpec> TrackerOptions::parameters() {
+  using T = ParameterType;
+  return {
+      {"particles", T::Int, "400", "number of particles over all activities (paper: 400 for 10 activities)", {}},
+      {"sensor_weight", T::Real, "1", "exponent of the sensor term N(s; f_x->s(x), Sigma_s) (paper: 1)", {}},
+      {"sensor_covariance", T::String, "data",
+       "Sigma_s: data = covariance of training sensors (paper), residual = of s - f_x->s(x)", {"data", "residual"}},
+      {"sensor_covariance_scale", T::Real, "1", "multiplies Sigma_s (paper: 1)", {}},
+      {"sensor_std_floor", T::Real, "0",
+       "lower bound on each sensor standard deviation, observation units (paper: 0 = none)", {}},
+      {"smoothness_weight", T::Real, "1",
+       "exponent of the smoothness term N(y_t-1; f_x->y(x), Sigma_y) (paper: 1; 0 = off)", {}},
+      {"smoothness_covariance_scale", T::Real, "1", "multiplies Sigma_y in the smoothness term (paper: 1)", {}},
+      {"prior_weight", T::Real, "1", "exponent of p_pose(x) in the particle weight (paper: 1)", {}},
+      {"switch_prior", T::String, "literal",
+       "switching prior Gaussian: literal density clamped to 1 (paper) or peak_normalised (peak 1)",
+       {"literal", "peak_normalised"}},
+      {"switch_covariance_scale", T::Real, "1", "multiplies Sigma_y in the switching prior (paper: 1)", {}},
+      {"switch_floor", T::Real, "0.01", "p_k, minimum switching probability per particle and frame", {}},
+      {"top_fraction", T::Real, "0.1", "fraction of highest-weight particles that decide the estimate", {}},
+  };
+}
+
+TrackerOptions TrackerOptions::from(const ParameterValues& v) {
+  TrackerOptions o;
+  o.particles = static_cast<int>(v.get_int("particles"));
+  o.sensor_weight = v.get_real("sensor_weight");
+  o.sensor_covariance = v.get_string("sensor_covariance");
+  o.sensor_covariance_scale = v.get_real("sensor_covariance_scale");
+  o.sensor_std_floor = v.get_real("sensor_std_floor");
+  o.smoothness_weight = v.get_real("smoothness_weight");
+  o.smoothness_covariance_scale = v.get_real("smoothness_covariance_scale");
+  o.prior_weight = v.get_real("prior_weight");
+  o.switch_prior = v.get_string("switch_prior");
+  o.switch_covariance_scale = v.get_real("switch_covariance_scale");
+  o.switch_floor = v.get_real("switch_floor");
+  o.top_fraction = v.get_real("top_fraction");
+  o.validate();
+  return o;
+}
+
+ParameterValues TrackerOptions::to_values() const {
+  std::map<std::string, std::string> m;
+  m["particles"] = std::to_string(particles);
+  auto real = [](double d) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", d);
+    return std::string(buf);
+  };
+  m["sensor_weight"] = real(sensor_weight);
+  m["sensor_covariance"] = sensor_covariance;
+  m["sensor_covariance_scale"] = real(sensor_covariance_scale);
+  m["sensor_std_floor"] = real(sensor_std_floor);
+  m["smoothness_weight"] = real(smoothness_weight);
+  m["smoothness_covariance_scale"] = real(smoothness_covariance_scale);
+  m["prior_weight"] = real(prior_weight);
+  m["switch_prior"] = switch_prior;
+  m["switch_covariance_scale"] = real(switch_covariance_scale);
+  m["switch_floor"] = real(switch_floor);
+  m["top_fraction"] = real(top_fraction);
+  return ParameterValues(std::move(m), "[tracker]");
+}
+
+void TrackerOptions::validate() const {
+  auto fail = [](const std::string& key, const std::string& what, double found) {
+    throw Error("[tracker] " + key + ": expected " + what + ", found " + fmt(found));
+  };
+  if (particles < 1) fail("particles", "at least 1", particles);
+  if (!(sensor_weight >= 0)) fail("sensor_weight", "a weight >= 0", sensor_weight);
+  if (!(sensor_covariance_scale > 0)) fail("sensor_covariance_scale", "a scale > 0", sensor_covariance_scale);
+  if (!(sensor_std_floor >= 0)) fail("sensor_std_floor", "a standard deviation >= 0", sensor_std_floor);
+  if (!(smoothness_weight >= 0)) fail("smoothness_weight", "a weight >= 0", smoothness_weight);
+  if (!(smoothness_covariance_scale > 0))
+    fail("smoothness_covariance_scale", "a scale > 0", smoothness_covariance_scale);
+  if (!(prior_weight >= 0)) fail("prior_weight", "a weight >= 0", prior_weight);
+  if (!(switch_covariance_scale > 0)) fail("switch_covariance_scale", "a scale > 0", switch_covariance_scale);
+  if (!(switch_floor >= 0 && switch_floor <= 1)) fail("switch_floor", "a probability in [0, 1]", switch_floor);
+  if (!(top_fraction > 0 && top_fraction <= 1)) fail("top_fraction", "a fraction in (0, 1]", top_fraction);
+  if (sensor_covariance != "data" && sensor_covariance != "residual") {
+    throw Error("[tracker] sensor_covariance: expected data or residual, found '" + sensor_covariance + "'");
+  }
+  if (switch_prior != "literal" && switch_prior != "peak_normalised") {
+    throw Error("[tracker] switch_prior: expected literal or peak_normalised, found '" + switch_prior + "'");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Construction
+
+ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, TrackerOptions options)
+    : model_(std::move(model)), options_(std::move(options)) {
+  if (!model_ || model_->manifolds.empty()) throw Error("ParticleFilter: the model has no manifolds");
+  options_.validate();
+  m_ = static_cast<int>(model_->manifolds.size());
+  n_ = options_.particles;
+  if (n_ < m_) {
+    throw Error("[tracker] particles: " + std::to_string(n_) + " particles cannot cover " + std::to_string(m_) +
+                " activities; use at least one per activity (the paper uses 40 per activity)");
+  }
+  dx_ = model_->max_latent_dim();
+  dy_ = model_->pose_dim;
+  ds_ = model_->sensor_dim;
+
+  const bool residual = options_.sensor_covariance == "residual";
+  const double floor2 = options_.sensor_std_floor * options_.sensor_std_floor;
+  terms_.resize(m_);
+  for (int m = 0; m < m_; ++m) {
+    const ActivityModel& a = model_->manifolds[m];
+    if (!a.pose_regressor || !a.sensor_regressor || !a.prior || !a.dynamics) {
+      throw Error("ParticleFilter: manifold '" + a.name + "' lacks a fitted component");
+    }
+    if (a.pose_regressor->output_dim() != dy_ || a.sensor_regressor->output_dim() != ds_) {
+      throw Error("ParticleFilter: manifold '" + a.name + "' maps to " +
+                  std::to_string(a.pose_regressor->output_dim()) + " pose / " +
+                  std::to_string(a.sensor_regressor->output_dim()) + " sensor dims, the model has " +
+                  std::to_string(dy_) + " / " + std::to_string(ds_));
+    }
+    Terms& t = terms_[m];
+    Eigen::ArrayXd vs = (residual ? a.var_s_residual : a.var_s_data).array() * options_.sensor_covariance_scale;
+    vs = vs.max(floor2).max(1e-12);  // a constant training column would give 1/0
+    t.sensor_inv_var = vs.inverse();
+    t.sensor_log_var = vs.log() + kLog2Pi;
+    Eigen::ArrayXd vy = a.var_y.array().max(1e-12);
+    Eigen::ArrayXd vsm = vy * options_.smoothness_covariance_scale;
+    t.smooth_inv_var = vsm.inverse();
+    t.smooth_log_norm = -0.5 * (vsm.log() + kLog2Pi).sum();
+    Eigen::ArrayXd vsw = vy * options_.switch_covariance_scale;
+    t.switch_inv_var = vsw.inverse();
+    t.switch_log_norm = options_.switch_prior == "literal" ? -0.5 * (vsw.log() + kLog2Pi).sum() : 0.0;
+  }
+
+  x_.setZero(n_, dx_);
+  x_next_.setZero(n_, dx_);
+  manifold_.assign(n_, 0);
+  manifold_next_.assign(n_, 0);
+  offset_.assign(m_ + 1, 0);
+  logw_.setZero(n_);
+  weights_.setConstant(n_, 1.0 / n_);
+  switch_prob_.setZero(n_);
+  pred_s_.setZero(n_, ds_);
+  pred_y_.setZero(n_, dy_);
+  log_prior_.setZero(n_);
+  acc_a_.setZero(n_);
+  acc_b_.setZero(n_);
+  ancestor_.assign(n_, 0);
+  switched_.assign(n_, 0);
+  target_.assign(n_, 0);
+  count_switch_.assign(m_, 0);
+  count_stay_.assign(m_, 0);
+  cursor_switch_.assign(m_, 0);
+  cursor_stay_.assign(m_, 0);
+  order_.resize(n_);
+  votes_.assign(m_, 0);
+  vote_weight_.assign(m_, 0.0);
+  obs_.setZero(ds_);
+  obs_mask_.setZero(ds_);
+  previous_pose_.setZero(dy_);
+  latent_est_.setZero(dx_);
+  reset(1);
+}
+
+void ParticleFilter::reset(std::uint64_t seed) {
+  rng_.seed(seed);
+  started_ = false;
+  have_previous_ = false;
+  diag_ = {};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Particle set
+
+void ParticleFilter::initialise() {
+  // Evenly across manifolds (the remainder to the first ones), each block drawn from its prior.
+  Eigen::Index row = 0;
+  for (int m = 0; m < m_; ++m) {
+    const Eigen::Index count = n_ / m_ + (m < n_ % m_ ? 1 : 0);
+    offset_[m] = row;
+    const Eigen::Index d = model_->manifolds[m].latent_dim;
+    model_->manifolds[m].prior->sample(rng_, x_.block(row, 0, count, d));
+    std::fill(manifold_.begin() + row, manifold_.begin() + row + count, m);
+    row += count;
+  }
+  offset_[m_] = row;
+  logw_.setZero();
+  weights_.setConstant(1.0 / static_cast<double>(n_));
+}
+
+void ParticleFilter::propagate() {
+  // 1. Systematic resampling: one uniform offset, n evenly spaced pointers into the CDF.
+  std::uniform_real_distribution<double> unif(0.0, 1.0);
+  const double step = 1.0 / static_cast<double>(n_);
+  double u = unif(rng_) * step;
+  double cdf = weights_[0];
+  Eigen::Index j = 0;
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    while (u > cdf && j < n_ - 1) cdf += weights_[++j];
+    ancestor_[i] = j;
+    u += step;
+  }
+
+  // 2. Activity dynamics: switch with the ancestor's p_switch to a uniformly chosen other one.
+  std::fill(count_switch_.begin(), count_switch_.end(), 0);
+  std::fill(count_stay_.begin(), count_stay_.end(), 0);
+  int switched = 0;
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    const int from = manifold_[ancestor_[i]];
+    int to = from;
+    const bool sw = m_ > 1 && unif(rng_) < switch_prob_[ancestor_[i]];
+    if (sw) {
+      std::uniform_int_distribution<int> other(0, m_ - 2);
+      to = other(rng_);
+      if (to >= from) ++to;
+      ++count_switch_[to];
+      ++switched;
+    } else {
+      ++count_stay_[to];
+    }
+    switched_[i] = sw;
+    target_[i] = to;
+  }
+  diag_.switched = switched;
+
+  // 3. New blocks: per manifold, switched particles first, then the ones that stay.
+  Eigen::Index row = 0;
+  for (int m = 0; m < m_; ++m) {
+    offset_[m] = row;
+    cursor_switch_[m] = row;
+    cursor_stay_[m] = row + count_switch_[m];
+    row += count_switch_[m] + count_stay_[m];
+  }
+  offset_[m_] = row;
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    const int to = target_[i];
+    if (switched_[i]) {
+      manifold_next_[cursor_switch_[to]++] = to;
+    } else {
+      const Eigen::Index r = cursor_stay_[to]++;
+      x_next_.row(r) = x_.row(ancestor_[i]);
+      manifold_next_[r] = to;
+    }
+  }
+  x_.swap(x_next_);
+  manifold_.swap(manifold_next_);
+
+  // 4. Pose dynamics (eq. 3): switched particles from the new activity's prior, the others by
+  //    that activity's dynamics. One batch call per manifold and component.
+  for (int m = 0; m < m_; ++m) {
+    const ActivityModel& a = model_->manifolds[m];
+    const Eigen::Index d = a.latent_dim;
+    if (count_switch_[m] > 0) a.prior->sample(rng_, x_.block(offset_[m], 0, count_switch_[m], d));
+    if (count_stay_[m] > 0) {
+      a.dynamics->propagate(rng_, x_.block(offset_[m] + count_switch_[m], 0, count_stay_[m], d));
+    }
+  }
+}
+
+void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use_smoothness) {
+  // Missing sensor values (NaN) are left out of the sensor term: mask 0 and value 0, so their
+  // squared residual is multiplied by 0 and their normaliser is not added.
+  for (Eigen::Index j = 0; j < ds_; ++j) {
+    const bool seen = std::isfinite(s[j]);
+    obs_[j] = seen ? s[j] : 0.0;
+    obs_mask_[j] = seen ? 1.0 : 0.0;
+  }
+  const bool smooth = use_smoothness && options_.smoothness_weight != 0.0;
+  const bool literal_switch = options_.switch_prior == "literal";
+  const Eigen::VectorXd& y0 = model_->standing_pose;
+
+  for (int m = 0; m < m_; ++m) {
+    const Eigen::Index off = offset_[m];
+    const Eigen::Index cnt = offset_[m + 1] - off;
+    if (cnt == 0) continue;
+    const ActivityModel& a = model_->manifolds[m];
+    const Terms& t = terms_[m];
+    const auto xa = x_.block(off, 0, cnt, a.latent_dim);
+    a.sensor_regressor->predict(xa, pred_s_.middleRows(off, cnt));
+    a.pose_regressor->predict(xa, pred_y_.middleRows(off, cnt));
+
+    // Sensor term: -½ Σ_j mask_j [(f_j - s_j)² / σ_j² + log 2πσ_j²], column by column (the
+    // particle block is contiguous down each column, so each line is one vectorised loop).
+    auto sens = acc_a_.segment(off, cnt).array();
+    sens.setConstant(-0.5 * (obs_mask_ * t.sensor_log_var).sum());
+    for (Eigen::Index j = 0; j < ds_; ++j) {
+      if (obs_mask_[j] == 0.0) continue;
+      sens -= (0.5 * t.sensor_inv_var[j]) * (pred_s_.col(j).segment(off, cnt).array() - obs_[j]).square();
+    }
+    auto lw = logw_.segment(off, cnt).array();
+    lw = options_.sensor_weight * sens;
+
+    // Smoothness term against the previous estimate, and the switching prior's Mahalanobis
+    // distance to y0, sharing one pass over the predicted poses.
+    auto smo = acc_a_.segment(off, cnt).array();
+    auto sw = acc_b_.segment(off, cnt).array();
+    if (smooth) smo.setZero();
+    sw.setZero();
+    for (Eigen::Index j = 0; j < dy_; ++j) {
+      const auto fy = pred_y_.col(j).segment(off, cnt).array();
+      if (smooth) smo += t.smooth_inv_var[j] * (fy - previous_pose_[j]).square();
+      sw += t.switch_inv_var[j] * (fy - y0[j]).square();
+    }
+    if (smooth) lw += options_.smoothness_weight * (t.smooth_log_norm - 0.5 * smo);
+
+    if (options_.prior_weight != 0.0) {
+      a.prior->log_density(xa, log_prior_.segment(off, cnt));
+      lw += options_.prior_weight * log_prior_.segment(off, cnt).array();
+    }
+
+    // p_switch(x_t), used when these particles are propagated next frame.
+    auto ps = switch_prob_.segment(off, cnt).array();
+    const double log_norm = literal_switch ? t.switch_log_norm : 0.0;
+    ps = ((log_norm - 0.5 * sw).min(0.0).exp() + options_.switch_floor).min(1.0);
+  }
+  // A plugin returning NaN (or -inf from every term) must not poison the normalisation.
+  logw_ = logw_.array().isNaN().select(kNegInf, logw_.array()).matrix();
+}
+
+double ParticleFilter::max_log_weight() const { return logw_.maxCoeff(); }
+
+void ParticleFilter::estimate(FrameEstimate& out) {
+  const double top = max_log_weight();
+  weights_ = (logw_.array() - top).exp().matrix();
+  const double total = weights_.sum();
+  weights_ /= total;
+  diag_.max_log_weight = top;
+  diag_.effective_sample_size = 1.0 / weights_.squaredNorm();
+
+  // Top-k particles by weight; ties broken by row so the result does not depend on the
+  // standard library's nth_element.
+  const Eigen::Index k =
+      std::max<Eigen::Index>(1, std::min<Eigen::Index>(n_, std::llround(options_.top_fraction * n_)));
+  for (Eigen::Index i = 0; i < n_; ++i) order_[i] = i;
+  auto heavier = [this](Eigen::Index a, Eigen::Index b) {
+    return logw_[a] > logw_[b] || (logw_[a] == logw_[b] && a < b);
+  };
+  std::nth_element(order_.begin(), order_.begin() + (k - 1), order_.end(), heavier);
+
+  std::fill(votes_.begin(), votes_.end(), 0);
+  std::fill(vote_weight_.begin(), vote_weight_.end(), 0.0);
+  for (Eigen::Index r = 0; r < k; ++r) {
+    const Eigen::Index i = order_[r];
+    ++votes_[manifold_[i]];
+    vote_weight_[manifold_[i]] += weights_[i];
+  }
+  int best = 0;
+  for (int m = 1; m < m_; ++m) {
+    if (votes_[m] > votes_[best] || (votes_[m] == votes_[best] && vote_weight_[m] > vote_weight_[best])) best = m;
+  }
+  const ActivityModel& a = model_->manifolds[best];
+  const Eigen::Index d = a.latent_dim;
+  latent_est_.head(d).setZero();
+  double wsum = 0;
+  for (Eigen::Index r = 0; r < k; ++r) {
+    const Eigen::Index i = order_[r];
+    if (manifold_[i] != best) continue;
+    latent_est_.head(d) += weights_[i] * x_.row(i).head(d).transpose();
+    wsum += weights_[i];
+  }
+  if (wsum > 0) {
+    latent_est_.head(d) /= wsum;
+  } else {  // every deciding particle had weight 0 (underflow): plain mean
+    for (Eigen::Index r = 0; r < k; ++r) {
+      if (manifold_[order_[r]] == best) latent_est_.head(d) += x_.row(order_[r]).head(d).transpose();
+    }
+    latent_est_.head(d) /= votes_[best];
+  }
+
+  out.activity = best;
+  out.confidence = static_cast<double>(votes_[best]) / static_cast<double>(k);
+  if (out.latent.size() != d) out.latent.resize(d);
+  out.latent = latent_est_.head(d);
+  if (out.pose.size() != dy_) out.pose.resize(dy_);
+  Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
+  Eigen::Map<Eigen::MatrixXd> yq(out.pose.data(), 1, dy_);
+  a.pose_regressor->predict(xq, yq);
+  previous_pose_ = out.pose;
+  have_previous_ = true;
+}
+
+void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
+  if (s.size() != ds_) {
+    throw Error("ParticleFilter::step: the observation has " + std::to_string(s.size()) +
+                " values, the model was trained on " + std::to_string(ds_) + " sensor columns");
+  }
+  diag_.switched = 0;
+  diag_.reinitialised = false;
+  if (!started_) {
+    initialise();
+    started_ = true;
+  } else {
+    propagate();
+  }
+  weight(s, have_previous_);
+  if (!std::isfinite(max_log_weight())) {
+    // Every particle lost its weight: start again from the priors without the smoothness
+    // term (its reference, the previous estimate, is what was lost). If even that leaves
+    // nothing, fall back to uniform weights so the frame still gets an estimate.
+    initialise();
+    weight(s, false);
+    if (!std::isfinite(max_log_weight())) logw_.setZero();
+    diag_.reinitialised = true;
+  }
+  out.reinitialised = diag_.reinitialised;
+  estimate(out);
+}
+
+}  // namespace manitrack::engine
