@@ -1,3 +1,3 @@
 manitrack_add_test(test_evaluation
   SOURCES test_scoreboard.cpp test_idle.cpp test_report.cpp
-  LIBRARIES manitrack::evaluation Boost::filesystem)
+  LIBRARIES manitrack::scoring Boost::filesystem)
