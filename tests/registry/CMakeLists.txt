@@ -1,0 +1,36 @@
+# Registry tests. Fixture plugins are built only for the tests, into three directories
+# under <build>/tests/fixtures (never into build/plugins, never installed):
+#   good/    one good plugin of each kind + one whose factory throws
+#   broken/  wrong ABI, missing descriptor, not a plugin, unresolved symbol, bad
+#            parameter default, a file that is not ELF at all
+#   shadow/  a second fixture_embedder (version 2.0.0) for search-order tests
+set(MANITRACK_FIXTURE_DIR ${PROJECT_BINARY_DIR}/tests/fixtures)
+set(_fixtures)
+function(_fixture target dir source)
+  manitrack_add_plugin(${target} SOURCES fixtures/${source}
+    OUTPUT_DIRECTORY ${MANITRACK_FIXTURE_DIR}/${dir} NO_INSTALL)
+  set(_fixtures ${_fixtures} ${target} PARENT_SCOPE)
+endfunction()
+
+_fixture(fixture_embedder good fixture_embedder.cpp)
+_fixture(fixture_regressor good fixture_regressor.cpp)
+_fixture(fixture_prior good fixture_prior.cpp)
+_fixture(fixture_dynamics good fixture_dynamics.cpp)
+_fixture(fixture_throwing good fixture_throwing.cpp)
+_fixture(fixture_bad_abi broken fixture_bad_abi.cpp)
+_fixture(fixture_no_descriptor broken fixture_no_descriptor.cpp)
+_fixture(fixture_not_plugin broken fixture_not_plugin.cpp)
+_fixture(fixture_unresolved broken fixture_unresolved.cpp)
+_fixture(fixture_bad_default broken fixture_bad_default.cpp)
+_fixture(fixture_embedder_v2 shadow fixture_embedder.cpp)
+target_compile_definitions(fixture_embedder_v2 PRIVATE FIXTURE_VERSION="2.0.0")
+# The unresolved-symbol fixture must link even though a symbol is missing; that is the point.
+target_link_options(fixture_unresolved PRIVATE -Wl,--allow-shlib-undefined -Wl,-z,undefs)
+# A "library" that is not an ELF file: dlopen must fail and say why.
+file(WRITE ${MANITRACK_FIXTURE_DIR}/broken/libgarbage.so "this is not a shared library\n")
+
+add_custom_target(manitrack_test_fixtures DEPENDS ${_fixtures})
+
+manitrack_add_test(test_registry SOURCES test_registry.cpp LIBRARIES manitrack::registry ${CMAKE_DL_LIBS})
+add_dependencies(test_registry manitrack_test_fixtures)
+target_compile_definitions(test_registry PRIVATE MANITRACK_FIXTURE_DIR="${MANITRACK_FIXTURE_DIR}")

@@ -1,0 +1,269 @@
+// Plugin registry: discovery, ABI handshake, errors, kinds, lifetime, search order.
+#include <dlfcn.h>
+#include <stdlib.h>
+
+#include <catch2/catch.hpp>
+
+#include "manitrack/engine/registry.hpp"
+#include "manitrack/sdk/version.hpp"
+
+using Catch::Matchers::Contains;
+using manitrack::engine::PluginRegistry;
+
+namespace {
+
+const std::string kGood = std::string(MANITRACK_FIXTURE_DIR) + "/good";
+const std::string kBroken = std::string(MANITRACK_FIXTURE_DIR) + "/broken";
+const std::string kShadow = std::string(MANITRACK_FIXTURE_DIR) + "/shadow";
+
+// Only the given directories: independent of the caller's shell and of built plugins.
+PluginRegistry::Options only(std::vector<std::string> dirs) {
+  PluginRegistry::Options o;
+  o.directories = std::move(dirs);
+  o.use_environment = false;
+  o.use_build_tree = false;
+  o.use_install_prefix = false;
+  return o;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const manitrack::Error& e) {
+    return e.what();
+  }
+  FAIL("expected manitrack::Error");
+  return {};
+}
+
+const manitrack::engine::BrokenLibrary& broken_named(const PluginRegistry& r, const std::string& file_part) {
+  for (const auto& b : r.broken()) {
+    if (b.file.find(file_part) != std::string::npos) return b;
+  }
+  FAIL("no broken library matching " << file_part);
+  throw 0;
+}
+
+// Restores an environment variable when the test ends.
+struct ScopedEnv {
+  std::string name;
+  std::string old;
+  bool had;
+  ScopedEnv(std::string n, const std::string& value) : name(std::move(n)) {
+    const char* o = getenv(name.c_str());
+    had = o != nullptr;
+    if (had) old = o;
+    setenv(name.c_str(), value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (had) {
+      setenv(name.c_str(), old.c_str(), 1);
+    } else {
+      unsetenv(name.c_str());
+    }
+  }
+};
+
+}  // namespace
+
+TEST_CASE("good plugins of every kind load, report metadata and run") {
+  const PluginRegistry registry(only({kGood}));
+  REQUIRE(registry.plugins().size() == 5);
+  REQUIRE(registry.broken().empty());
+  const auto& info = registry.info("fixture_embedder");
+  CHECK(info.kind == manitrack::PluginKind::Embedder);
+  CHECK(info.version == "1.0.0");
+  CHECK(info.file == kGood + "/libfixture_embedder.so");
+  REQUIRE(info.parameters.size() == 2);
+  CHECK(info.parameters[0].name == "dims");
+  CHECK(info.parameters[0].default_value == "2");
+
+  auto embedder = registry.create<manitrack::Embedder>("fixture_embedder", {{"scale", "3"}});
+  Eigen::MatrixXd Y(4, 3);
+  Y << 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12;
+  const Eigen::MatrixXd X = embedder->fit_transform(Y, {0});
+  REQUIRE(X.rows() == 4);
+  REQUIRE(X.cols() == 2);
+  CHECK(X(3, 1) == 33.0);  // scale reached the object; the default dims = 2 was filled in
+
+  auto regressor = registry.create<manitrack::Regressor>("fixture_regressor", {{"offset", "1"}});
+  regressor->fit(X, Y);
+  CHECK(regressor->predict(X.topRows(2))(1, 2) == Approx(7.5 + 1.0));
+  auto prior = registry.create<manitrack::Prior>("fixture_prior", {});
+  prior->fit(X);
+  CHECK(prior->log_density(Eigen::MatrixXd::Zero(1, 2))(0) == Approx(-std::log(2.0 * M_PI)));
+  auto dynamics = registry.create<manitrack::Dynamics>("fixture_dynamics", {{"step", "0.5"}});
+  Eigen::MatrixXd particles = Eigen::MatrixXd::Zero(3, 2);
+  manitrack::Rng rng(1);
+  dynamics->propagate(rng, particles);
+  CHECK(particles(2, 1) == 0.5);
+
+  // save/load crosses the library boundary with the SDK's archive type.
+  manitrack::StateArchive archive;
+  regressor->save(archive);
+  auto restored = registry.create<manitrack::Regressor>("fixture_regressor", {{"offset", "1"}});
+  restored->load(archive);
+  CHECK(restored->predict(X.topRows(1))(0, 0) == regressor->predict(X.topRows(1))(0, 0));
+}
+
+TEST_CASE("a missing plugin lists the nearest names, every directory searched and what was found") {
+  const std::string missing = kGood + "/../no-such-dir";
+  const PluginRegistry registry(only({kGood, missing}));
+  const std::string message = error_of([&] { registry.info("fixture_embeder"); });
+  CHECK_THAT(message, Contains("no plugin named 'fixture_embeder'"));
+  CHECK_THAT(message, Contains("did you mean 'fixture_embedder'"));
+  CHECK_THAT(message, Contains("1. " + kGood + " (option): 5 lib*.so files"));
+  CHECK_THAT(message, Contains("no-such-dir (option): does not exist"));
+  CHECK_THAT(message, Contains("fixture_dynamics (dynamics)"));
+  // create() goes through the same lookup.
+  CHECK_THAT(error_of([&] { registry.create<manitrack::Prior>("gaussian_kde_x", {}); }),
+             Contains("no plugin named 'gaussian_kde_x'"));
+  REQUIRE(registry.searched_directories().size() == 2);
+}
+
+TEST_CASE("asking for a plugin as the wrong kind names both kinds and the plugins of the wanted kind") {
+  const PluginRegistry registry(only({kGood}));
+  const std::string message = error_of([&] { registry.create<manitrack::Regressor>("fixture_prior", {}, "[pose_regressor] in a.ini"); });
+  CHECK_THAT(message, Contains("plugin 'fixture_prior' ([pose_regressor] in a.ini) is a prior"));
+  CHECK_THAT(message, Contains("a regressor is needed"));
+  CHECK_THAT(message, Contains("fixture_regressor"));
+}
+
+TEST_CASE("unknown parameters and bad values are refused before the factory runs") {
+  const PluginRegistry registry(only({kGood}));
+  CHECK_THAT(error_of([&] { registry.create<manitrack::Embedder>("fixture_embedder", {{"scael", "2"}}); }),
+             Contains("unknown parameter 'scael' in plugin 'fixture_embedder'; did you mean 'scale'?"));
+  CHECK_THAT(error_of([&] { registry.create<manitrack::Embedder>("fixture_embedder", {{"dims", "2.5"}}); }),
+             Contains("expected an integer, found '2.5'"));
+  CHECK_THAT(error_of([&] { registry.create<manitrack::Regressor>("fixture_regressor", {{"kernel", "tophat"}}); }),
+             Contains("expected one of {gaussian, box}"));
+}
+
+TEST_CASE("a throwing factory is reported with the plugin name and its message") {
+  const PluginRegistry registry(only({kGood}));
+  const std::string message = error_of([&] { registry.create<manitrack::Prior>("fixture_throwing", {}, "[prior] in x.ini"); });
+  CHECK_THAT(message, Contains("plugin 'fixture_throwing' ([prior] in x.ini) failed to construct"));
+  CHECK_THAT(message, Contains("fixture constructor refuses to start"));
+  // A plugin-side manitrack::Error (its own validation) is wrapped the same way.
+  CHECK_THAT(error_of([&] { registry.create<manitrack::Embedder>("fixture_embedder", {{"dims", "0"}}); }),
+             Contains("failed to construct: fixture_embedder: dims must be >= 1"));
+  // The same plugin with fail = false constructs: the library itself is fine.
+  CHECK(registry.create<manitrack::Prior>("fixture_throwing", {{"fail", "false"}}) != nullptr);
+}
+
+TEST_CASE("broken libraries are recorded with reasons and do not spoil the registry") {
+  const PluginRegistry registry(only({kBroken, kGood}));
+  CHECK(registry.plugins().size() == 5);
+  REQUIRE(registry.broken().size() == 6);
+
+  SECTION("ABI mismatch: found and expected versions, the descriptor is never called") {
+    // fixture_bad_abi aborts the process if its descriptor is called, so reaching this
+    // line already shows that the ABI was checked first.
+    const auto& b = broken_named(registry, "libfixture_bad_abi.so");
+    CHECK_THAT(b.reason, Contains("SDK ABI version 999"));
+    CHECK_THAT(b.reason, Contains("expects version " + std::to_string(MANITRACK_SDK_ABI_VERSION)));
+    CHECK_THAT(error_of([&] { registry.info("fixture_bad_abi"); }), Contains("libfixture_bad_abi.so but cannot be used"));
+  }
+  SECTION("missing descriptor symbol names the symbol") {
+    CHECK_THAT(broken_named(registry, "libfixture_no_descriptor.so").reason,
+               Contains("not the C symbol 'manitrack_plugin_descriptor'"));
+  }
+  SECTION("a library without the ABI symbol is not a plugin") {
+    CHECK_THAT(broken_named(registry, "libfixture_not_plugin.so").reason,
+               Contains("does not export the C symbol 'manitrack_plugin_abi_version'"));
+  }
+  SECTION("dlopen failures quote the dynamic linker") {
+    CHECK_THAT(broken_named(registry, "libfixture_unresolved.so").reason,
+               Contains("undefined symbol: fixture_function_that_does_not_exist"));
+    CHECK_THAT(broken_named(registry, "libgarbage.so").reason, Contains("cannot load it"));
+  }
+  SECTION("a bad parameter default is caught at discovery and asking for it by name throws the reason") {
+    const auto& b = broken_named(registry, "libfixture_bad_default.so");
+    CHECK(b.name == "fixture_bad_default");
+    CHECK_THAT(b.reason, Contains("default of parameter 'steps' is invalid"));
+    const std::string message = error_of([&] { registry.create<manitrack::Dynamics>("fixture_bad_default", {}); });
+    CHECK_THAT(message, Contains("default of parameter 'steps' is invalid"));
+  }
+  SECTION("the listing shows broken libraries and their reasons") {
+    const std::string report = registry.report();
+    CHECK_THAT(report, Contains("Broken libraries (6)"));
+    CHECK_THAT(report, Contains("SDK ABI version 999"));
+    CHECK_THAT(report, Contains("fixture_regressor  [regressor]  version 1.0.0"));
+    CHECK_THAT(report, Contains("kernel  string = gaussian  {gaussian, box}"));
+  }
+}
+
+TEST_CASE("an object outlives its registry and keeps its library loaded") {
+  std::shared_ptr<manitrack::Embedder> embedder;
+  std::string file;
+  {
+    const PluginRegistry registry(only({kGood}));
+    embedder = registry.create<manitrack::Embedder>("fixture_embedder", {{"dims", "1"}});
+    file = registry.info("fixture_embedder").file;
+  }
+  // RTLD_NOLOAD returns a handle only if the library is still mapped.
+  void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_NOLOAD);
+  CHECK(handle != nullptr);
+  if (handle) dlclose(handle);
+  const Eigen::MatrixXd X = embedder->fit_transform(Eigen::MatrixXd::Ones(3, 2), {0});
+  CHECK(X.cols() == 1);
+  CHECK(embedder->latent_dim() == 1);
+  // Destroying the object runs the plugin's destructor, code inside the library
+  // (ASan builds check that it is still there).
+  embedder.reset();
+  // A Plugin base pointer made from a typed one shares the same ownership.
+  std::shared_ptr<manitrack::Plugin> base;
+  {
+    const PluginRegistry registry(only({kGood}));
+    base = registry.create<manitrack::Dynamics>("fixture_dynamics", {});
+  }
+  CHECK(base->kind() == manitrack::PluginKind::Dynamics);
+}
+
+TEST_CASE("search order: MANITRACK_PLUGIN_PATH left to right, then option directories; later names are shadowed") {
+  SECTION("environment order decides") {
+    ScopedEnv env("MANITRACK_PLUGIN_PATH", kShadow + "::" + kGood);  // the empty entry is ignored
+    PluginRegistry::Options o = only({});
+    o.use_environment = true;
+    const PluginRegistry registry(o);
+    CHECK(registry.info("fixture_embedder").version == "2.0.0");
+    CHECK(registry.info("fixture_embedder").file == kShadow + "/libfixture_embedder_v2.so");
+    REQUIRE(registry.shadowed().size() == 1);
+    CHECK(registry.shadowed()[0].file == kGood + "/libfixture_embedder.so");
+    CHECK(registry.shadowed()[0].shadowed_by == kShadow + "/libfixture_embedder_v2.so");
+    CHECK_THAT(registry.report(), Contains("shadowed by " + kShadow));
+    CHECK(registry.search_directories()[0].origin == "MANITRACK_PLUGIN_PATH");
+  }
+  SECTION("the environment comes before option directories") {
+    ScopedEnv env("MANITRACK_PLUGIN_PATH", kGood);
+    PluginRegistry::Options o = only({kShadow});
+    o.use_environment = true;
+    const PluginRegistry registry(o);
+    CHECK(registry.info("fixture_embedder").version == "1.0.0");
+    const auto dirs = registry.searched_directories();
+    REQUIRE(dirs.size() == 2);
+    CHECK(dirs[0] == kGood);
+    CHECK(dirs[1] == kShadow);
+  }
+  SECTION("a directory named twice is searched once") {
+    const PluginRegistry registry(only({kGood, kGood + "/.", kShadow}));
+    CHECK(registry.searched_directories().size() == 2);
+    CHECK(registry.info("fixture_embedder").version == "1.0.0");
+    CHECK(registry.shadowed().size() == 1);
+  }
+  SECTION("the build tree and install prefix come last") {
+    PluginRegistry::Options o = only({kGood});
+    o.use_build_tree = true;
+    o.use_install_prefix = true;
+    const auto dirs = PluginRegistry(o).search_directories();
+    REQUIRE(dirs.size() == 3);
+    CHECK(dirs[1].origin == "build tree");
+    CHECK(dirs[2].origin == "install prefix");
+  }
+}
+
+TEST_CASE("nearest names ignore far-off candidates") {
+  using manitrack::engine::nearest_names;
+  CHECK(nearest_names("partciles", {"particles", "p_switch", "seed"}) == std::vector<std::string>{"particles"});
+  CHECK(nearest_names("zzz", {"particles", "seed"}).empty());
+}
