@@ -29,11 +29,11 @@ def main(argv):
     query = np.loadtxt(argv[2], delimiter=",", ndmin=2)
     exog, endog = train[:, :-1], train[:, -1]
     d = exog.shape[1]
-    model = KernelReg(endog, exog, var_type="c" * d, reg_type="lc", bw="cv_ls")
     # statsmodels' fmin search is unconstrained and the Gaussian kernel only sees bw^2,
     # so it may report a negative bandwidth: the kernel std is |bw|. Its marginal-effect
-    # computation (unused here) divides by zero on the way; silence that.
+    # computation (unused here) divides 0/0 during the search; silence that.
     with np.errstate(divide="ignore", invalid="ignore"):
+        model = KernelReg(endog, exog, var_type="c" * d, reg_type="lc", bw="cv_ls")
         mean, _ = model.fit(query)
     bw = np.abs(np.atleast_1d(model.bw))
     with open(argv[3], "w") as out:
