@@ -113,6 +113,7 @@ class ParticleFilter {
   // Particle state after the last step (rows grouped by manifold; see block()).
   const Eigen::MatrixXd& particles() const { return x_; }
   const Eigen::VectorXd& log_weights() const { return logw_; }
+  const std::vector<int>& particle_manifolds() const { return manifold_; }
   // First row and row count of manifold `m`'s block.
   Eigen::Index block_start(int m) const { return offset_[m]; }
   Eigen::Index block_size(int m) const { return offset_[m + 1] - offset_[m]; }

@@ -1,0 +1,204 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "manitrack/engine/particle_filter.hpp"
+#include "manitrack/sdk/error.hpp"
+#include "synthetic.hpp"
+
+using namespace manitrack;
+using namespace manitrack::engine;
+
+namespace {
+
+// The tuned tracker of default.ini on the synthetic problem: no smoothness term, residual
+// sensor covariance, peak-normalised switching prior.
+TrackerOptions tuned() {
+  TrackerOptions o;
+  o.particles = 200;
+  o.sensor_covariance = "residual";
+  o.smoothness_weight = 0;
+  o.switch_prior = "peak_normalised";
+  o.switch_floor = 0.01;
+  return o;
+}
+
+struct Run {
+  std::vector<FrameEstimate> frames;
+};
+
+Run track(ParticleFilter& pf, const Eigen::MatrixXd& s, std::uint64_t seed) {
+  Run run;
+  pf.reset(seed);
+  FrameEstimate est;
+  for (Eigen::Index t = 0; t < s.rows(); ++t) {
+    pf.step(s.row(t).transpose(), est);
+    run.frames.push_back(est);
+  }
+  return run;
+}
+
+}  // namespace
+
+TEST_CASE("the filter finds a known activity switch within 12 frames", "[tracking]") {
+  const int half = 60;
+  auto seq = synthetic::two_activity_sequence(half, 0.05, 7);
+  ParticleFilter pf(synthetic::two_activity_model(0.05), tuned());
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    Run run = track(pf, seq.s, seed);
+    // Frames near the standing pose (x < 0.2, the first/last ~4 frames of each half) are
+    // ambiguous by construction; everything else must be classified correctly, and the new
+    // activity must be found no later than frame half + 12 (x = 0.59 there).
+    int first_right = -1;
+    for (int t = half; t < 2 * half; ++t) {
+      if (run.frames[t].activity == 1) { first_right = t; break; }
+    }
+    INFO("seed " << seed << ": first frame classified 'right' = " << first_right);
+    REQUIRE(first_right >= half);
+    CHECK(first_right <= half + 12);
+    for (int t = 0; t < 2 * half; ++t) {
+      const double x = std::sin(M_PI * (t % half) / half);
+      if (x < 0.6) continue;
+      INFO("frame " << t << " x=" << x);
+      CHECK(run.frames[t].activity == seq.activity[t]);
+      CHECK((run.frames[t].pose - seq.y.row(t).transpose()).norm() < 0.15);
+    }
+  }
+}
+
+TEST_CASE("the literal smoothness term locks the filter onto the first activity", "[tracking]") {
+  // method.md: with the smoothness term at weight 1 against a tight Σ_y the filter does not
+  // leave its manifold. Here Σ_y is made tight (like 60 pose dims against 2 sensors would).
+  const int half = 60;
+  auto seq = synthetic::two_activity_sequence(half, 0.05, 7);
+  auto model = synthetic::two_activity_model(0.05);
+  for (auto& m : model->manifolds) m.var_y.setConstant(1e-4);
+  TrackerOptions locked = tuned();
+  locked.smoothness_weight = 1;
+  locked.switch_floor = 0.001;
+  TrackerOptions free = tuned();
+  free.switch_floor = 0.001;
+  ParticleFilter pf_locked(model, locked), pf_free(model, free);
+  auto count_right = [&](ParticleFilter& pf) {
+    Run run = track(pf, seq.s, 5);
+    int n = 0;
+    for (int t = half + 15; t < 2 * half - 15; ++t) n += run.frames[t].activity == 1;
+    return n;
+  };
+  const int free_right = count_right(pf_free);
+  const int locked_right = count_right(pf_locked);
+  INFO("free: " << free_right << " of 30 frames 'right', locked: " << locked_right);
+  CHECK(free_right >= 28);
+  CHECK(locked_right < free_right);
+}
+
+TEST_CASE("the filter is deterministic for a seed", "[tracking]") {
+  auto seq = synthetic::two_activity_sequence(40, 0.05, 3);
+  ParticleFilter pf(synthetic::two_activity_model(), tuned());
+  Run a = track(pf, seq.s, 11), b = track(pf, seq.s, 11), c = track(pf, seq.s, 12);
+  bool any_difference = false;
+  for (std::size_t t = 0; t < a.frames.size(); ++t) {
+    CHECK(a.frames[t].activity == b.frames[t].activity);
+    CHECK(a.frames[t].latent == b.frames[t].latent);  // bit-identical
+    CHECK(a.frames[t].pose == b.frames[t].pose);
+    any_difference |= a.frames[t].latent != c.frames[t].latent;
+  }
+  CHECK(any_difference);  // another seed gives other particles
+}
+
+TEST_CASE("particles stay grouped by activity in contiguous blocks", "[tracking]") {
+  auto seq = synthetic::two_activity_sequence(30, 0.05, 3);
+  ParticleFilter pf(synthetic::two_activity_model(), tuned());
+  pf.reset(4);
+  FrameEstimate est;
+  int switched = 0;
+  for (Eigen::Index t = 0; t < seq.s.rows(); ++t) {
+    pf.step(seq.s.row(t).transpose(), est);
+    switched += pf.diagnostics().switched;
+    REQUIRE(pf.block_start(0) == 0);
+    REQUIRE(pf.block_start(1) == pf.block_size(0));
+    REQUIRE(pf.block_size(0) + pf.block_size(1) == 200);
+    for (int m = 0; m < 2; ++m) {
+      for (Eigen::Index i = pf.block_start(m); i < pf.block_start(m) + pf.block_size(m); ++i) {
+        REQUIRE(pf.particle_manifolds()[i] == m);
+      }
+    }
+  }
+  CHECK(switched > 0);  // the switching path was exercised
+}
+
+TEST_CASE("missing sensor values are left out of the sensor term, not zero-filled", "[tracking]") {
+  // Track activity 0 up to x = 0.8, then observe s = (NaN, 0). The remaining value 0 fits
+  // activity 0 at ANY x; zero-filling the missing one would claim x = 0 instead.
+  ParticleFilter pf(synthetic::two_activity_model(0.05), tuned());
+  pf.reset(9);
+  FrameEstimate est;
+  for (int t = 0; t <= 20; ++t) {
+    const double x = 0.8 * t / 20.0;
+    pf.step(Eigen::Vector2d(x, 0.0), est);
+  }
+  REQUIRE(est.latent[0] == Approx(0.8).margin(0.1));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int t = 0; t < 5; ++t) pf.step(Eigen::Vector2d(nan, 0.0), est);
+  CHECK(est.activity == 0);
+  CHECK(est.latent[0] > 0.55);
+  CHECK(est.pose.allFinite());
+  CHECK_FALSE(est.reinitialised);
+  // All values missing: the weights come from the prior alone, the estimate stays finite.
+  pf.step(Eigen::Vector2d(nan, nan), est);
+  CHECK(est.pose.allFinite());
+  CHECK_FALSE(est.reinitialised);
+}
+
+TEST_CASE("when every weight vanishes the filter re-initialises and flags the frame", "[tracking]") {
+  ParticleFilter pf(synthetic::two_activity_model(), tuned());
+  pf.reset(2);
+  FrameEstimate est;
+  pf.step(Eigen::Vector2d(0.5, 0.0), est);
+  CHECK_FALSE(est.reinitialised);
+  // (f - 1e200)² overflows to inf for every particle: log weights all -inf.
+  pf.step(Eigen::Vector2d(1e200, 0.0), est);
+  CHECK(est.reinitialised);
+  CHECK(pf.diagnostics().reinitialised);
+  CHECK(est.pose.allFinite());
+  CHECK(est.activity >= 0);
+  pf.step(Eigen::Vector2d(0.5, 0.0), est);
+  CHECK_FALSE(est.reinitialised);
+}
+
+TEST_CASE("tracker options are validated with the key's name", "[tracking]") {
+  auto model = synthetic::two_activity_model();
+  TrackerOptions o = tuned();
+  o.top_fraction = 0;
+  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("[tracker] top_fraction"));
+  o = tuned();
+  o.particles = 1;
+  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("particles") && Catch::Contains("2 activities"));
+  o = tuned();
+  o.switch_floor = 1.5;
+  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("switch_floor"));
+  ParticleFilter pf(model, tuned());
+  FrameEstimate est;
+  CHECK_THROWS_WITH(pf.step(Eigen::Vector3d(0, 0, 0), est), Catch::Contains("3 values") && Catch::Contains("2 sensor"));
+  // Every declared default passes its own check, and from()/to_values() round-trip.
+  for (const auto& spec : TrackerOptions::parameters()) CHECK(check_value(spec, spec.default_value).empty());
+  TrackerOptions back = TrackerOptions::from(tuned().to_values());
+  CHECK(back.sensor_covariance == "residual");
+  CHECK(back.switch_prior == "peak_normalised");
+  CHECK(back.particles == 200);
+}
+
+TEST_CASE("the literal switching prior is clamped to a probability", "[tracking]") {
+  // A 60-D switching Gaussian peaks near e^100; the clamp must keep p_switch <= 1 so that the
+  // filter still runs (every particle at y0 switches).
+  auto model = synthetic::two_activity_model();
+  for (auto& m : model->manifolds) m.var_y.setConstant(1e-40);  // peak density ~e^90 in 2-D
+  TrackerOptions o = tuned();
+  o.switch_prior = "literal";
+  ParticleFilter pf(model, o);
+  pf.reset(1);
+  FrameEstimate est;
+  for (int t = 0; t < 10; ++t) pf.step(Eigen::Vector2d(0.0, 0.0), est);
+  CHECK(est.pose.allFinite());
+  CHECK(pf.diagnostics().switched <= 200);
+}
