@@ -12,6 +12,7 @@
 #include <nanoflann.hpp>
 #include <nlopt.hpp>
 
+#include "manitrack/plugins/common/regular_grid.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -100,16 +101,9 @@ struct NadarayaWatson::Index {
         tree(static_cast<int>(X.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
 };
 
-// Numerator (columns 1..d_out) and denominator (column 0) of f on a regular grid,
-// padded to three dimensions (unused dimensions have one node).
+// Numerator (columns 1..d_out) and denominator (column 0) of f on a regular grid.
 struct NadarayaWatson::Grid {
-  int dim = 0;
-  std::array<Eigen::Index, 3> nodes{1, 1, 1};
-  std::array<Eigen::Index, 3> stride{0, 0, 0};
-  std::array<double, 3> lo{0, 0, 0};
-  std::array<double, 3> inv_spacing{1, 1, 1};
-  Eigen::Index width = 0;     // d_out + 1
-  std::vector<float> table;   // node-major: node * width + column
+  RegularGrid grid;
 };
 
 std::vector<ParameterSpec> NadarayaWatson::parameters() {
@@ -472,42 +466,20 @@ void NadarayaWatson::build_accelerators() {
 
   const int dim = static_cast<int>(X_.cols());
   const double r = options_.truncation_radius;
+  // The box is padded by the truncation radius: beyond it the sums are exactly 0.
+  const Eigen::VectorXd pad = r * h_;
   auto g = std::make_unique<Grid>();
-  g->dim = dim;
-  g->width = Z_.cols() + 1;
-  std::array<double, 3> spacing{1, 1, 1};
-  std::array<double, 3> extent{0, 0, 0};
-  for (int k = 0; k < dim; ++k) {
-    const double pad = r * h_(k);
-    g->lo[k] = X_.col(k).minCoeff() - pad;
-    extent[k] = X_.col(k).maxCoeff() + pad - g->lo[k];
-    spacing[k] = h_(k) / options_.grid_nodes_per_bandwidth;
-  }
-  // Widen the spacing uniformly until the node count fits the cap.
-  auto count_nodes = [&] {
-    double total = 1;
-    for (int k = 0; k < dim; ++k) {
-      g->nodes[k] = static_cast<Eigen::Index>(std::ceil(extent[k] / spacing[k])) + 1;
-      total *= static_cast<double>(g->nodes[k]);
-    }
-    return total;
-  };
-  const double cap = static_cast<double>(options_.grid_max_nodes);
-  double total = count_nodes();
-  if (total > cap) {
-    const double grow = std::pow(total / cap, 1.0 / dim);
-    for (int k = 0; k < dim; ++k) spacing[k] *= grow;
-    while ((total = count_nodes()) > cap)
-      for (int k = 0; k < dim; ++k) spacing[k] *= 1.01;
-  }
-  for (int k = 0; k < 3; ++k) g->inv_spacing[k] = 1.0 / spacing[k];
-  g->stride = {g->nodes[1] * g->nodes[2], g->nodes[2], 1};
-  const auto n_nodes = static_cast<Eigen::Index>(total);
+  g->grid = RegularGrid::covering(X_.colwise().minCoeff().transpose() - pad,
+                                  X_.colwise().maxCoeff().transpose() + pad,
+                                  h_ / options_.grid_nodes_per_bandwidth, options_.grid_max_nodes,
+                                  Z_.cols() + 1, kName);
+  const RegularGrid& geometry = g->grid;
+  const Eigen::Index n_nodes = geometry.node_count();
   summary_.grid_nodes = n_nodes;
 
   // Splat each training row onto the nodes inside its truncation ball. The Gaussian is
   // separable: per dimension the 1-D factors are computed once per row and multiplied.
-  const Eigen::Index width = g->width, d_out = Z_.cols();
+  const Eigen::Index width = geometry.width(), d_out = Z_.cols();
   std::vector<double> acc(static_cast<std::size_t>(n_nodes * width), 0.0);
   const double r2 = r * r;
   std::array<std::vector<double>, 3> e2, gauss;  // scaled squared distance, exp(-e2/2)
@@ -520,14 +492,15 @@ void NadarayaWatson::build_accelerators() {
         continue;
       }
       const double x = X_(i, k), reach = r * h_(k);
-      const Eigen::Index a = std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil((x - reach - g->lo[k]) * g->inv_spacing[k])));
-      const Eigen::Index b = std::min<Eigen::Index>(g->nodes[k] - 1, static_cast<Eigen::Index>(std::floor((x + reach - g->lo[k]) * g->inv_spacing[k])));
+      const double lo = geometry.lo(k), spacing = geometry.spacing(k);
+      const Eigen::Index a = std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil((x - reach - lo) / spacing)));
+      const Eigen::Index b = std::min<Eigen::Index>(geometry.nodes(k) - 1, static_cast<Eigen::Index>(std::floor((x + reach - lo) / spacing)));
       first[k] = a;
       count[k] = std::max<Eigen::Index>(0, b - a + 1);
       e2[k].resize(static_cast<std::size_t>(count[k]));
       gauss[k].resize(static_cast<std::size_t>(count[k]));
       for (Eigen::Index j = 0; j < count[k]; ++j) {
-        const double u = (g->lo[k] + static_cast<double>(a + j) * spacing[k] - x) / h_(k);
+        const double u = (geometry.coordinate(k, a + j) - x) / h_(k);
         e2[k][static_cast<std::size_t>(j)] = u * u;
         gauss[k][static_cast<std::size_t>(j)] = std::exp(-0.5 * u * u);
       }
@@ -541,15 +514,15 @@ void NadarayaWatson::build_accelerators() {
         for (Eigen::Index j2 = 0; j2 < count[2]; ++j2) {
           if (e01 + e2[2][j2] >= r2) continue;
           const double w = g01 * gauss[2][j2];
-          const Eigen::Index node = (first[0] + j0) * g->stride[0] + (first[1] + j1) * g->stride[1] +
-                                    (first[2] + j2);
+          const Eigen::Index node = (first[0] + j0) * geometry.stride(0) +
+                                    (first[1] + j1) * geometry.stride(1) + (first[2] + j2);
           double* cell = acc.data() + node * width;
           cell[0] += w;
           for (Eigen::Index c = 0; c < d_out; ++c) cell[1 + c] += w * z[c];
         }
       }
   }
-  g->table.assign(acc.begin(), acc.end());
+  g->grid.values().assign(acc.begin(), acc.end());
   grid_ = std::move(g);
 }
 
@@ -594,65 +567,23 @@ void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Ei
   }
 }
 
-namespace {
-
-// Multilinear interpolation of one grid row at cell `base` with fractional offsets t.
-// Returns false when a corner has zero denominator (no training row reaches it).
-template <int D>
-bool interpolate(const float* table, Eigen::Index width, const std::array<Eigen::Index, 3>& stride,
-                 Eigen::Index base, const std::array<double, 3>& t, double* acc) {
-  constexpr int corners = 1 << D;
-  const float* row[corners];
-  double w[corners];
-  for (int c = 0; c < corners; ++c) {
-    Eigen::Index offset = base;
-    double wc = 1.0;
-    for (int k = 0; k < D; ++k) {
-      const bool upper = (c >> k) & 1;
-      offset += upper ? stride[k] : 0;
-      wc *= upper ? t[k] : 1.0 - t[k];
-    }
-    row[c] = table + offset * width;
-    if (row[c][0] == 0.0f) return false;
-    w[c] = wc;
-  }
-  for (Eigen::Index col = 0; col < width; ++col) {
-    double s = 0.0;
-    for (int c = 0; c < corners; ++c) s += w[c] * static_cast<double>(row[c][col]);
-    acc[col] = s;
-  }
-  return true;
-}
-
-}  // namespace
-
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
-  const Grid& g = *grid_;
-  const Eigen::Index d_out = Z_.cols();
+  const RegularGrid& g = grid_->grid;
+  const Eigen::Index d_out = Z_.cols(), d = X_.cols();
   std::vector<Eigen::Index> fallback;
-  std::vector<double> acc(static_cast<std::size_t>(g.width));
-  for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
-    Eigen::Index base = 0;
-    std::array<double, 3> t{0, 0, 0};
-    bool inside = true;
-    for (int k = 0; k < g.dim; ++k) {
-      const double u = (Xq(q, k) - g.lo[k]) * g.inv_spacing[k];
-      const double cell = std::floor(u);
-      if (!(cell >= 0 && cell < static_cast<double>(g.nodes[k] - 1))) { inside = false; break; }
-      base += static_cast<Eigen::Index>(cell) * g.stride[k];
-      t[k] = u - cell;
+  std::vector<double> acc(static_cast<std::size_t>(g.width()));
+  std::array<double, RegularGrid::kMaxDim> q{};
+  RegularGrid::Cell cell;
+  for (Eigen::Index i = 0; i < Xq.rows(); ++i) {
+    for (Eigen::Index k = 0; k < d; ++k) q[static_cast<std::size_t>(k)] = Xq(i, k);
+    // Column 0 is the denominator: a corner no training row reaches means the cell
+    // straddles the edge of the data's support, where only the kd-tree path is right.
+    if (!g.locate(q.data(), cell) || !g.interpolate(cell, acc.data(), 0)) {
+      fallback.push_back(i);
+      continue;
     }
-    bool ok = false;
-    if (inside) {
-      switch (g.dim) {
-        case 1: ok = interpolate<1>(g.table.data(), g.width, g.stride, base, t, acc.data()); break;
-        case 2: ok = interpolate<2>(g.table.data(), g.width, g.stride, base, t, acc.data()); break;
-        default: ok = interpolate<3>(g.table.data(), g.width, g.stride, base, t, acc.data()); break;
-      }
-    }
-    if (!ok) { fallback.push_back(q); continue; }
     const double inv = 1.0 / acc[0];
-    for (Eigen::Index c = 0; c < d_out; ++c) out(q, c) = acc[static_cast<std::size_t>(1 + c)] * inv;
+    for (Eigen::Index c = 0; c < d_out; ++c) out(i, c) = acc[static_cast<std::size_t>(1 + c)] * inv;
   }
   if (!fallback.empty()) predict_truncated(Xq, fallback, out);
 }
