@@ -119,3 +119,35 @@ Scoreboard score_fold(const data::Fold& fold, engine::Estimator& estimator,
 }
 
 }  // namespace manitrack::evaluation
+
+namespace manitrack::evaluation {
+
+IdleStatistics idle_statistics(const data::Fold& fold, const Eigen::Ref<const Eigen::VectorXd>& standing_pose,
+                               const std::vector<double>& thresholds_deg) {
+  IdleStatistics out;
+  out.thresholds_deg = thresholds_deg;
+  std::vector<long long> idle(thresholds_deg.size(), 0);
+  long long frames = 0;
+  std::vector<double> first, last, closest;
+  for (const data::TestSequence& seq : fold.test) {
+    const Eigen::VectorXd d = distance_to_standing(seq, standing_pose);
+    frames += d.size();
+    for (std::size_t k = 0; k < thresholds_deg.size(); ++k)
+      for (char c : mark_idle(d, seq.starts, thresholds_deg[k])) idle[k] += c;
+    for (std::size_t p = 0; p < seq.starts.size(); ++p) {
+      const Eigen::Index begin = seq.starts[p];
+      const Eigen::Index end = p + 1 < seq.starts.size() ? seq.starts[p + 1] : d.size();
+      if (end <= begin) continue;
+      first.push_back(d[begin]);
+      last.push_back(d[end - 1]);
+      closest.push_back(d.segment(begin, end - begin).minCoeff());
+    }
+  }
+  for (long long count : idle) out.idle_fraction.push_back(frames ? static_cast<double>(count) / frames : 0.0);
+  out.first_frame_distance = Eigen::Map<Eigen::VectorXd>(first.data(), static_cast<Eigen::Index>(first.size()));
+  out.last_frame_distance = Eigen::Map<Eigen::VectorXd>(last.data(), static_cast<Eigen::Index>(last.size()));
+  out.min_distance = Eigen::Map<Eigen::VectorXd>(closest.data(), static_cast<Eigen::Index>(closest.size()));
+  return out;
+}
+
+}  // namespace manitrack::evaluation

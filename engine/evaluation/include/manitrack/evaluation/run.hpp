@@ -52,3 +52,20 @@ Scoreboard score_fold(const data::Fold& fold, engine::Estimator& estimator,
                       const std::function<void(Eigen::Index, Eigen::Index)>& progress = {});
 
 }  // namespace manitrack::evaluation
+
+namespace manitrack::evaluation {
+
+// How the idle definition behaves on a fold, for choosing IdleOptions::threshold_deg:
+// per threshold, the share of test frames that would be idle; and the distribution of the
+// distance to y0 at the first and last frame of each constituent recording.
+struct IdleStatistics {
+  std::vector<double> thresholds_deg;
+  std::vector<double> idle_fraction;      // per threshold
+  Eigen::VectorXd first_frame_distance;   // per recording, degrees per joint
+  Eigen::VectorXd last_frame_distance;
+  Eigen::VectorXd min_distance;           // per recording: closest approach to y0
+};
+IdleStatistics idle_statistics(const data::Fold& fold, const Eigen::Ref<const Eigen::VectorXd>& standing_pose,
+                               const std::vector<double>& thresholds_deg);
+
+}  // namespace manitrack::evaluation

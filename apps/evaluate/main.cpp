@@ -1,0 +1,145 @@
+// manitrack-evaluate: train each method per fold of a split, run it on the fold's test
+// sequences and write the paper's Table 1, classification rates and confusion matrices.
+//
+//   manitrack-evaluate --config share/configs/default.ini --split bandai-10/take-6 \
+//       --methods paper,default,nearest_neighbour,direct_regression --noise on --out results/
+//
+// The protocol lives in engine/evaluation (evaluate.hpp); this is options and printing.
+#include <unistd.h>
+
+#include <algorithm>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <boost/filesystem.hpp>
+#include <boost/program_options.hpp>
+
+#include "manitrack/baselines/baselines.hpp"
+#include "manitrack/engine/compound_estimator.hpp"
+#include "manitrack/engine/config.hpp"
+#include "manitrack/engine/registry.hpp"
+#include "manitrack/engine/train.hpp"
+#include "manitrack/engine/compound_model.hpp"
+#include "manitrack/evaluation/evaluate.hpp"
+#include "manitrack/evaluation/run.hpp"
+#include "manitrack/sdk/error.hpp"
+
+namespace po = boost::program_options;
+namespace fs = boost::filesystem;
+using namespace manitrack;
+
+int main(int argc, char** argv) {
+  std::string config_path, split, methods_list, noise, out_dir;
+  std::vector<std::string> overrides;
+  std::uint64_t seed = 1;
+  double idle_threshold = evaluation::IdleOptions{}.threshold_deg;
+  int jobs = 1;
+  po::options_description options("manitrack-evaluate options");
+  options.add_options()
+      ("help,h", "print this help")
+      ("config", po::value(&config_path), "base config (.ini): its [data] section builds the data for every "
+                                          "method; methods named without a config use it entirely")
+      ("split", po::value(&split)->required(), "split or fold(s): bandai-10/take (six folds), bandai-10/take-6, "
+                                               "bandai-10/style, a,b,... (see docs/data.md)")
+      ("methods", po::value(&methods_list), "comma-separated columns of the report: config names in the "
+                                            "--config's folder (paper, default), .ini paths, or method names "
+                                            "(nearest_neighbour, direct_regression, global_manifold, compound); "
+                                            "default: the --config alone")
+      ("noise", po::value(&noise), "on|off: noisy or clean virtual sensors (default: the config's [data] noise)")
+      ("set", po::value(&overrides)->composing(), "section.key=value override applied to every config (repeatable)")
+      ("seed", po::value(&seed)->default_value(1), "seed of the trackers (sequence k of a fold runs with seed + k)")
+      ("idle-threshold", po::value(&idle_threshold)->default_value(idle_threshold),
+       "degrees per joint from the standing pose below which leading/trailing frames are idle (0 = none)")
+      ("idle-report", "print how many test frames each idle threshold marks, and the distance of each "
+                      "recording's first/last frame to the standing pose, then exit (no training)")
+      ("jobs", po::value(&jobs)->default_value(1), "folds evaluated in parallel (each holds its fold in memory)")
+      ("out", po::value(&out_dir)->required(), "directory for table.md, activities.csv, confusion.csv, report.json");
+  try {
+    po::variables_map vm;
+    po::store(po::parse_command_line(argc, argv, options), vm);
+    if (vm.count("help")) {
+      std::cout << options << "\n";
+      return 0;
+    }
+    po::notify(vm);
+
+    engine::register_compound_methods();
+    baselines::register_baseline_methods();
+    const engine::Config base = engine::load_config(config_path, overrides);
+    const engine::PluginRegistry registry(engine::registry_options(base));
+
+    evaluation::EvaluateOptions eval;
+    eval.split = split;
+    eval.folds = evaluation::expand_folds(split);
+    eval.fold_options = engine::fold_options(engine::section_values(base, engine::data_section()));
+    if (!noise.empty()) {
+      if (noise != "on" && noise != "off")
+        throw Error("--noise: expected 'on' or 'off', found '" + noise + "'.");
+      eval.fold_options.noise.enabled = noise == "on";
+    }
+    eval.sensors_label = eval.fold_options.noise.enabled ? "noisy" : "clean";
+    const engine::TrainOptions train = engine::TrainOptions::from(engine::section_values(base, engine::train_section()));
+    eval.standing_activities = train.standing_activities;
+    eval.standing_lead_frames = train.standing_lead_frames;
+    eval.idle.threshold_deg = idle_threshold;
+    eval.seed = seed;
+    eval.jobs = jobs;
+    eval.log = &std::cerr;
+    eval.progress = isatty(STDERR_FILENO) != 0;
+    std::ostringstream command;
+    for (int i = 0; i < argc; ++i) command << (i ? " " : "") << (i == 0 ? "manitrack-evaluate" : argv[i]);
+    eval.command = command.str();
+
+    if (vm.count("idle-report")) {
+      const std::vector<double> thresholds = {2, 3, 4, 5, 6, 8, 10, 12, 15};
+      for (const std::string& fold_name : eval.folds) {
+        const data::Fold fold = data::load_fold(fold_name, eval.fold_options);
+        engine::StandingPoseOptions standing;
+        standing.activities = eval.standing_activities;
+        standing.lead_frames = eval.standing_lead_frames;
+        const Eigen::VectorXd y0 = engine::standing_pose(fold.train, standing).pose;
+        const evaluation::IdleStatistics st = evaluation::idle_statistics(fold, y0, thresholds);
+        const auto quartiles = [](Eigen::VectorXd v) {
+          std::sort(v.data(), v.data() + v.size());
+          std::ostringstream o;
+          o.precision(3);
+          if (v.size() > 0)
+            o << "min " << v[0] << ", quartiles " << v[v.size() / 4] << " / " << v[v.size() / 2] << " / "
+              << v[3 * v.size() / 4] << ", max " << v[v.size() - 1];
+          return o.str();
+        };
+        std::cout << fold_name << ": distance to y0 (deg per joint) of each recording's\n  first frame: "
+                  << quartiles(st.first_frame_distance) << "\n  last frame:  " << quartiles(st.last_frame_distance)
+                  << "\n  closest:     " << quartiles(st.min_distance) << "\n  idle share by threshold:";
+        for (std::size_t k = 0; k < thresholds.size(); ++k)
+          std::cout << " " << thresholds[k] << "°: " << static_cast<int>(1000 * st.idle_fraction[k] + 0.5) / 10.0 << "%";
+        std::cout << "\n";
+      }
+      return 0;
+    }
+    const std::string configs_dir = config_path.empty() ? "share/configs" : fs::path(config_path).parent_path().string();
+    std::vector<evaluation::MethodSpec> methods;
+    if (methods_list.empty()) {
+      if (config_path.empty()) throw Error("give --config, --methods, or both.");
+      methods.push_back(evaluation::resolve_method(config_path, base, configs_dir, overrides));
+    }
+    std::stringstream items(methods_list);
+    for (std::string item; std::getline(items, item, ',');)
+      if (!item.empty()) methods.push_back(evaluation::resolve_method(item, base, configs_dir, overrides));
+
+    const evaluation::Report report = evaluation::evaluate(methods, eval, registry);
+    evaluation::write_report_files(report, out_dir);
+    evaluation::write_brief(report, std::cout);
+    std::cout << "tables: " << (fs::path(out_dir) / "table.md").string() << " (also activities.csv, confusion.csv, "
+              << "report.json)\n";
+    return 0;
+  } catch (const po::error& e) {
+    std::cerr << "manitrack-evaluate: " << e.what() << "\n" << options << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "manitrack-evaluate: " << e.what() << "\n";
+    return 1;
+  }
+}
