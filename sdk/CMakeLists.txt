@@ -20,12 +20,14 @@ set_target_properties(manitrack_sdk PROPERTIES
 
 include(CMakePackageConfigHelpers)
 set(MANITRACK_SDK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/manitrack-sdk)
+# Everything a plugin author needs is in the install component "sdk":
+#   cmake --install <build> --prefix <dir> --component sdk
 install(TARGETS manitrack_sdk EXPORT manitrack-sdk-targets
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT manitrack-sdk-targets NAMESPACE manitrack:: DESTINATION ${MANITRACK_SDK_CMAKE_DIR})
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT sdk
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT sdk
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT sdk)
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT sdk)
+install(EXPORT manitrack-sdk-targets NAMESPACE manitrack:: DESTINATION ${MANITRACK_SDK_CMAKE_DIR} COMPONENT sdk)
 configure_package_config_file(cmake/manitrack-sdk-config.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/manitrack-sdk-config.cmake
   INSTALL_DESTINATION ${MANITRACK_SDK_CMAKE_DIR})
@@ -35,4 +37,4 @@ install(FILES
   ${CMAKE_CURRENT_BINARY_DIR}/manitrack-sdk-config.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/manitrack-sdk-config-version.cmake
   cmake/ManitrackPlugin.cmake
-  DESTINATION ${MANITRACK_SDK_CMAKE_DIR})
+  DESTINATION ${MANITRACK_SDK_CMAKE_DIR} COMPONENT sdk)
