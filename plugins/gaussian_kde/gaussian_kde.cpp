@@ -1,0 +1,423 @@
+#include "gaussian_kde/gaussian_kde.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+#include <nanoflann.hpp>
+#include <nlopt.hpp>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::plugins {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093454836;
+
+std::string where() { return std::string("plugin '") + GaussianKde::kName + "'"; }
+
+// nanoflann result set that accumulates sum_j exp(-(d2_j - d2_min) / 2) over the points
+// inside the search radius instead of storing them (no allocation per query).
+class KernelSum {
+ public:
+  KernelSum(double radius2, double d2_min) : radius2_(radius2), d2_min_(d2_min) {}
+  bool addPoint(double d2, std::size_t /*index*/) {
+    if (d2 < radius2_) sum_ += std::exp(-0.5 * (d2 - d2_min_));
+    return true;
+  }
+  double worstDist() const { return radius2_; }
+  bool full() const { return true; }
+  std::size_t size() const { return 0; }
+  double sum() const { return sum_; }
+
+ private:
+  double radius2_, d2_min_;
+  double sum_ = 0.0;
+};
+
+// Log-likelihood of leave-one-out at bandwidth factor exp(log_h), points U whitened by
+// the data covariance C (so the kernel is N(0, h^2 I) there), evaluated at rows S.
+struct LooProblem {
+  const Eigen::MatrixXd* U;
+  std::vector<Eigen::Index> S;
+  double log_det_chol_c;  // log det of chol(C)
+  int evaluations = 0;
+
+  double operator()(double log_h) {
+    ++evaluations;
+    const Eigen::Index n = U->rows(), d = U->cols();
+    const double inv_h2 = std::exp(-2.0 * log_h);
+    Eigen::ArrayXd d2(n);
+    double total = 0;
+    for (Eigen::Index i : S) {
+      d2.setZero();
+      for (Eigen::Index c = 0; c < d; ++c) d2 += (U->col(c).array() - (*U)(i, c)).square();
+      d2[i] = std::numeric_limits<double>::infinity();  // leave row i out
+      const double m = d2.minCoeff();
+      const double s = (-0.5 * inv_h2 * (d2 - m)).exp().sum();
+      total += -0.5 * inv_h2 * m + std::log(s);
+    }
+    const double per_point = -std::log(static_cast<double>(n - 1)) - static_cast<double>(d) * log_h -
+                             log_det_chol_c - 0.5 * static_cast<double>(d) * kLog2Pi;
+    return total + static_cast<double>(S.size()) * per_point;
+  }
+};
+
+double nlopt_objective(const std::vector<double>& x, std::vector<double>& /*grad*/, void* data) {
+  return (*static_cast<LooProblem*>(data))(x[0]);
+}
+
+}  // namespace
+
+struct GaussianKde::Index {
+  struct Cloud {
+    const Eigen::MatrixXd* Z;
+    std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(Z->rows()); }
+    double kdtree_get_pt(std::size_t i, std::size_t d) const {
+      return (*Z)(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d));
+    }
+    template <class BBox>
+    bool kdtree_get_bbox(BBox&) const {
+      return false;
+    }
+  };
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, -1,
+                                                   std::size_t>;
+  Cloud cloud;
+  Tree tree;
+  explicit Index(const Eigen::MatrixXd& Z)
+      : cloud{&Z}, tree(static_cast<int>(Z.cols()), cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+};
+
+std::vector<ParameterSpec> GaussianKde::parameters() {
+  return {
+      {"rule", ParameterType::String, "scott",
+       "bandwidth factor: scott, silverman, or loo (NLopt LN_BOBYQA on the leave-one-out likelihood)",
+       {"scott", "silverman", "loo"}},
+      {"covariance", ParameterType::String, "full",
+       "kernel shape: full data covariance (as scipy) or its diagonal", {"full", "diagonal"}},
+      {"scale", ParameterType::Real, "1", "multiplies the bandwidth factor (> 0); < 1 sharpens the prior", {}},
+      {"evaluation", ParameterType::String, "grid",
+       "exact sum, truncated sum (kd-tree), or grid (2-D: interpolated precomputed log density)",
+       {"exact", "truncated", "grid"}},
+      {"grid_resolution", ParameterType::Real, "4", "grid nodes per kernel standard deviation (> 0)", {}},
+      {"grid_margin", ParameterType::Real, "4",
+       "grid extent beyond the data's bounding box, in kernel standard deviations (>= 0)", {}},
+      {"grid_max_nodes", ParameterType::Int, "4000000", "fit fails rather than build a larger grid", {}},
+      {"cutoff", ParameterType::Real, "8",
+       "truncation radius beyond the nearest kernel, in kernel standard deviations (> 0)", {}},
+      {"loo_max_points", ParameterType::Int, "1000",
+       "rule = loo: evaluate the leave-one-out likelihood at most at this many evenly spaced rows (>= 2)", {}},
+  };
+}
+
+GaussianKde::GaussianKde(const ParameterValues& values) {
+  rule_ = values.get_string("rule");
+  covariance_ = values.get_string("covariance");
+  scale_ = values.get_real("scale");
+  evaluation_ = values.get_string("evaluation");
+  grid_resolution_ = values.get_real("grid_resolution");
+  grid_margin_ = values.get_real("grid_margin");
+  grid_max_nodes_ = values.get_int("grid_max_nodes");
+  cutoff_ = values.get_real("cutoff");
+  loo_max_points_ = values.get_int("loo_max_points");
+  const std::string ctx = values.context().empty() ? where() : values.context();
+  auto bad = [&](const std::string& name, const std::string& expected, const std::string& found) {
+    throw Error(ctx + ": parameter '" + name + "' must be " + expected + ", found " + found);
+  };
+  if (rule_ != "scott" && rule_ != "silverman" && rule_ != "loo") bad("rule", "scott, silverman or loo", rule_);
+  if (covariance_ != "full" && covariance_ != "diagonal") bad("covariance", "full or diagonal", covariance_);
+  if (evaluation_ != "exact" && evaluation_ != "truncated" && evaluation_ != "grid")
+    bad("evaluation", "exact, truncated or grid", evaluation_);
+  if (!(scale_ > 0)) bad("scale", "> 0", std::to_string(scale_));
+  if (!(grid_resolution_ > 0)) bad("grid_resolution", "> 0", std::to_string(grid_resolution_));
+  if (!(grid_margin_ >= 0)) bad("grid_margin", ">= 0", std::to_string(grid_margin_));
+  if (grid_max_nodes_ < 4) bad("grid_max_nodes", ">= 4", std::to_string(grid_max_nodes_));
+  if (!(cutoff_ > 0)) bad("cutoff", "> 0", std::to_string(cutoff_));
+  if (loo_max_points_ < 2) bad("loo_max_points", ">= 2", std::to_string(loo_max_points_));
+}
+
+GaussianKde::~GaussianKde() = default;
+
+void GaussianKde::fit(const MatrixRef& X) {
+  fitted_ = false;
+  const Eigen::Index n = X.rows(), d = X.cols();
+  if (d < 1) throw Error(where() + ": fit needs points with at least one column, found 0");
+  if (n < d + 1)
+    throw Error(where() + ": fit needs more points than dimensions to estimate a covariance, found " +
+                std::to_string(n) + " points in " + std::to_string(d) + " dimensions");
+  for (Eigen::Index c = 0; c < d; ++c)
+    for (Eigen::Index r = 0; r < n; ++r)
+      if (!std::isfinite(X(r, c)))
+        throw Error(where() + ": fit point row " + std::to_string(r) + ", column " + std::to_string(c) +
+                    " is not finite");
+  if (evaluation_ == "grid" && d != 2)
+    throw Error(where() + ": evaluation = grid supports 2-D latent spaces only, found d = " + std::to_string(d) +
+                "; set evaluation = truncated (or exact)");
+
+  const Eigen::MatrixXd centred = X.rowwise() - X.colwise().mean();
+  Eigen::MatrixXd C = centred.transpose() * centred / static_cast<double>(n - 1);
+  if (covariance_ == "diagonal") C = Eigen::MatrixXd(C.diagonal().asDiagonal());
+  Eigen::LLT<Eigen::MatrixXd> llt(C);
+  if (llt.info() != Eigen::Success || !(llt.matrixL().toDenseMatrix().diagonal().array() > 0).all())
+    throw Error(where() + ": the covariance of the fit points is singular (points on a line or plane, or all "
+                          "identical); a kernel density needs full-dimensional data");
+
+  const double dd = static_cast<double>(d), nn = static_cast<double>(n);
+  const double scott = std::pow(nn, -1.0 / (dd + 4.0));
+  double factor = scott;
+  std::ostringstream report;
+  report << "gaussian_kde: " << n << " points in " << d << "-D, covariance " << covariance_ << ", rule " << rule_;
+  if (rule_ == "silverman") {
+    factor = std::pow(nn * (dd + 2.0) / 4.0, -1.0 / (dd + 4.0));
+  } else if (rule_ == "loo") {
+    // Exact duplicates make the leave-one-out likelihood unbounded as the bandwidth -> 0.
+    std::vector<Eigen::Index> order(static_cast<std::size_t>(n));
+    std::iota(order.begin(), order.end(), Eigen::Index{0});
+    auto less = [&](Eigen::Index a, Eigen::Index b) {
+      for (Eigen::Index c = 0; c < d; ++c)
+        if (X(a, c) != X(b, c)) return X(a, c) < X(b, c);
+      return false;
+    };
+    std::sort(order.begin(), order.end(), less);
+    for (std::size_t i = 1; i < order.size(); ++i)
+      if (!less(order[i - 1], order[i]))
+        throw Error(where() + ": rows " + std::to_string(std::min(order[i - 1], order[i])) + " and " +
+                    std::to_string(std::max(order[i - 1], order[i])) +
+                    " are identical; the leave-one-out likelihood is unbounded with duplicate points; remove "
+                    "duplicates or use rule = scott|silverman");
+    const Eigen::MatrixXd U =
+        llt.matrixL().solve(X.transpose()).transpose();  // rows whitened by the data covariance
+    LooProblem problem{&U, {}, llt.matrixL().toDenseMatrix().diagonal().array().log().sum()};
+    const Eigen::Index m = std::min<Eigen::Index>(n, loo_max_points_);
+    for (Eigen::Index j = 0; j < m; ++j) problem.S.push_back(j * n / m);
+    nlopt::opt opt(nlopt::LN_BOBYQA, 1);
+    const double lo = std::log(scott / 100.0), hi = std::log(scott * 10.0);
+    opt.set_lower_bounds(std::vector<double>{lo});
+    opt.set_upper_bounds(std::vector<double>{hi});
+    opt.set_max_objective(nlopt_objective, &problem);
+    opt.set_xtol_abs(1e-4);
+    opt.set_maxeval(200);
+    opt.set_initial_step(0.5);
+    std::vector<double> x{std::log(scott)};
+    double best = 0;
+    try {
+      opt.optimize(x, best);
+    } catch (const std::exception& e) {
+      throw Error(where() + ": NLopt LN_BOBYQA failed while maximising the leave-one-out likelihood: " + e.what());
+    }
+    if (x[0] < lo + 1e-3 || x[0] > hi - 1e-3)
+      throw Error(where() + ": the leave-one-out bandwidth factor ran to its bound (" + std::to_string(std::exp(x[0])) +
+                  ", Scott's factor " + std::to_string(scott) +
+                  "); the points are nearly duplicated or clustered; use rule = scott|silverman");
+    factor = std::exp(x[0]);
+    report << " (NLopt LN_BOBYQA on log factor, " << problem.evaluations << " evaluations on " << m
+           << " rows, mean LOO log-likelihood " << best / static_cast<double>(m) << ", Scott's factor " << scott
+           << ")";
+  }
+  const double f = factor * scale_;
+  report << ", factor " << factor << ", scale " << scale_ << ", evaluation " << evaluation_;
+  report_ = report.str();
+  build(X, f * f * C, factor);
+}
+
+void GaussianKde::build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, double factor) {
+  const Eigen::Index n = X.rows(), d = X.cols();
+  Eigen::LLT<Eigen::MatrixXd> llt(H);
+  if (llt.info() != Eigen::Success)
+    throw Error(where() + ": the kernel covariance is not positive definite");
+  points_ = X;
+  H_ = H;
+  chol_ = llt.matrixL();
+  Z_ = chol_.triangularView<Eigen::Lower>().solve(X.transpose()).transpose();
+  factor_ = factor;
+  log_norm_ = -std::log(static_cast<double>(n)) - 0.5 * static_cast<double>(d) * kLog2Pi -
+              chol_.diagonal().array().log().sum();
+  index_ = std::make_unique<Index>(Z_);
+  values_.clear();
+  nx_ = ny_ = 0;
+  spacing_ = 0;
+  if (evaluation_ == "grid") {
+    if (d != 2)
+      throw Error(where() + ": evaluation = grid supports 2-D latent spaces only, found d = " + std::to_string(d) +
+                  "; set evaluation = truncated (or exact)");
+    spacing_ = 1.0 / grid_resolution_;
+    const Eigen::RowVectorXd lo = Z_.colwise().minCoeff(), hi = Z_.colwise().maxCoeff();
+    origin_[0] = lo[0] - grid_margin_;
+    origin_[1] = lo[1] - grid_margin_;
+    const double cells_x = std::ceil((hi[0] - lo[0] + 2 * grid_margin_) / spacing_);
+    const double cells_y = std::ceil((hi[1] - lo[1] + 2 * grid_margin_) / spacing_);
+    if ((cells_x + 1) * (cells_y + 1) > static_cast<double>(grid_max_nodes_))
+      throw Error(where() + ": the density grid would need " + std::to_string((cells_x + 1) * (cells_y + 1)) +
+                  " nodes, more than grid_max_nodes = " + std::to_string(grid_max_nodes_) +
+                  " (the bandwidth is small relative to the data's extent); lower grid_resolution or "
+                  "grid_margin, raise grid_max_nodes, or use evaluation = truncated");
+    nx_ = static_cast<Eigen::Index>(cells_x) + 1;
+    ny_ = static_cast<Eigen::Index>(cells_y) + 1;
+    values_.resize(static_cast<std::size_t>(nx_ * ny_));
+    for (Eigen::Index iy = 0; iy < ny_; ++iy)
+      for (Eigen::Index ix = 0; ix < nx_; ++ix) {
+        const double z[2] = {origin_[0] + static_cast<double>(ix) * spacing_,
+                             origin_[1] + static_cast<double>(iy) * spacing_};
+        values_[static_cast<std::size_t>(iy * nx_ + ix)] = log_sum_truncated(z) + log_norm_;
+      }
+  }
+  fitted_ = true;
+}
+
+double GaussianKde::log_sum_truncated(const double* z) const {
+  std::size_t nearest = 0;
+  double d2_min = 0;
+  index_->tree.knnSearch(z, 1, &nearest, &d2_min);
+  const double r = std::sqrt(d2_min) + cutoff_;
+  KernelSum sum(r * r, d2_min);
+  index_->tree.findNeighbors(sum, z, nanoflann::SearchParams(32, 0.0f, false));
+  return -0.5 * d2_min + std::log(sum.sum());
+}
+
+double GaussianKde::log_sum_exact(const double* z) const {
+  Eigen::ArrayXd d2 = Eigen::ArrayXd::Zero(Z_.rows());
+  for (Eigen::Index c = 0; c < Z_.cols(); ++c) d2 += (Z_.col(c).array() - z[c]).square();
+  const double m = d2.minCoeff();
+  return -0.5 * m + std::log((-0.5 * (d2 - m)).exp().sum());
+}
+
+void GaussianKde::whiten(const MatrixRef& Xq, Eigen::MatrixXd& Zq) const {
+  if (Xq.cols() != points_.cols())
+    throw Error(where() + ": log_density expects points of dimension " + std::to_string(points_.cols()) +
+                ", found " + std::to_string(Xq.cols()));
+  for (Eigen::Index c = 0; c < Xq.cols(); ++c)
+    for (Eigen::Index r = 0; r < Xq.rows(); ++r)
+      if (std::isnan(Xq(r, c)))
+        throw Error(where() + ": log_density query row " + std::to_string(r) + ", column " + std::to_string(c) +
+                    " is NaN");
+  // d x m, column-major: each whitened query is one contiguous column.
+  Zq = chol_.triangularView<Eigen::Lower>().solve(Xq.transpose());  // d x m: column q = query q
+}
+
+namespace {
+bool all_finite(const double* z, Eigen::Index d) {
+  for (Eigen::Index c = 0; c < d; ++c)
+    if (!std::isfinite(z[c])) return false;
+  return true;
+}
+}  // namespace
+
+void GaussianKde::log_density_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> out) const {
+  require_fitted("log_density()");
+  Eigen::MatrixXd Zq;
+  whiten(Xq, Zq);
+  for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
+    const double* z = Zq.col(q).data();
+    out[q] = all_finite(z, Zq.rows()) ? log_sum_exact(z) + log_norm_ : -std::numeric_limits<double>::infinity();
+  }
+}
+
+void GaussianKde::log_density_truncated(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> out) const {
+  require_fitted("log_density()");
+  Eigen::MatrixXd Zq;
+  whiten(Xq, Zq);
+  for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
+    const double* z = Zq.col(q).data();
+    out[q] = all_finite(z, Zq.rows()) ? log_sum_truncated(z) + log_norm_ : -std::numeric_limits<double>::infinity();
+  }
+}
+
+void GaussianKde::log_density(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> out) const {
+  require_fitted("log_density()");
+  if (out.size() != Xq.rows())
+    throw Error(where() + ": log_density output has " + std::to_string(out.size()) + " entries for " +
+                std::to_string(Xq.rows()) + " query rows");
+  if (evaluation_ == "exact") return log_density_exact(Xq, out);
+  if (evaluation_ == "truncated") return log_density_truncated(Xq, out);
+  Eigen::MatrixXd Zq;
+  whiten(Xq, Zq);
+  const double inv = 1.0 / spacing_;
+  for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
+    const double* z = Zq.col(q).data();
+    const double fx = (z[0] - origin_[0]) * inv, fy = (z[1] - origin_[1]) * inv;
+    // Inside the grid (comparisons are false for inf, so those fall through).
+    if (fx >= 0 && fy >= 0 && fx < static_cast<double>(nx_ - 1) && fy < static_cast<double>(ny_ - 1)) {
+      const auto ix = static_cast<Eigen::Index>(fx), iy = static_cast<Eigen::Index>(fy);
+      const double ax = fx - static_cast<double>(ix), ay = fy - static_cast<double>(iy);
+      const double* v0 = values_.data() + iy * nx_ + ix;
+      const double* v1 = v0 + nx_;
+      out[q] = (1 - ay) * ((1 - ax) * v0[0] + ax * v0[1]) + ay * ((1 - ax) * v1[0] + ax * v1[1]);
+    } else {
+      out[q] = all_finite(z, 2) ? log_sum_truncated(z) + log_norm_ : -std::numeric_limits<double>::infinity();
+    }
+  }
+}
+
+void GaussianKde::sample(Rng& rng, Eigen::Ref<Eigen::MatrixXd> out) const {
+  require_fitted("sample()");
+  if (out.cols() != points_.cols())
+    throw Error(where() + ": sample output has " + std::to_string(out.cols()) + " columns, the density is " +
+                std::to_string(points_.cols()) + "-D");
+  std::uniform_int_distribution<Eigen::Index> pick(0, points_.rows() - 1);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  Eigen::VectorXd e(points_.cols());
+  for (Eigen::Index r = 0; r < out.rows(); ++r) {
+    const Eigen::Index i = pick(rng);
+    for (Eigen::Index c = 0; c < e.size(); ++c) e[c] = gauss(rng);
+    out.row(r) = points_.row(i) + (chol_.triangularView<Eigen::Lower>() * e).transpose();
+  }
+}
+
+Eigen::Index GaussianKde::dim() const {
+  require_fitted("dim()");
+  return points_.cols();
+}
+
+double GaussianKde::factor() const {
+  require_fitted("factor()");
+  return factor_;
+}
+const Eigen::MatrixXd& GaussianKde::kernel_covariance() const {
+  require_fitted("kernel_covariance()");
+  return H_;
+}
+const std::string& GaussianKde::fit_report() const {
+  require_fitted("fit_report()");
+  return report_;
+}
+Eigen::Index GaussianKde::grid_nodes() const {
+  require_fitted("grid_nodes()");
+  return nx_ * ny_;
+}
+
+void GaussianKde::require_fitted(const char* what) const {
+  if (!fitted_) throw Error(where() + ": " + what + " called before fit() or load()");
+}
+
+void GaussianKde::save(StateArchive& archive) const {
+  require_fitted("save()");
+  archive.plugin = kName;
+  archive.state_version = kStateVersion;
+  archive.put("points", points_);
+  archive.put("kernel_covariance", H_);
+  archive.put("factor", factor_);
+  archive.put("report", report_);
+}
+
+void GaussianKde::load(const StateArchive& archive) {
+  archive.require_version(kName, kStateVersion);
+  const Eigen::MatrixXd& X = archive.get_matrix("points");
+  const Eigen::MatrixXd& H = archive.get_matrix("kernel_covariance");
+  if (X.cols() < 1 || X.rows() < 1 || H.rows() != X.cols() || H.cols() != X.cols() || !X.allFinite() ||
+      !H.allFinite())
+    throw Error(where() + ": saved 'points' (" + std::to_string(X.rows()) + " x " + std::to_string(X.cols()) +
+                ") and 'kernel_covariance' (" + std::to_string(H.rows()) + " x " + std::to_string(H.cols()) +
+                ") are inconsistent or not finite");
+  const double factor = archive.get_real("factor");
+  const std::string report = archive.get_string("report");
+  fitted_ = false;
+  // The grid is rebuilt (deterministically) rather than stored: smaller model files.
+  build(X, H, factor);
+  report_ = report;
+}
+
+}  // namespace manitrack::plugins

@@ -1,0 +1,120 @@
+#include "random_walk/random_walk.hpp"
+
+#include <cmath>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::plugins {
+namespace {
+
+std::string where() { return std::string("plugin '") + RandomWalk::kName + "'"; }
+
+}  // namespace
+
+std::vector<ParameterSpec> RandomWalk::parameters() {
+  return {
+      {"covariance", ParameterType::String, "consecutive",
+       "latent: variance of the whole embedding (the paper); consecutive: mean squared frame-to-frame step",
+       {"latent", "consecutive"}},
+      {"scale", ParameterType::Real, "1", "multiplies the step covariance (> 0)", {}},
+  };
+}
+
+RandomWalk::RandomWalk(const ParameterValues& values) {
+  covariance_ = values.get_string("covariance");
+  scale_ = values.get_real("scale");
+  const std::string ctx = values.context().empty() ? where() : values.context();
+  if (covariance_ != "latent" && covariance_ != "consecutive")
+    throw Error(ctx + ": parameter 'covariance' must be latent or consecutive, found '" + covariance_ + "'");
+  if (!(scale_ > 0)) throw Error(ctx + ": parameter 'scale' must be > 0, found " + std::to_string(scale_));
+}
+
+void RandomWalk::fit(const MatrixRef& X, const std::vector<Eigen::Index>& sequence_starts) {
+  const Eigen::Index N = X.rows(), d = X.cols();
+  if (d < 1) throw Error(where() + ": fit needs an embedding with at least one column, found 0");
+  if (N < 2) throw Error(where() + ": fit needs at least 2 latent points, found " + std::to_string(N));
+  for (Eigen::Index c = 0; c < d; ++c)
+    for (Eigen::Index r = 0; r < N; ++r)
+      if (!std::isfinite(X(r, c)))
+        throw Error(where() + ": latent row " + std::to_string(r) + ", column " + std::to_string(c) +
+                    " is not finite");
+  if (sequence_starts.empty() || sequence_starts.front() != 0)
+    throw Error(where() + ": sequence_starts must begin with row 0 (one entry per recording)");
+  for (std::size_t s = 1; s < sequence_starts.size(); ++s)
+    if (sequence_starts[s] <= sequence_starts[s - 1] || sequence_starts[s] >= N)
+      throw Error(where() + ": sequence_starts must be strictly increasing row indices below N = " +
+                  std::to_string(N) + ", entry " + std::to_string(s) + " is " + std::to_string(sequence_starts[s]));
+
+  Eigen::VectorXd var(d);
+  if (covariance_ == "latent") {
+    const Eigen::MatrixXd centred = X.rowwise() - X.colwise().mean();
+    var = centred.colwise().squaredNorm().transpose() / static_cast<double>(N - 1);
+  } else {
+    var.setZero();
+    Eigen::Index pairs = 0;
+    for (std::size_t s = 0; s < sequence_starts.size(); ++s) {
+      const Eigen::Index begin = sequence_starts[s];
+      const Eigen::Index end = s + 1 < sequence_starts.size() ? sequence_starts[s + 1] : N;
+      if (end - begin < 2) continue;
+      const auto block = X.middleRows(begin, end - begin);
+      var += (block.bottomRows(end - begin - 1) - block.topRows(end - begin - 1)).colwise().squaredNorm().transpose();
+      pairs += end - begin - 1;
+    }
+    if (pairs == 0)
+      throw Error(where() + ": covariance = consecutive needs a recording of at least 2 frames; every one of the " +
+                  std::to_string(sequence_starts.size()) + " recordings has 1 frame");
+    var /= static_cast<double>(pairs);
+  }
+  for (Eigen::Index c = 0; c < d; ++c)
+    if (!(var[c] > 0))
+      throw Error(where() + ": latent column " + std::to_string(c) + " has zero " +
+                  (covariance_ == "latent" ? "variance" : "frame-to-frame step") +
+                  ", so the random walk would not move along it; check the embedding");
+  variance_ = scale_ * var;
+  stddev_ = variance_.cwiseSqrt();
+  fitted_ = true;
+}
+
+void RandomWalk::propagate(Rng& rng, Eigen::Ref<Eigen::MatrixXd> particles) const {
+  require_fitted("propagate()");
+  if (particles.cols() != stddev_.size())
+    throw Error(where() + ": propagate expects particles of dimension " + std::to_string(stddev_.size()) +
+                ", found " + std::to_string(particles.cols()));
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const Eigen::Index d = stddev_.size();
+  for (Eigen::Index r = 0; r < particles.rows(); ++r)
+    for (Eigen::Index c = 0; c < d; ++c) particles(r, c) += stddev_[c] * gauss(rng);
+}
+
+Eigen::Index RandomWalk::dim() const {
+  require_fitted("dim()");
+  return variance_.size();
+}
+
+const Eigen::VectorXd& RandomWalk::step_variance() const {
+  require_fitted("step_variance()");
+  return variance_;
+}
+
+void RandomWalk::require_fitted(const char* what) const {
+  if (!fitted_) throw Error(where() + ": " + what + " called before fit() or load()");
+}
+
+void RandomWalk::save(StateArchive& archive) const {
+  require_fitted("save()");
+  archive.plugin = kName;
+  archive.state_version = kStateVersion;
+  archive.put("step_variance", Eigen::MatrixXd(variance_));
+}
+
+void RandomWalk::load(const StateArchive& archive) {
+  archive.require_version(kName, kStateVersion);
+  const Eigen::MatrixXd& v = archive.get_matrix("step_variance");
+  if (v.cols() != 1 || v.rows() < 1 || !(v.array() > 0).all())
+    throw Error(where() + ": saved entry 'step_variance' must be a column of positive variances");
+  variance_ = v.col(0);
+  stddev_ = variance_.cwiseSqrt();
+  fitted_ = true;
+}
+
+}  // namespace manitrack::plugins
