@@ -1,0 +1,49 @@
+# Sourced by scripts/main.sh, scripts/test.sh and .ci/run: the one list of Debian/Ubuntu
+# packages manitrack needs, and a function that installs the missing ones.
+#
+# Why each: cmake ninja-build g++ ccache (build); libeigen3-dev (matrices); libnlopt-cxx-dev
+# libnlopt-dev (bandwidth tuning); libboost-dev (Boost.DLL plugin loading, header-only)
+# libboost-program-options-dev (INI + command lines) libboost-filesystem-dev (Boost.DLL paths);
+# libspectra-dev (sparse eigensolver); libnanoflann-dev (kd-trees); catch2 (tests);
+# libbenchmark-dev (bench/); python3-sklearn python3-scipy python3-statsmodels (test oracles).
+MANITRACK_DEB_PACKAGES=(
+  cmake ninja-build g++ ccache
+  libeigen3-dev libnlopt-cxx-dev libnlopt-dev
+  libboost-dev libboost-program-options-dev libboost-filesystem-dev
+  libspectra-dev libnanoflann-dev
+  catch2 libbenchmark-dev
+  python3-sklearn python3-scipy python3-statsmodels
+)
+
+# Prints the packages of MANITRACK_DEB_PACKAGES that are not installed.
+manitrack_missing_packages() {
+  local p
+  for p in "${MANITRACK_DEB_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || echo "$p"
+  done
+}
+
+# Installs what is missing when run as root; otherwise prints the command and fails.
+manitrack_ensure_packages() {
+  local missing
+  missing=$(manitrack_missing_packages | tr '\n' ' ')
+  [ -z "${missing// /}" ] && return 0
+  if [ "$(id -u)" -eq 0 ]; then
+    echo "manitrack: installing missing packages: $missing"
+    apt-get update
+    DEBIAN_FRONTEND=noninteractive apt-get install -y $missing
+  else
+    echo "manitrack: these packages are missing: $missing" >&2
+    echo "install them with:  sudo apt-get update && sudo apt-get install -y $missing" >&2
+    return 1
+  fi
+}
+
+# Configures and builds the whole tree into build/ (Release, Ninja, -j2 unless
+# MANITRACK_JOBS says otherwise). Extra arguments go to cmake, e.g. -DMANITRACK_SANITIZE=ON.
+manitrack_build() {
+  local root
+  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+  cmake -S "$root" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@"
+  cmake --build "$root/build" -j "${MANITRACK_JOBS:-2}"
+}
