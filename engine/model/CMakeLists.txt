@@ -6,6 +6,7 @@ endif()
 add_library(manitrack_model STATIC
   src/compound_model.cpp
   src/model_file.cpp
+  src/session.cpp
   src/train.cpp)
 add_library(manitrack::model ALIAS manitrack_model)
 target_include_directories(manitrack_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -7,7 +7,8 @@ endif()
 find_package(nanoflann REQUIRED)
 add_library(manitrack_tracking STATIC
   src/particle_filter.cpp
-  src/compound_estimator.cpp)
+  src/compound_estimator.cpp
+  src/estimate_csv.cpp)
 add_library(manitrack::tracking ALIAS manitrack_tracking)
 target_include_directories(manitrack_tracking PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(manitrack_tracking PUBLIC manitrack::model manitrack::estimator manitrack::sdk Eigen3::Eigen

@@ -28,6 +28,10 @@ constexpr int kGlobalVoteNeighbours = 10;
 SectionSpec tracker_section();
 // Every engine section: [model], [train], [data], [tracker] (for validate / resolved_ini).
 std::vector<SectionSpec> engine_sections();
+// The sections to validate `config` against: engine_sections(), plus, when the config has a
+// [direct_regression] section (the baseline's, see baselines.hpp), one declaring its keys
+// `regressor`, `activity` and the chosen regressor plugin's parameters.
+std::vector<SectionSpec> config_sections(const Config& config, const PluginRegistry& registry);
 
 class CompoundEstimator final : public Estimator {
  public:

@@ -1,0 +1,247 @@
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "manitrack/engine/compound_estimator.hpp"
+#include "manitrack/engine/config.hpp"
+#include "manitrack/engine/model_file.hpp"
+#include "manitrack/engine/registry.hpp"
+#include "manitrack/engine/session.hpp"
+#include "manitrack/engine/train.hpp"
+#include "manitrack/sdk/error.hpp"
+#include "manitrack/sdk/version.hpp"
+#include "synthetic_set.hpp"
+
+using namespace manitrack;
+using namespace manitrack::engine;
+namespace fs = std::filesystem;
+
+namespace {
+
+PluginRegistry::Options build_tree_only() {
+  PluginRegistry::Options o;
+  o.use_environment = false;
+  o.use_install_prefix = false;
+  return o;
+}
+
+const PluginRegistry& registry() {
+  static const PluginRegistry r(build_tree_only());
+  return r;
+}
+
+struct Trained {
+  std::unique_ptr<Estimator> estimator;
+  ModelFile file;
+};
+
+// Trains once per method and caches (training takes a fraction of a second, but several
+// cases share it).
+const Trained& trained(const std::string& method) {
+  static std::map<std::string, Trained> cache;
+  auto it = cache.find(method);
+  if (it != cache.end()) return it->second;
+  register_compound_methods();
+  Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+  config.set_override("model.method=" + method);
+  TrainContext ctx{config, registry(), nullptr, false};
+  const TrainingSet set = synthetic_set::training_set();
+  SensorSetup sensors;
+  sensors.sensors = {{"a", "SegA", "EndA"}, {"b", "SegB", "EndB"}};
+  sensors.columns = set.sensor_columns;
+  TrainedMethod t = train_method(method, set, sensors, ctx, synthetic_set::config_text());
+  return cache[method] = Trained{std::move(t.estimator), std::move(t.file)};
+}
+
+std::vector<FrameEstimate> run(Estimator& e, const Eigen::MatrixXd& s, std::uint64_t seed) {
+  std::vector<FrameEstimate> out;
+  e.reset(seed);
+  FrameEstimate est;
+  for (Eigen::Index t = 0; t < s.rows(); ++t) {
+    e.step(s.row(t).transpose(), est);
+    out.push_back(est);
+  }
+  return out;
+}
+
+std::string model_bytes() { return serialize_model(trained("compound").file); }
+
+}  // namespace
+
+TEST_CASE("the compound model trains on a synthetic set and tracks both activities", "[model]") {
+  const Trained& t = trained("compound");
+  REQUIRE(t.estimator->method() == "compound");
+  const auto& model = dynamic_cast<const CompoundEstimator&>(*t.estimator).model();
+  REQUIRE(model.manifolds.size() == 2);
+  CHECK(model.standing_pose.norm() < 1e-12);  // every clip starts at y = 0
+  for (const auto& m : model.manifolds) {
+    CHECK(m.frames == 320);
+    CHECK(m.latent_dim == 2);
+    CHECK(m.components.size() == 5);
+    CHECK(m.components[0].plugin == "laplacian_eigenmaps");
+    CHECK(m.var_s_residual.maxCoeff() < m.var_s_data.maxCoeff());  // the map explains most of S
+  }
+  std::vector<int> truth;
+  const Eigen::MatrixXd s = synthetic_set::test_stream(120, &truth);
+  auto est = run(*t.estimator, s, 3);
+  int correct = 0, counted = 0;
+  for (std::size_t f = 0; f < est.size(); ++f) {
+    if (f % 120 < 15) continue;  // the standing lead-in and the first rise are ambiguous
+    ++counted;
+    correct += est[f].activity == truth[f];
+  }
+  INFO(correct << " of " << counted << " frames classified correctly");
+  CHECK(correct >= 0.9 * counted);
+}
+
+TEST_CASE("a model file round trip gives bit-identical tracking", "[model]") {
+  const Trained& t = trained("compound");
+  const std::string bytes = model_bytes();
+  ModelFile back = parse_model(bytes, "memory.mtm");
+  CHECK(back.method == "compound");
+  CHECK(back.activities == t.file.activities);
+  CHECK(back.sensors.columns == t.file.sensors.columns);
+  CHECK(back.sensors.sensor_names() == std::vector<std::string>{"a", "b"});
+  CHECK(back.config_text == synthetic_set::config_text());
+  CHECK(back.sdk_abi == MANITRACK_SDK_ABI_VERSION);
+  CHECK(serialize_model(back) == bytes);  // stable encoding
+  std::unique_ptr<Estimator> reloaded = load_estimator(back, registry());
+  const Eigen::MatrixXd s = synthetic_set::test_stream(60);
+  auto a = run(*t.estimator, s, 5), b = run(*reloaded, s, 5);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t f = 0; f < a.size(); ++f) {
+    CHECK(a[f].activity == b[f].activity);
+    CHECK(a[f].pose == b[f].pose);
+    CHECK(a[f].latent == b[f].latent);
+  }
+}
+
+TEST_CASE("the global manifold trains one manifold and reports activities from its neighbours", "[model]") {
+  const Trained& t = trained("global_manifold");
+  REQUIRE(t.estimator->method() == "global_manifold");
+  const auto& model = dynamic_cast<const CompoundEstimator&>(*t.estimator).model();
+  REQUIRE(model.manifolds.size() == 1);
+  CHECK(model.manifolds[0].frames == 640);
+  std::vector<int> truth;
+  const Eigen::MatrixXd s = synthetic_set::test_stream(80, &truth);
+  auto est = run(*t.estimator, s, 1);
+  int seen[2] = {0, 0};
+  for (const auto& e : est) {
+    REQUIRE((e.activity == 0 || e.activity == 1));
+    ++seen[e.activity];
+  }
+  CHECK(seen[0] > 0);
+  CHECK(seen[1] > 0);
+  ModelFile back = parse_model(serialize_model(t.file), "g.mtm");
+  auto reloaded = load_estimator(back, registry());
+  CHECK(reloaded->method() == "global_manifold");
+}
+
+TEST_CASE("damaged model files are refused with a clear error", "[model]") {
+  const std::string good = model_bytes();
+  SECTION("truncated") {
+    CHECK_THROWS_WITH(parse_model(good.substr(0, good.size() - 100), "m.mtm"),
+                      Catch::Contains("m.mtm") && Catch::Contains("truncated"));
+    CHECK_THROWS_WITH(parse_model(good.substr(0, 20), "m.mtm"), Catch::Contains("truncated"));
+    CHECK_THROWS_WITH(parse_model("", "m.mtm"), Catch::Contains("truncated"));
+  }
+  SECTION("corrupt payload") {
+    std::string bad = good;
+    bad[bad.size() / 2] ^= 0x5a;
+    CHECK_THROWS_WITH(parse_model(bad, "m.mtm"), Catch::Contains("corrupt") && Catch::Contains("checksum"));
+  }
+  SECTION("wrong magic") {
+    std::string bad = good;
+    bad[0] = 'X';
+    CHECK_THROWS_WITH(parse_model(bad, "m.mtm"), Catch::Contains("not a manitrack model file"));
+    CHECK_THROWS_WITH(parse_model("hello world, this is a text file and not a model", "notes.txt"),
+                      Catch::Contains("notes.txt") && Catch::Contains("not a manitrack model file"));
+  }
+  SECTION("another format version") {
+    std::string bad = good;
+    bad[8] = 99;
+    CHECK_THROWS_WITH(parse_model(bad, "m.mtm"), Catch::Contains("format version 99") && Catch::Contains("retrain"));
+  }
+  SECTION("another SDK ABI") {
+    std::string bad = good;
+    bad[12] = static_cast<char>(MANITRACK_SDK_ABI_VERSION + 1);
+    CHECK_THROWS_WITH(parse_model(bad, "m.mtm"), Catch::Contains("SDK ABI") && Catch::Contains("retrain"));
+  }
+  SECTION("missing plugin") {
+    PluginRegistry::Options none;
+    none.use_environment = false;
+    none.use_build_tree = false;
+    none.use_install_prefix = false;
+    const PluginRegistry empty(none);
+    ModelFile m = parse_model(good, "m.mtm");
+    CHECK_THROWS_WITH(load_estimator(m, empty),
+                      Catch::Contains("needs plugin 'laplacian_eigenmaps'") && Catch::Contains("activity 'left'"));
+  }
+  SECTION("unknown method") {
+    ModelFile m = parse_model(good, "m.mtm");
+    m.method = "compund";
+    CHECK_THROWS_WITH(load_estimator(m, registry()), Catch::Contains("did you mean 'compound'"));
+  }
+  SECTION("a plugin state that does not load") {
+    ModelFile m = parse_model(good, "m.mtm");
+    m.estimator.entries()["model/manifold.1.pose_regressor:state_version"] = std::int64_t{42};
+    CHECK_THROWS_WITH(load_estimator(m, registry()),
+                      Catch::Contains("activity 'right'") && Catch::Contains("pose_regressor"));
+  }
+}
+
+TEST_CASE("model files are written atomically", "[model]") {
+  const fs::path dir = fs::temp_directory_path() / ("manitrack-model-test-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path path = dir / "m.mtm";
+  write_model_file(path.string(), trained("compound").file);
+  const auto size = fs::file_size(path);
+  ModelFile back = read_model_file(path.string());
+  CHECK(back.method == "compound");
+  // Make the temporary file impossible to create (a directory sits at its name): the write
+  // fails and the good model stays as it was.
+  fs::create_directories(path.string() + ".tmp-" + std::to_string(::getpid()));
+  CHECK_THROWS_WITH(write_model_file(path.string(), trained("global_manifold").file), Catch::Contains("m.mtm"));
+  CHECK(fs::file_size(path) == size);
+  CHECK(read_model_file(path.string()).method == "compound");
+  CHECK_THROWS_WITH(read_model_file((dir / "absent.mtm").string()), Catch::Contains("cannot open model file"));
+  CHECK_THROWS_WITH(write_model_file((dir / "no" / "such" / "dir.mtm").string(), back), Catch::Contains("cannot write"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("y0 comes from the clips that start standing", "[model]") {
+  TrainingSet set = synthetic_set::training_set();
+  // A clip that starts mid-cycle, moving fast from its first frame (like bandai's walks).
+  data::Recording walk = synthetic_set::recording(0, 9, 100, 0, 5);
+  walk.name = "walk_mid_stride";
+  for (Eigen::Index t = 0; t < walk.poses.rows(); ++t) {
+    walk.poses.row(t) = synthetic_set::pose(0, 2.0 + 2 * M_PI * t / 10.0, 1.0);
+  }
+  set.recordings.push_back(walk);
+  StandingPoseResult r = standing_pose(set.recordings);
+  CHECK(r.pose.norm() < 1e-12);
+  REQUIRE(r.rejected.size() == 1);
+  CHECK(r.rejected[0] == "walk_mid_stride");
+  CHECK(r.used.size() == 4);
+  StandingPoseOptions only;
+  only.activities = {"right"};
+  CHECK(standing_pose(set.recordings, only).used.size() == 2);
+  only.activities = {"jump"};
+  CHECK_THROWS_WITH(standing_pose(set.recordings, only), Catch::Contains("no recording"));
+}
+
+TEST_CASE("training-set problems are reported before training", "[model]") {
+  TrainingSet set = synthetic_set::training_set();
+  set.recordings[1].sensors.conservativeResize(Eigen::NoChange, 3);
+  CHECK_THROWS_WITH(set.validate(), Catch::Contains("left_1") && Catch::Contains("sensor columns"));
+  set = synthetic_set::training_set();
+  set.activity_of[0] = 5;
+  CHECK_THROWS_WITH(set.validate(), Catch::Contains("activity index 5"));
+  set = synthetic_set::training_set();
+  set.activities.push_back("jump");
+  CHECK_THROWS_WITH(set.validate(), Catch::Contains("'jump' has no training frames"));
+}
