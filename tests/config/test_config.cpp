@@ -83,7 +83,7 @@ TEST_CASE("syntax errors name file and line") {
   CHECK_THAT(error_of([] { Config::from_file("/nonexistent/x.ini"); }), Contains("cannot read config file '/nonexistent/x.ini'"));
 }
 
-TEST_CASE("per-activity sections override the role section; another plugin does not inherit") {
+TEST_CASE("per-activity sections override the role section, another plugin does not inherit") {
   const Config c = Config::from_string(base_ini("[embedder.walk]\n"
                                                 "scale = 5\n"
                                                 "[embedder.run]\n"
@@ -122,7 +122,7 @@ TEST_CASE("per-activity sections override the role section; another plugin does 
              Contains("t.ini: no plugin chosen for [prior] (activity 'walk')"));
 }
 
-TEST_CASE("--set overrides replace values and split at the last dot") {
+TEST_CASE("command-line overrides replace values and split at the last dot") {
   Config c = Config::from_string(base_ini(), "test.ini");
   c.set_override("tracker.particles=800");
   c.set_override("embedder.walk.scale = 9");
@@ -140,7 +140,7 @@ TEST_CASE("--set overrides replace values and split at the last dot") {
              StartsWith("--set tracker.partciles=3: unknown key 'partciles' in [tracker]; did you mean 'particles'?"));
 }
 
-TEST_CASE("validation: unknown keys name file, line and the nearest key; bad values the expected type") {
+TEST_CASE("validation: unknown keys name file, line and the nearest key, bad values the expected type") {
   const auto sections = manitrack::test::example_sections();
   CHECK_NOTHROW(validate(Config::from_string(base_ini(), "paper.ini"), fixtures(), sections));
 
@@ -174,7 +174,7 @@ TEST_CASE("validation: unknown keys name file, line and the nearest key; bad val
   CHECK_THAT(several, Contains("p.ini:18: unknown section [trakcer]; did you mean 'tracker'?"));
 }
 
-TEST_CASE("validation: plugins must exist and be of the role's kind; every role is chosen") {
+TEST_CASE("validation: plugins must exist and be of the role's kind, every role is chosen") {
   const auto sections = manitrack::test::example_sections();
   std::string text = base_ini();
   text.replace(text.find("plugin = fixture_prior"), 22, "plugin = fixture_regressor");

@@ -220,7 +220,7 @@ TEST_CASE("an object outlives its registry and keeps its library loaded") {
   CHECK(base->kind() == manitrack::PluginKind::Dynamics);
 }
 
-TEST_CASE("search order: MANITRACK_PLUGIN_PATH left to right, then option directories; later names are shadowed") {
+TEST_CASE("search order: MANITRACK_PLUGIN_PATH left to right, then option directories, later names are shadowed") {
   SECTION("environment order decides") {
     ScopedEnv env("MANITRACK_PLUGIN_PATH", kShadow + "::" + kGood);  // the empty entry is ignored
     PluginRegistry::Options o = only({});
