@@ -4,7 +4,7 @@ set(_regression_test_dir ${PROJECT_SOURCE_DIR}/tests/plugins_regression)
 
 add_executable(bench_regression bench_regression.cpp)
 target_include_directories(bench_regression PRIVATE ${_regression_test_dir})
-target_link_libraries(bench_regression PRIVATE nadaraya_watson_impl benchmark::benchmark)
+target_link_libraries(bench_regression PRIVATE nadaraya_watson_impl rbf_regression_impl benchmark::benchmark)
 set_target_properties(bench_regression PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 
 add_executable(regression_study regression_study.cpp)

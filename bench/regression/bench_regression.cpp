@@ -14,10 +14,12 @@
 #include "manitrack/sdk/archive.hpp"
 #include "manitrack/sdk/parameters.hpp"
 #include "nadaraya_watson.hpp"
+#include "rbf_regression.hpp"
 
 namespace {
 
 using manitrack::plugins::NadarayaWatson;
+using manitrack::plugins::RbfRegression;
 
 constexpr Eigen::Index kTrain = 5000, kQueries = 400, kOutputs = 60;
 
@@ -76,6 +78,37 @@ void BM_NadarayaWatsonFitLoo(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_NadarayaWatsonFitLoo)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// RBF regression on the same data: 300 k-means centres, tuned once, exact vs grid.
+const manitrack::StateArchive& rbf_archive() {
+  static const manitrack::StateArchive archive = [] {
+    std::map<std::string, std::string> values;
+    for (const auto& s : RbfRegression::parameters()) values[s.name] = s.default_value;
+    RbfRegression rbf(manitrack::resolve_parameters(RbfRegression::parameters(), values, "[bench]"));
+    rbf.fit(setup().data.X, setup().data.Z);
+    manitrack::StateArchive a;
+    rbf.save(a);
+    return a;
+  }();
+  return archive;
+}
+
+void BM_RbfPredict(benchmark::State& state, const char* evaluation) {
+  std::map<std::string, std::string> values;
+  for (const auto& s : RbfRegression::parameters()) values[s.name] = s.default_value;
+  values["evaluation"] = evaluation;
+  RbfRegression rbf(manitrack::resolve_parameters(RbfRegression::parameters(), values, "[bench]"));
+  rbf.load(rbf_archive());
+  Eigen::MatrixXd out(kQueries, kOutputs);
+  for (auto _ : state) {
+    rbf.predict(setup().queries, out);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["width"] = rbf.width();
+}
+BENCHMARK_CAPTURE(BM_RbfPredict, exact, "exact")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RbfPredict, grid, "grid")->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

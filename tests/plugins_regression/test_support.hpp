@@ -9,6 +9,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <map>
 #include <string>
 #include <vector>
 
