@@ -43,8 +43,9 @@ class BodyModel {
   static BodyModel fit(std::shared_ptr<const Skeleton> skeleton, const std::vector<std::string>& joint_set,
                        const std::vector<const Motion*>& training);
 
-  // State: archive.plugin = "manitrack.data.BodyModel", state_version 1; entries
-  // "body.*". `prefix` lets a model file store several (default "body.").
+  // Stores the skeleton, joint set and references as entries "<prefix>*" of an archive
+  // owned by someone else (the model); "<prefix>format" = 1 versions the entries. Does
+  // not touch archive.plugin / state_version. Bit-exact: decode after load == before.
   void save(StateArchive& archive, const std::string& prefix = "body.") const;
   static BodyModel load(const StateArchive& archive, const std::string& prefix = "body.");
 
@@ -85,8 +86,7 @@ class BodyModel {
   void prepare();
 
   Eigen::Quaterniond pelvis_global(const Motion& m, Eigen::Index f) const;
-  Eigen::MatrixXd positions_from(const std::vector<Eigen::Quaterniond>& local, const Eigen::Quaterniond& pelvis,
-                                 const Eigen::MatrixXd* translations, Eigen::Index frame) const;
+  void check_layout(const Motion& m, const char* what) const;
 };
 
 }  // namespace manitrack::data

@@ -47,8 +47,7 @@ std::string format_sensor_csv(const SensorStream& stream);
 
 // Writes sensor orientations (N x 4S, sensor -> world Y-up, as SensorModel::orientations)
 // as quaternion columns in the Z-up convention of the format.
-std::string format_quaternion_csv(const std::vector<std::string>& sensor_names, const Eigen::MatrixXd& orient_yup,
-                                  double fps);
+std::string format_quaternion_csv(const std::vector<std::string>& sensor_names, const Eigen::MatrixXd& orient_yup);
 
 // The fixed rotation from the BVH Y-up world to the CSV Z-up world:
 // (x, y, z)_yup -> (z, x, y)_zup, i.e. up +Y -> +Z.

@@ -5,16 +5,21 @@
 // Frames and angles:
 //  * World: the BVH world, +Y up. (A recorded quaternion is given in a Z-up world; see
 //    sensor_csv.hpp. Only the up axis matters: pitch/roll do not depend on heading.)
-//  * Sensor frame (x, y, z), right-handed. Mounting: z along the segment's bone pointing
+//  * Sensor frame (x, y, z), right-handed. Mounting: y along the segment's bone, pointing
 //    from the distal joint (`toward`) to the segment's own joint (proximal), i.e. UP when
-//    the limb hangs; x = the body's forward direction in the reference pose, made
-//    orthogonal to z; y = z cross x (the body's left at neutral).
+//    the limb hangs; z = lateral (away from the body's midline: the body's right for a
+//    right-side sensor, its left for a left-side one) in the reference pose, made
+//    orthogonal to y; x = y cross z (forward for right-side, backward for left-side
+//    sensors). Directions are taken from the BodyModel's reference pose.
 //  * Sensor orientation Q = G_segment * M (M: mounting, sensor -> segment frame).
 //  * u = Q^T * up  (the up direction in sensor coordinates).
 //    pitch = asin(-u_x), roll = atan2(u_y, u_z), in degrees: the z-y'-x'' (yaw, pitch,
-//    roll) angles of Q in a z-up world, with yaw dropped. Neutral pose (limb hanging,
-//    z up): pitch = roll = 0, 90 deg away from the gimbal lock (pitch = +-90, sensor x
-//    vertical) and 180 deg from the roll wrap (sensor upside down).
+//    roll) angles of Q in a z-up world, with yaw dropped.
+//    Neutral pose (limb hanging, y up): pitch = 0, roll = +90: 90 deg away from the
+//    gimbal lock (pitch = +-90, sensor x vertical) and from the roll wrap at +-180. A limb
+//    pointing straight up gives pitch 0, roll -90, also 90 deg from both. (Measured on
+//    bandai-10 arm activities this mounting has 2-4x fewer frames within 20 deg of a
+//    singularity than one with z along the bone; docs/formats.md.)
 //  * Gravity observation: g = Q^T * (0, -1, 0) = -u = (sin p, -sin r cos p, -cos r cos p).
 #pragma once
 
@@ -41,6 +46,7 @@ struct SensorSpec {
   std::string name;     // column prefix, e.g. "left_forearm"
   std::string segment;  // joint whose global orientation the sensor follows, e.g. "LowerArm_L"
   std::string toward;   // the segment's distal joint (defines the bone axis), e.g. "Hand_L"
+  std::string side = "right";  // "left" or "right": which way the sensor's z axis points
 };
 
 struct NoiseOptions {
@@ -62,9 +68,13 @@ Eigen::Vector2d pitch_roll_from_orientation(const Eigen::Quaterniond& sensor_to_
 
 class SensorModel {
  public:
-  // Mountings from the body's reference pose (see above). Throws for an unknown joint or
-  // a `toward` joint that is not a descendant of `segment`.
-  SensorModel(const BodyModel& body, std::vector<SensorSpec> specs);
+  // Mountings from the body's reference pose (see above). The body's forward direction
+  // is forward = (p_left_hip - p_right_hip) x up,
+  // horizontal, in the reference pose. Empty hip names: the known skeletons' hips
+  // (UpperLeg_L/R, lThigh/rThigh, LeftUpLeg/RightUpLeg). Throws for an unknown joint, hips
+  // that cannot be found, or a `toward` joint that is not a descendant of `segment`.
+  SensorModel(const BodyModel& body, std::vector<SensorSpec> specs, const std::string& left_hip = "",
+              const std::string& right_hip = "");
 
   const std::vector<SensorSpec>& specs() const { return specs_; }
   int size() const { return static_cast<int>(specs_.size()); }

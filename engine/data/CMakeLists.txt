@@ -1,0 +1,21 @@
+# manitrack_data: BVH, kinematics, pose encoding, metrics, virtual sensors, sensor CSV,
+# datasets and benchmark splits. Static (position independent, so plugins may link it).
+add_library(manitrack_data STATIC
+  src/rotation.cpp
+  src/bvh.cpp
+  src/kinematics.cpp
+  src/pose.cpp
+  src/metrics.cpp
+  src/sensors.cpp
+  src/sensor_csv.cpp
+  src/dataset.cpp)
+add_library(manitrack::data ALIAS manitrack_data)
+target_include_directories(manitrack_data PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(manitrack_data PUBLIC manitrack::sdk Eigen3::Eigen)
+target_compile_features(manitrack_data PUBLIC cxx_std_17)
+set_target_properties(manitrack_data PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Default data root: ../shared/data beside the source tree ($MANITRACK_DATA overrides).
+get_filename_component(MANITRACK_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+target_compile_definitions(manitrack_data PRIVATE MANITRACK_DEFAULT_DATA_DIR="${MANITRACK_DEFAULT_DATA_DIR}")
