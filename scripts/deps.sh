@@ -39,11 +39,14 @@ manitrack_ensure_packages() {
   fi
 }
 
-# Configures and builds the whole tree into build/ (Release, Ninja, -j2 unless
-# MANITRACK_JOBS says otherwise). Extra arguments go to cmake, e.g. -DMANITRACK_SANITIZE=ON.
+# The build directory: build/ of the clone unless MANITRACK_BUILD_DIR names another
+# (e.g. a second tree for -DMANITRACK_SANITIZE=ON).
+MANITRACK_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+MANITRACK_BUILD_DIR="${MANITRACK_BUILD_DIR:-$MANITRACK_ROOT/build}"
+
+# Configures and builds the whole tree (Release, Ninja, -j2 unless MANITRACK_JOBS says
+# otherwise). Extra arguments go to cmake, e.g. -DMANITRACK_SANITIZE=ON.
 manitrack_build() {
-  local root
-  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-  cmake -S "$root" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@"
-  cmake --build "$root/build" -j "${MANITRACK_JOBS:-2}"
+  cmake -S "$MANITRACK_ROOT" -B "$MANITRACK_BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@"
+  cmake --build "$MANITRACK_BUILD_DIR" -j "${MANITRACK_JOBS:-2}"
 }

@@ -6,4 +6,4 @@ cd "$(dirname "$0")/.."
 source scripts/deps.sh
 manitrack_ensure_packages
 manitrack_build "$@"
-build/bin/manitrack-plugins
+"$MANITRACK_BUILD_DIR/bin/manitrack-plugins"

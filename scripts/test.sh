@@ -5,4 +5,4 @@ cd "$(dirname "$0")/.."
 source scripts/deps.sh
 manitrack_ensure_packages
 manitrack_build "$@"
-ctest --test-dir build --output-on-failure -j "${MANITRACK_JOBS:-2}"
+ctest --test-dir "$MANITRACK_BUILD_DIR" --output-on-failure -j "${MANITRACK_JOBS:-2}"

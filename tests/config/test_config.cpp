@@ -183,6 +183,12 @@ TEST_CASE("validation: plugins must exist and be of the role's kind, every role 
                         "prior (prior plugins found: fixture_prior, fixture_throwing)"));
 
   text = base_ini();
+  text.replace(text.find("plugin = fixture_embedder"), 25, "plugin = fixture_dynamics");
+  CHECK_THAT(error_of([&] { validate(Config::from_string(text, "k.ini"), fixtures(), sections); }),
+             StartsWith("k.ini:5: plugin 'fixture_dynamics' in [embedder] is a dynamics, but the role embedder needs "
+                        "an embedder (embedder plugins found: fixture_embedder)"));
+
+  text = base_ini();
   text.replace(text.find("plugin = fixture_embedder"), 25, "plugin = fixture_embeder");
   CHECK_THAT(error_of([&] { validate(Config::from_string(text, "k.ini"), fixtures(), sections); }),
              StartsWith("k.ini:5: unknown plugin 'fixture_embeder' in [embedder]; did you mean 'fixture_embedder'?"));

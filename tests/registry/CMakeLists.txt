@@ -34,3 +34,17 @@ add_custom_target(manitrack_test_fixtures DEPENDS ${_fixtures})
 manitrack_add_test(test_registry SOURCES test_registry.cpp LIBRARIES manitrack::registry ${CMAKE_DL_LIBS})
 add_dependencies(test_registry manitrack_test_fixtures)
 target_compile_definitions(test_registry PRIVATE MANITRACK_FIXTURE_DIR="${MANITRACK_FIXTURE_DIR}")
+
+# manitrack-plugins end to end: lists fixtures (good and broken, with reasons) and fails
+# with the registry's message for a missing name.
+add_test(NAME manitrack_plugins_lists_fixtures
+  COMMAND manitrack-plugins --plugin-path ${MANITRACK_FIXTURE_DIR}/good --plugin-path ${MANITRACK_FIXTURE_DIR}/broken)
+set_tests_properties(manitrack_plugins_lists_fixtures PROPERTIES
+  ENVIRONMENT "MANITRACK_PLUGIN_PATH="
+  PASS_REGULAR_EXPRESSION "fixture_regressor  \\[regressor\\]  version 1\\.0\\.0.*Broken libraries \\(6\\).*SDK ABI version 999.*Directories searched, in order:\n  1\\. [^\n]*/good  \\(option\\)  5 lib\\*\\.so files")
+add_test(NAME manitrack_plugins_missing_name
+  COMMAND manitrack-plugins --plugin-path ${MANITRACK_FIXTURE_DIR}/good --name fixture_priro)
+set_tests_properties(manitrack_plugins_missing_name PROPERTIES
+  PASS_REGULAR_EXPRESSION "no plugin named 'fixture_priro'; did you mean 'fixture_prior'")
+add_test(NAME manitrack_plugins_missing_name_fails COMMAND manitrack-plugins --plugin-path ${MANITRACK_FIXTURE_DIR}/good --name fixture_priro)
+set_tests_properties(manitrack_plugins_missing_name_fails PROPERTIES WILL_FAIL TRUE)

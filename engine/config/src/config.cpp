@@ -67,6 +67,10 @@ std::vector<std::string> plugin_names(const PluginRegistry& registry, std::optio
   return out;
 }
 
+std::string with_article(PluginKind kind) {
+  return std::string(kind == PluginKind::Embedder ? "an " : "a ") + to_string(kind);
+}
+
 std::optional<Role> role_from_section(const std::string& name) {
   for (Role r : all_roles()) {
     if (name == section_name(r)) return r;
@@ -345,9 +349,9 @@ struct Validator {
     }
     const PluginInfo& info = registry.info(entry.value);
     if (info.kind != kind) {
-      problems.push_back(location(entry) + ": plugin '" + entry.value + "' in [" + section + "] is a " +
-                         to_string(info.kind) + ", but the role " + section_name(role) + " needs a " +
-                         to_string(kind) + " (" + to_string(kind) +
+      problems.push_back(location(entry) + ": plugin '" + entry.value + "' in [" + section + "] is " +
+                         with_article(info.kind) + ", but the role " + section_name(role) + " needs " +
+                         with_article(kind) + " (" + to_string(kind) +
                          " plugins found: " + list_names(plugin_names(registry, kind)) + ")");
       return nullptr;
     }
