@@ -16,6 +16,11 @@ namespace manitrack::plugins {
 namespace {
 
 constexpr double kLog2Pi = 1.8378770664093454836;
+// Kernel exponents are clamped here before exp(): below about -708 exp() returns
+// subnormals, which are ~10x slower on x86 and hit every far-away kernel of a small
+// bandwidth. Each clamped term adds at most e^-700 ~ 1e-304 to a sum that is >= 1 (the
+// nearest kernel contributes exp(0)), so the result is unchanged in double precision.
+constexpr double kMinExponent = -700.0;
 
 std::string where() { return std::string("plugin '") + GaussianKde::kName + "'"; }
 
@@ -25,7 +30,7 @@ class KernelSum {
  public:
   KernelSum(double radius2, double d2_min) : radius2_(radius2), d2_min_(d2_min) {}
   bool addPoint(double d2, std::size_t /*index*/) {
-    if (d2 < radius2_) sum_ += std::exp(-0.5 * (d2 - d2_min_));
+    if (d2 < radius2_) sum_ += std::exp(std::max(-0.5 * (d2 - d2_min_), kMinExponent));
     return true;
   }
   double worstDist() const { return radius2_; }
@@ -57,7 +62,7 @@ struct LooProblem {
       for (Eigen::Index c = 0; c < d; ++c) d2 += (U->col(c).array() - (*U)(i, c)).square();
       d2[i] = std::numeric_limits<double>::infinity();  // leave row i out
       const double m = d2.minCoeff();
-      const double s = (-0.5 * inv_h2 * (d2 - m)).exp().sum();
+      const double s = (-0.5 * inv_h2 * (d2 - m)).max(kMinExponent).exp().sum();
       total += -0.5 * inv_h2 * m + std::log(s);
     }
     const double per_point = -std::log(static_cast<double>(n - 1)) - static_cast<double>(d) * log_h -
@@ -282,7 +287,7 @@ double GaussianKde::log_sum_exact(const double* z) const {
   Eigen::ArrayXd d2 = Eigen::ArrayXd::Zero(Z_.rows());
   for (Eigen::Index c = 0; c < Z_.cols(); ++c) d2 += (Z_.col(c).array() - z[c]).square();
   const double m = d2.minCoeff();
-  return -0.5 * m + std::log((-0.5 * (d2 - m)).exp().sum());
+  return -0.5 * m + std::log((-0.5 * (d2 - m)).max(kMinExponent).exp().sum());
 }
 
 void GaussianKde::whiten(const MatrixRef& Xq, Eigen::MatrixXd& Zq) const {

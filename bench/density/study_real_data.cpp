@@ -1,0 +1,107 @@
+// Real-data study (not a unit test, needs ../shared/data): Laplacian Eigenmaps on the
+// Bandai Namco dataset-2 poses of one activity (all 7 styles, takes 001-005, the
+// leave-one-take-out training set of take 6), then the Gaussian KDE prior on that
+// embedding: grid vs exact log density (400 prior samples + 200 uniform points in the
+// bounding box) and the batch timings. Prints one block per configuration.
+//
+//   build-h3/bench/study_real_data [activity=walk] [temporal_exclusion=0]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "gaussian_kde/gaussian_kde.hpp"
+#include "laplacian_eigenmaps/laplacian_eigenmaps.hpp"
+#include "manitrack/data/dataset.hpp"
+#include "manitrack/sdk/error.hpp"
+
+using manitrack::plugins::GaussianKde;
+using manitrack::plugins::LaplacianEigenmaps;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Median of `reps` timings of one log_density batch, in microseconds.
+double batch_us(const GaussianKde& kde, const Eigen::MatrixXd& Q, int reps) {
+  Eigen::VectorXd out(Q.rows());
+  std::vector<double> t;
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = Clock::now();
+    kde.log_density(Q, out);
+    t.push_back(seconds_since(t0) * 1e6);
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  const std::string activity = argc > 1 ? argv[1] : "walk";
+  const std::string exclusion = argc > 2 ? argv[2] : "0";
+  const std::string dir = manitrack::data::data_root() + "/bandai-namco/dataset-2/data/";
+  std::vector<manitrack::data::MotionFile> files;
+  for (const char* style : {"active", "elderly", "exhausted", "feminine", "masculine", "normal", "youthful"})
+    for (int take = 1; take <= 5; ++take) {
+      char name[256];
+      std::snprintf(name, sizeof name, "dataset-2_%s_%s_%03d.bvh", activity.c_str(), style, take);
+      files.push_back(manitrack::data::load_motion_file(dir + name));
+    }
+  const auto recordings = manitrack::data::make_recordings(files, manitrack::data::FoldOptions{});
+  Eigen::Index n = 0;
+  for (const auto& r : recordings) n += r.poses.rows();
+  Eigen::MatrixXd Y(n, recordings.front().poses.cols());
+  std::vector<Eigen::Index> starts;
+  n = 0;
+  for (const auto& r : recordings) {
+    starts.push_back(n);
+    Y.middleRows(n, r.poses.rows()) = r.poses;
+    n += r.poses.rows();
+  }
+  std::printf("%s: %ld poses x %ld dims in %zu recordings\n", activity.c_str(), static_cast<long>(Y.rows()),
+              static_cast<long>(Y.cols()), starts.size());
+
+  LaplacianEigenmaps le(manitrack::resolve_parameters(LaplacianEigenmaps::parameters(),
+                                                      {{"temporal_exclusion", exclusion}}, "[study]"));
+  auto t0 = Clock::now();
+  const Eigen::MatrixXd X = le.fit_transform(Y, starts);
+  std::printf("laplacian_eigenmaps fit %.2f s\n%s\n", seconds_since(t0), le.fit_report().c_str());
+
+  for (const char* rule : {"scott", "loo"}) {
+    for (const char* res : {"2", "4", "8"}) {
+      GaussianKde grid(manitrack::resolve_parameters(GaussianKde::parameters(),
+                                                     {{"rule", rule}, {"grid_resolution", res}}, "[study]"));
+      t0 = Clock::now();
+      grid.fit(X);
+      const double fit_s = seconds_since(t0);
+      Eigen::MatrixXd Q(600, 2);
+      manitrack::Rng rng(1);
+      grid.sample(rng, Q.topRows(400));
+      std::uniform_real_distribution<double> ux(X.col(0).minCoeff(), X.col(0).maxCoeff()),
+          uy(X.col(1).minCoeff(), X.col(1).maxCoeff());
+      for (Eigen::Index i = 400; i < 600; ++i) Q.row(i) << ux(rng), uy(rng);
+      Eigen::VectorXd exact(600);
+      grid.log_density_exact(Q, exact);
+      const Eigen::ArrayXd err = (grid.log_density(Q) - exact).array().abs();
+      GaussianKde ex(manitrack::resolve_parameters(GaussianKde::parameters(),
+                                                   {{"rule", rule}, {"evaluation", "exact"}}, "[study]"));
+      ex.fit(X);
+      const Eigen::MatrixXd Q400 = Q.topRows(400);
+      std::printf("kde rule %-5s factor %.4f res %s: %ld grid nodes, fit %.3f s; |log p grid - exact| on prior "
+                  "samples max %.2e mean %.2e, on uniform points max %.2e mean %.2e; 400-query batch: grid %.1f us, "
+                  "exact %.0f us\n",
+                  rule, grid.factor(), res, static_cast<long>(grid.grid_nodes()), fit_s, err.head(400).maxCoeff(),
+                  err.head(400).mean(), err.tail(200).maxCoeff(), err.tail(200).mean(), batch_us(grid, Q400, 51),
+                  batch_us(ex, Q400, 5));
+    }
+  }
+  return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "study_real_data: %s\n", e.what());
+  return 1;
+}
