@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> overrides;
   std::uint64_t seed = 1;
   double idle_threshold = evaluation::IdleOptions{}.threshold_deg;
+  double idle_gate = evaluation::IdleOptions{}.standing_gate_deg;
   int jobs = 1;
   po::options_description options("manitrack-evaluate options");
   options.add_options()
@@ -51,7 +52,10 @@ int main(int argc, char** argv) {
       ("set", po::value(&overrides)->composing(), "section.key=value override applied to every config (repeatable)")
       ("seed", po::value(&seed)->default_value(1), "seed of the trackers (sequence k of a fold runs with seed + k)")
       ("idle-threshold", po::value(&idle_threshold)->default_value(idle_threshold),
-       "degrees per joint from the standing pose below which leading/trailing frames are idle (0 = none)")
+       "leading (trailing) frames within this many degrees per joint of their recording's first (last) frame "
+       "are idle (0 = none); docs/evaluation.md")
+      ("idle-gate", po::value(&idle_gate)->default_value(idle_gate),
+       "...provided that first (last) frame is within this many degrees per joint of the standing pose y0")
       ("idle-report", "print how many test frames each idle threshold marks, and the distance of each "
                       "recording's first/last frame to the standing pose, then exit (no training)")
       ("jobs", po::value(&jobs)->default_value(1), "folds evaluated in parallel (each holds its fold in memory)")
@@ -84,6 +88,7 @@ int main(int argc, char** argv) {
     eval.standing_activities = train.standing_activities;
     eval.standing_lead_frames = train.standing_lead_frames;
     eval.idle.threshold_deg = idle_threshold;
+    eval.idle.standing_gate_deg = idle_gate;
     eval.seed = seed;
     eval.jobs = jobs;
     eval.log = &std::cerr;
@@ -93,14 +98,15 @@ int main(int argc, char** argv) {
     eval.command = command.str();
 
     if (vm.count("idle-report")) {
-      const std::vector<double> thresholds = {2, 3, 4, 5, 6, 8, 10, 12, 15};
+      // Needs eval.idle, set above.
+      const std::vector<double> thresholds = {1, 2, 3, 4, 5, 6, 8};
       for (const std::string& fold_name : eval.folds) {
         const data::Fold fold = data::load_fold(fold_name, eval.fold_options);
         engine::StandingPoseOptions standing;
         standing.activities = eval.standing_activities;
         standing.lead_frames = eval.standing_lead_frames;
         const Eigen::VectorXd y0 = engine::standing_pose(fold.train, standing).pose;
-        const evaluation::IdleStatistics st = evaluation::idle_statistics(fold, y0, thresholds);
+        const evaluation::IdleStatistics st = evaluation::idle_statistics(fold, y0, thresholds, eval.idle);
         const auto quartiles = [](Eigen::VectorXd v) {
           std::sort(v.data(), v.data() + v.size());
           std::ostringstream o;

@@ -6,9 +6,13 @@
 
 namespace manitrack::evaluation {
 
-std::vector<char> mark_idle(const Eigen::Ref<const Eigen::VectorXd>& distance_to_standing,
-                            const std::vector<Eigen::Index>& starts, double threshold_deg) {
-  const Eigen::Index n = distance_to_standing.size();
+std::vector<char> mark_idle(const IdleDistances& d, const std::vector<Eigen::Index>& starts,
+                            const IdleOptions& options) {
+  const Eigen::Index n = d.to_first.size();
+  if (d.to_last.size() != n || d.to_standing.size() != n)
+    throw Error("evaluation: idle distances disagree in length (to first frame " + std::to_string(n) +
+                ", to last frame " + std::to_string(d.to_last.size()) + ", to the standing pose " +
+                std::to_string(d.to_standing.size()) + ").");
   std::vector<char> idle(static_cast<std::size_t>(n), 0);
   if (n == 0) return idle;
   if (starts.empty() || starts.front() != 0)
@@ -17,15 +21,18 @@ std::vector<char> mark_idle(const Eigen::Ref<const Eigen::VectorXd>& distance_to
   for (std::size_t p = 0; p < starts.size(); ++p) {
     const Eigen::Index begin = starts[p];
     const Eigen::Index end = p + 1 < starts.size() ? starts[p + 1] : n;
-    if (end < begin || end > n)
+    if (end <= begin || end > n)
       throw Error("evaluation: recording " + std::to_string(p) + " of a test sequence spans frames " +
-                  std::to_string(begin) + ".." + std::to_string(end) + ", expected ascending starts within " +
-                  std::to_string(n) + " frames.");
-    // NaN distances compare false, so they end a run (a frame we cannot judge is scored).
+                  std::to_string(begin) + ".." + std::to_string(end) +
+                  ", expected strictly ascending starts within " + std::to_string(n) + " frames.");
+    // Comparisons with NaN are false, so a NaN distance ends a run.
     Eigen::Index lead = begin;
-    while (lead < end && distance_to_standing[lead] < threshold_deg) idle[lead++] = 1;
-    Eigen::Index trail = end - 1;
-    while (trail >= lead && distance_to_standing[trail] < threshold_deg) idle[trail--] = 1;
+    if (d.to_standing[begin] < options.standing_gate_deg)
+      while (lead < end && d.to_first[lead] < options.threshold_deg) idle[lead++] = 1;
+    if (d.to_standing[end - 1] < options.standing_gate_deg) {
+      Eigen::Index trail = end - 1;
+      while (trail >= lead && d.to_last[trail] < options.threshold_deg) idle[trail--] = 1;
+    }
   }
   return idle;
 }

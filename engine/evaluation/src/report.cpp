@@ -180,8 +180,10 @@ void write_markdown(const Report& report, std::ostream& out) {
          "forms its overall figure). Classification on non-idle frames (idle = leading/trailing "
          "frames within "
       << fixed(report.idle.threshold_deg, 1)
-      << "° per joint of the standing pose); \"merged\" counts walk / walk-turn-left / "
-         "walk-turn-right as one class.\n\n";
+      << "° per joint of their recording's first/last frame, when that frame is within "
+      << fixed(report.idle.standing_gate_deg, 1)
+      << "° of the standing pose y0); \"merged\" counts walk / walk-turn-left / walk-turn-right as one "
+         "class.\n\n";
 
   out << "## Summary\n\n| method | frames | e_ang ° | e_dist mm | e_ang ° act. mean | e_dist mm "
          "act. mean | class. all | class. non-idle | merged non-idle | re-init | frames/s |\n"
@@ -261,7 +263,8 @@ void write_json(const Report& report, std::ostream& out) {
   const std::vector<std::string>& activities = report_activities(report);
   out << "{\"split\":" << json_string(report.split) << ",\"sensors\":" << json_string(report.sensors)
       << ",\"command\":" << json_string(report.command)
-      << ",\"idle_threshold_deg\":" << json_number(report.idle.threshold_deg) << ",\"activities\":";
+      << ",\"idle_threshold_deg\":" << json_number(report.idle.threshold_deg)
+      << ",\"idle_standing_gate_deg\":" << json_number(report.idle.standing_gate_deg) << ",\"activities\":";
   json_names(out, activities);
   out << ",\"methods\":[";
   for (std::size_t k = 0; k < report.methods.size(); ++k) {

@@ -41,15 +41,28 @@ SequenceEstimates run_sequence(engine::Estimator& estimator, const data::TestSeq
   return out;
 }
 
-Eigen::VectorXd distance_to_standing(const data::TestSequence& sequence,
-                                     const Eigen::Ref<const Eigen::VectorXd>& standing_pose) {
+IdleDistances idle_distances(const data::TestSequence& sequence, const Eigen::Ref<const Eigen::VectorXd>& standing_pose) {
   const data::Recording& r = sequence.frames;
   if (!r.body) throw Error("evaluation: test sequence '" + r.name + "' has no body model to decode poses with.");
   if (standing_pose.size() != r.poses.cols())
     throw Error("evaluation: the standing pose has " + std::to_string(standing_pose.size()) +
                 " values, the poses of '" + r.name + "' " + std::to_string(r.poses.cols()) + ".");
-  const Eigen::MatrixXd standing = standing_pose.transpose().replicate(r.poses.rows(), 1);
-  return data::angular_error_deg(*r.body, standing, r.poses);
+  const Eigen::Index n = r.poses.rows();
+  Eigen::MatrixXd first(n, r.poses.cols()), last(n, r.poses.cols());
+  for (std::size_t p = 0; p < sequence.starts.size(); ++p) {
+    const Eigen::Index begin = sequence.starts[p];
+    const Eigen::Index end = p + 1 < sequence.starts.size() ? sequence.starts[p + 1] : n;
+    if (begin < 0 || end > n || end <= begin)
+      throw Error("evaluation: test sequence '" + r.name + "' has bad recording starts (" + std::to_string(begin) +
+                  ".." + std::to_string(end) + " of " + std::to_string(n) + " frames).");
+    first.middleRows(begin, end - begin) = r.poses.row(begin).replicate(end - begin, 1);
+    last.middleRows(begin, end - begin) = r.poses.row(end - 1).replicate(end - begin, 1);
+  }
+  IdleDistances d;
+  d.to_first = data::angular_error_deg(*r.body, first, r.poses);
+  d.to_last = data::angular_error_deg(*r.body, last, r.poses);
+  d.to_standing = data::angular_error_deg(*r.body, standing_pose.transpose().replicate(n, 1), r.poses);
+  return d;
 }
 
 FrameScores score_sequence(const data::TestSequence& sequence, const SequenceEstimates& estimates,
@@ -94,7 +107,7 @@ FrameScores score_sequence(const data::TestSequence& sequence, const SequenceEst
   }
   f.e_ang = data::angular_error_deg(*r.body, estimates.poses, r.poses);
   f.e_dist = data::position_error_mm_from_pose(*r.body, estimates.poses, r.joint_positions);
-  f.idle = mark_idle(distance_to_standing(sequence, standing_pose), sequence.starts, idle.threshold_deg);
+  f.idle = mark_idle(idle_distances(sequence, standing_pose), sequence.starts, idle);
   f.reinitialised = estimates.reinitialised;
   f.seconds = estimates.seconds;
   return f;
@@ -123,17 +136,21 @@ Scoreboard score_fold(const data::Fold& fold, engine::Estimator& estimator,
 namespace manitrack::evaluation {
 
 IdleStatistics idle_statistics(const data::Fold& fold, const Eigen::Ref<const Eigen::VectorXd>& standing_pose,
-                               const std::vector<double>& thresholds_deg) {
+                               const std::vector<double>& thresholds_deg, const IdleOptions& options) {
   IdleStatistics out;
   out.thresholds_deg = thresholds_deg;
   std::vector<long long> idle(thresholds_deg.size(), 0);
   long long frames = 0;
   std::vector<double> first, last, closest;
   for (const data::TestSequence& seq : fold.test) {
-    const Eigen::VectorXd d = distance_to_standing(seq, standing_pose);
+    const IdleDistances distances = idle_distances(seq, standing_pose);
+    const Eigen::VectorXd& d = distances.to_standing;
     frames += d.size();
-    for (std::size_t k = 0; k < thresholds_deg.size(); ++k)
-      for (char c : mark_idle(d, seq.starts, thresholds_deg[k])) idle[k] += c;
+    for (std::size_t k = 0; k < thresholds_deg.size(); ++k) {
+      IdleOptions o = options;
+      o.threshold_deg = thresholds_deg[k];
+      for (char c : mark_idle(distances, seq.starts, o)) idle[k] += c;
+    }
     for (std::size_t p = 0; p < seq.starts.size(); ++p) {
       const Eigen::Index begin = seq.starts[p];
       const Eigen::Index end = p + 1 < seq.starts.size() ? seq.starts[p + 1] : d.size();

@@ -39,9 +39,9 @@ FrameScores score_sequence(const data::TestSequence& sequence, const SequenceEst
                            const std::vector<std::string>& fold_activities,
                            const Eigen::Ref<const Eigen::VectorXd>& standing_pose, const IdleOptions& idle);
 
-// Per frame e_ang(true pose, y0) in degrees: the distance mark_idle thresholds.
-Eigen::VectorXd distance_to_standing(const data::TestSequence& sequence,
-                                     const Eigen::Ref<const Eigen::VectorXd>& standing_pose);
+// Per frame, e_ang (degrees) of the true pose to its recording's first and last frame and to
+// y0: what mark_idle thresholds.
+IdleDistances idle_distances(const data::TestSequence& sequence, const Eigen::Ref<const Eigen::VectorXd>& standing_pose);
 
 // run_sequence + score_sequence for every test sequence of `fold`, added into one
 // Scoreboard over fold.activities with the given merged groups. Sequence k is run with seed
@@ -55,17 +55,17 @@ Scoreboard score_fold(const data::Fold& fold, engine::Estimator& estimator,
 
 namespace manitrack::evaluation {
 
-// How the idle definition behaves on a fold, for choosing IdleOptions::threshold_deg:
-// per threshold, the share of test frames that would be idle; and the distribution of the
-// distance to y0 at the first and last frame of each constituent recording.
+// How the idle definition behaves on a fold, for choosing IdleOptions: per threshold (with
+// the gate of `options`), the share of test frames that would be idle; and per recording
+// the distance of its first and last frame to y0 (what the gate compares).
 struct IdleStatistics {
   std::vector<double> thresholds_deg;
   std::vector<double> idle_fraction;      // per threshold
-  Eigen::VectorXd first_frame_distance;   // per recording, degrees per joint
+  Eigen::VectorXd first_frame_distance;   // per recording, degrees per joint, to y0
   Eigen::VectorXd last_frame_distance;
   Eigen::VectorXd min_distance;           // per recording: closest approach to y0
 };
 IdleStatistics idle_statistics(const data::Fold& fold, const Eigen::Ref<const Eigen::VectorXd>& standing_pose,
-                               const std::vector<double>& thresholds_deg);
+                               const std::vector<double>& thresholds_deg, const IdleOptions& options);
 
 }  // namespace manitrack::evaluation
