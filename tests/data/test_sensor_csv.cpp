@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <fstream>
 
 #include "manitrack/data/rotation.hpp"
 #include "manitrack/data/sensor_csv.hpp"
@@ -102,4 +103,33 @@ TEST_CASE("Sensor CSV errors name file:line:column and what was expected", "[dat
   SECTION("missing file") {
     CHECK_THROWS_WITH(read_sensor_csv("/nonexistent/x.csv", kNames, Observation::PitchRoll), Contains("/nonexistent/x.csv"));
   }
+}
+
+#include <filesystem>
+
+#include "manitrack/data/ground_truth.hpp"
+
+TEST_CASE("Ground-truth files round trip (activity, pose, rotations, positions)", "[data][csv]") {
+  GroundTruth g;
+  g.activity = {"walk", "walk", "wave"};
+  g.pose_labels = {"p.tilt_x", "p.tilt_z"};
+  g.poses = Eigen::MatrixXd::Random(3, 2);
+  g.joints = {"p", "q"};
+  g.rotations = Eigen::MatrixXd::Random(3, 8);
+  g.positions = Eigen::MatrixXd::Random(3, 6) * 1000;
+  g.positions(1, 4) = std::numeric_limits<double>::quiet_NaN();
+  const auto dir = std::filesystem::temp_directory_path() / "manitrack_test_truth";
+  std::filesystem::create_directories(dir);
+  write_ground_truth(dir.string(), g);
+  const GroundTruth r = read_ground_truth(dir.string());
+  CHECK(r.activity == g.activity);
+  CHECK(r.joints == g.joints);
+  CHECK(r.pose_labels == g.pose_labels);
+  CHECK((r.poses - g.poses).cwiseAbs().maxCoeff() < 1e-8);
+  CHECK((r.rotations - g.rotations).cwiseAbs().maxCoeff() < 1e-8);
+  CHECK(std::isnan(r.positions(1, 4)));
+  CHECK(std::abs(r.positions(2, 5) - g.positions(2, 5)) < 1e-5);
+  std::ofstream(dir / "pose.csv") << "frame,a,b\n0,1,2\n1,1,x\n";
+  CHECK_THROWS_WITH(read_ground_truth(dir.string()), Contains("pose.csv:3:3:"));
+  std::filesystem::remove_all(dir);
 }
