@@ -7,6 +7,7 @@
 #include <map>
 #include <numeric>
 #include <sstream>
+#include <thread>
 
 #include "manitrack/data/bvh.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -112,6 +113,29 @@ std::vector<std::string> split(const std::string& s, char sep) {
   }
   out.push_back(cur);
   return out;
+}
+
+// Runs body(i) for i in [0, n) on up to 4 threads (file parsing and per-recording work are
+// independent); the first exception (lowest index) is rethrown on the caller's thread.
+template <class Body>
+void parallel_for(std::size_t n, Body body) {
+  const std::size_t threads = std::min<std::size_t>({n, 4, std::max(1u, std::thread::hardware_concurrency())});
+  std::vector<std::exception_ptr> errors(n);
+  auto run = [&](std::size_t t) {
+    for (std::size_t i = t; i < n; i += threads) {
+      try {
+        body(i);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(run, t);
+  if (threads > 0) run(0);
+  for (auto& th : pool) th.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
 }
 
 std::string take_str(int k) {
@@ -296,11 +320,11 @@ std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, con
     rhip = skeleton_profile(files[0].source).right_hip;
   }
   const SensorModel sensors(*body, specs, lhip, rhip);
-  std::vector<Recording> out;
-  out.reserve(files.size());
-  for (const MotionFile& f : files) {
+  std::vector<Recording> out(files.size());
+  parallel_for(files.size(), [&](std::size_t i) {
+    const MotionFile& f = files[i];
     const Motion m = stepped(f.motion, options.frame_step);
-    Recording r;
+    Recording& r = out[i];
     r.name = f.name;
     r.source = f.source;
     r.subject = f.subject;
@@ -311,8 +335,7 @@ std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, con
     r.joint_positions = body->joint_positions(m);
     r.sensors = sensors.observe(forward_kinematics(m), m.fps, options.observation, options.noise, f.name);
     r.body = body;
-    out.push_back(std::move(r));
-  }
+  });
   return out;
 }
 
@@ -374,9 +397,8 @@ std::vector<std::string> list_folds(const std::string& split_name) {
 namespace {
 
 std::vector<MotionFile> load_all(const std::vector<std::string>& paths, const LoadOptions& lo) {
-  std::vector<MotionFile> out;
-  out.reserve(paths.size());
-  for (const auto& p : paths) out.push_back(load_motion_file(p, lo));
+  std::vector<MotionFile> out(paths.size());
+  parallel_for(paths.size(), [&](std::size_t i) { out[i] = load_motion_file(paths[i], lo); });
   return out;
 }
 
