@@ -129,10 +129,11 @@ std::vector<ParameterSpec> NadarayaWatson::parameters() {
        {}},
       {"loo_max_evaluations", T::Int, "200",
        "NLopt stop: at most this many LOO evaluations (BOBYQA needs 2n+1 to start)", {}},
-      {"evaluation", T::String, "truncated",
-       "exact: dense sums (reference, slow); truncated: kd-tree, kernels cut at "
-       "truncation_radius; grid: interpolated grid, input dim <= 3 (fastest, tracker default)",
-       {"exact", "truncated", "grid"}},
+      {"evaluation", T::String, "auto",
+       "auto: grid for input dim <= 2 (latent spaces), else truncated; exact: dense sums "
+       "(reference, slow); truncated: kd-tree, kernels cut at truncation_radius; grid: "
+       "interpolated table, input dim <= 3 (fastest)",
+       {"auto", "exact", "truncated", "grid"}},
       {"truncation_radius", T::Real, "4.0",
        "kernel cut-off in units of h (truncated/grid and the LOO sums): dropped weight per row "
        "< exp(-r^2/2); raise for accuracy, lower for speed",
@@ -161,10 +162,11 @@ NadarayaWatson::Options NadarayaWatson::options_from(const ParameterValues& valu
   else if (rule == "fixed") o.bandwidth_rule = BandwidthRule::Fixed;
   else fail("bandwidth_rule must be loo, scott, silverman or fixed, found '" + rule + "'" + where);
   const std::string eval = values.get_string("evaluation");
-  if (eval == "exact") o.evaluation = Evaluation::Exact;
+  if (eval == "auto") o.evaluation = Evaluation::Auto;
+  else if (eval == "exact") o.evaluation = Evaluation::Exact;
   else if (eval == "truncated") o.evaluation = Evaluation::Truncated;
   else if (eval == "grid") o.evaluation = Evaluation::Grid;
-  else fail("evaluation must be exact, truncated or grid, found '" + eval + "'" + where);
+  else fail("evaluation must be auto, exact, truncated or grid, found '" + eval + "'" + where);
   o.bandwidth = values.get_real("bandwidth");
   o.bandwidth_scale = values.get_real("bandwidth_scale");
   o.loo_max_points = values.get_int("loo_max_points");
@@ -197,6 +199,11 @@ NadarayaWatson::NadarayaWatson(Options options) : options_(options) {
 }
 
 NadarayaWatson::~NadarayaWatson() = default;
+
+NadarayaWatson::Evaluation NadarayaWatson::evaluation_for(Eigen::Index input_dim) const {
+  if (options_.evaluation != Evaluation::Auto) return options_.evaluation;
+  return input_dim <= 2 ? Evaluation::Grid : Evaluation::Truncated;
+}
 
 void NadarayaWatson::require_fitted(const char* what) const {
   if (!fitted()) fail(std::string(what) + " called before fit() or load()");
@@ -344,7 +351,7 @@ Eigen::VectorXd NadarayaWatson::select_bandwidth() {
     std::sort(rows.begin(), rows.end());
   }
   summary_.loo_points = static_cast<std::int64_t>(rows.size());
-  const bool truncated = options_.evaluation != Evaluation::Exact;
+  const bool truncated = evaluation_for(d) != Evaluation::Exact;
 
   // Optimise over theta = log h (one entry in scalar mode): positivity for free and a
   // scale-free step; BOBYQA builds a quadratic model, which suits the smooth CV curve.
@@ -460,9 +467,10 @@ void NadarayaWatson::fit(const MatrixRef& X, const MatrixRef& Z) {
 void NadarayaWatson::build_accelerators() {
   index_.reset();
   grid_.reset();
-  if (options_.evaluation == Evaluation::Exact) return;
+  const Evaluation mode = evaluation_for(X_.cols());
+  if (mode == Evaluation::Exact) return;
   index_ = std::make_unique<Index>(X_, h_);
-  if (options_.evaluation != Evaluation::Grid) return;
+  if (mode != Evaluation::Grid) return;
 
   const int dim = static_cast<int>(X_.cols());
   const double r = options_.truncation_radius;
@@ -539,7 +547,8 @@ void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> ou
          ", expected " + std::to_string(Xq.rows()) + " x " + std::to_string(Z_.cols()));
   require_finite(Xq, "predict: queries");
   if (Xq.rows() == 0) return;
-  switch (options_.evaluation) {
+  switch (evaluation_for(X_.cols())) {
+    case Evaluation::Auto:  // resolved by evaluation_for
     case Evaluation::Exact: predict_exact(Xq, out); return;
     case Evaluation::Truncated: predict_truncated(Xq, {}, out); return;
     case Evaluation::Grid: predict_grid(Xq, out); return;

@@ -16,8 +16,8 @@
 //    Scott's rule, bounded to [h_scott/1000, 10 h_scott], stopped when a step changes
 //    every log h_d by less than 1e-3 (0.1 % of h) or the relative change of CV is
 //    below 1e-9, or after `loo_max_evaluations` objective evaluations.
-//    S is all rows, or a seeded random subset of `loo_max_points` rows; with
-//    evaluation = truncated|grid the kernel sums inside CV are truncated at radius
+//    S is all rows, or a seeded random subset of `loo_max_points` rows; unless
+//    evaluation = exact the kernel sums inside CV are truncated at radius
 //    `truncation_radius` (in units of h) and found with a nanoflann kd-tree, so one
 //    evaluation costs O(|S| * neighbours), never O(N^2).
 //  * scott:     h_d = sigma_d N^(-1/(d+4))
@@ -26,7 +26,8 @@
 //  (scalar mode uses sigma = sqrt(mean_d sigma_d^2) for the rules.)
 // The chosen h is then multiplied by `bandwidth_scale`.
 //
-// Evaluation of f at a batch of queries:
+// Evaluation of f at a batch of queries (`auto`, the default: grid for input dimension
+// <= 2 — the paper's latent spaces — else truncated):
 //  * exact:     dense sums over all N training rows (blocked; weights shifted by the
 //               smallest distance per query so nothing underflows, which also gives
 //               the correct far-field limit: the nearest rows dominate).
@@ -63,7 +64,7 @@ class NadarayaWatson final : public Regressor {
 
   enum class BandwidthMode { Scalar, PerDim };
   enum class BandwidthRule { Loo, Scott, Silverman, Fixed };
-  enum class Evaluation { Exact, Truncated, Grid };
+  enum class Evaluation { Auto, Exact, Truncated, Grid };
 
   // Hyper-parameters; each mirrors one declared parameter (see parameters()).
   struct Options {
@@ -73,7 +74,7 @@ class NadarayaWatson final : public Regressor {
     double bandwidth_scale = 1.0;    // multiplier after selection; > 0
     std::int64_t loo_max_points = 2000;      // |S|; 0 = every row
     std::int64_t loo_max_evaluations = 200;  // NLopt maxeval
-    Evaluation evaluation = Evaluation::Truncated;
+    Evaluation evaluation = Evaluation::Auto;  // grid for d <= 2, else truncated
     double truncation_radius = 4.0;  // r, in units of h; > 0
     double grid_nodes_per_bandwidth = 4.0;   // grid spacing = h / this (before the cap)
     std::int64_t grid_max_nodes = 65536;     // cap on the total number of grid nodes
@@ -128,6 +129,8 @@ class NadarayaWatson final : public Regressor {
   struct Index;  // kd-tree on X / h
   struct Grid;   // splatted numerator/denominator
 
+  // The evaluation mode in use for inputs of this dimension (resolves `auto`).
+  Evaluation evaluation_for(Eigen::Index input_dim) const;
   void require_fitted(const char* what) const;
   void build_accelerators();
   void predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;

@@ -177,9 +177,10 @@ std::vector<ParameterSpec> RbfRegression::parameters() {
       {"validation_fraction", T::Real, "0.2", "share of rows held out for tuning, in (0, 0.9]", {}},
       {"max_evaluations", T::Int, "60", "NLopt stop: at most this many held-out evaluations", {}},
       {"kmeans_iterations", T::Int, "50", "cap on Lloyd iterations (stops earlier when stable)", {}},
-      {"evaluation", T::String, "exact",
-       "exact: dense Phi(Xq) W; grid: interpolated table, input dim <= 3 (fast tracker path)",
-       {"exact", "grid"}},
+      {"evaluation", T::String, "auto",
+       "auto: grid for input dim <= 2 (latent spaces), else exact; exact: dense Phi(Xq) W; "
+       "grid: interpolated table, input dim <= 3 (fast tracker path)",
+       {"auto", "exact", "grid"}},
       {"grid_resolution", T::Real, "4.0",
        "grid nodes per length scale min(width, centre spacing) (evaluation = grid); error falls with its square",
        {}},
@@ -198,9 +199,10 @@ RbfRegression::Options RbfRegression::options_from(const ParameterValues& values
   else if (centres == "all") o.centres = Centres::All;
   else fail("centres must be kmeans, random or all, found '" + centres + "'" + where);
   const std::string eval = values.get_string("evaluation");
-  if (eval == "exact") o.evaluation = Evaluation::Exact;
+  if (eval == "auto") o.evaluation = Evaluation::Auto;
+  else if (eval == "exact") o.evaluation = Evaluation::Exact;
   else if (eval == "grid") o.evaluation = Evaluation::Grid;
-  else fail("evaluation must be exact or grid, found '" + eval + "'" + where);
+  else fail("evaluation must be auto, exact or grid, found '" + eval + "'" + where);
   o.n_centres = values.get_int("n_centres");
   o.tune = values.get_bool("tune");
   o.width = values.get_real("width");
@@ -235,6 +237,11 @@ RbfRegression::RbfRegression(Options options) : options_(options) {
 }
 
 RbfRegression::~RbfRegression() = default;
+
+bool RbfRegression::uses_grid(Eigen::Index input_dim) const {
+  return options_.evaluation == Evaluation::Grid ||
+         (options_.evaluation == Evaluation::Auto && input_dim <= 2);
+}
 
 void RbfRegression::require_fitted(const char* what) const {
   if (!fitted()) fail(std::string(what) + " called before fit() or load()");
@@ -390,7 +397,7 @@ void RbfRegression::fit(const MatrixRef& X, const MatrixRef& Z) {
   summary_.width = sigma;
   summary_.ridge = lambda;
   summary_.centres = C_.rows();
-  if (o.evaluation == Evaluation::Grid) build_grid();
+  if (uses_grid(d)) build_grid();
   summary_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -509,7 +516,7 @@ void RbfRegression::load(const StateArchive& archive) {
   summary_.centres = C_.rows();
   if (archive.has("validation_error")) summary_.validation_error = archive.get_real("validation_error");
   grid_.reset();
-  if (options_.evaluation == Evaluation::Grid) build_grid();
+  if (uses_grid(d)) build_grid();
 }
 
 }  // namespace manitrack::plugins

@@ -26,7 +26,8 @@
 // used, so the held-out error stays honest); with centres = all the centres during
 // tuning are the training split's rows. The final weights are then fitted on all rows.
 //
-// Evaluation: exact (dense Phi(Xq) W, blocked) or grid (input dimension <= 3): f
+// Evaluation (`auto`, the default: grid for input dimension <= 2, else exact): exact
+// (dense Phi(Xq) W, blocked) or grid (input dimension <= 3): f
 // tabulated on a regular grid over the centres' box padded by 3 sigma and interpolated
 // multilinearly; queries outside the grid use the exact sum. Memory nodes * d_out * 4 B.
 // Grid spacing = length scale / grid_resolution with length scale = min(sigma, mean
@@ -53,7 +54,7 @@ class RbfRegression final : public Regressor {
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
   enum class Centres { All, KMeans, Random };
-  enum class Evaluation { Exact, Grid };
+  enum class Evaluation { Auto, Exact, Grid };
 
   // Hyper-parameters; each mirrors one declared parameter (see parameters()).
   struct Options {
@@ -65,7 +66,7 @@ class RbfRegression final : public Regressor {
     double validation_fraction = 0.2;    // held-out share for tuning, in (0, 0.9]
     std::int64_t max_evaluations = 60;   // NLopt maxeval
     std::int64_t kmeans_iterations = 50; // Lloyd iterations (stops earlier when stable)
-    Evaluation evaluation = Evaluation::Exact;
+    Evaluation evaluation = Evaluation::Auto;  // grid for d <= 2, else exact
     double grid_resolution = 4.0;        // grid nodes per length scale (see above)
     std::int64_t grid_max_nodes = 65536;
     std::uint64_t seed = 0;              // split, k-means++ and random centres
@@ -113,6 +114,7 @@ class RbfRegression final : public Regressor {
  private:
   struct Grid;
 
+  bool uses_grid(Eigen::Index input_dim) const;  // resolves `auto`
   void require_fitted(const char* what) const;
   void predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
   void build_grid();

@@ -53,7 +53,7 @@ TEST_CASE("nadaraya_watson declares every parameter with a valid default and a d
     CHECK(names.count(expected) == 1);
   const NadarayaWatson nw = make_nw();
   CHECK(nw.options().bandwidth_rule == NadarayaWatson::BandwidthRule::Loo);
-  CHECK(nw.options().evaluation == NadarayaWatson::Evaluation::Truncated);
+  CHECK(nw.options().evaluation == NadarayaWatson::Evaluation::Auto);
 }
 
 TEST_CASE("nadaraya_watson rejects bad parameters with the parameter's name") {
@@ -205,7 +205,7 @@ TEST_CASE("nadaraya_watson save/load gives bit-identical predictions") {
   const auto data = mt::noisy_curve(500, 5, 0.03, 2);
   Eigen::MatrixXd Q = data.X.topRows(50).array() + 0.01;
   Q.row(0) << 9.0, 9.0;  // outside the grid: the fallback path
-  for (const char* eval : {"exact", "truncated", "grid"}) {
+  for (const char* eval : {"auto", "exact", "truncated", "grid"}) {
     INFO(eval);
     NadarayaWatson nw = make_nw({{"evaluation", eval}, {"loo_max_points", "200"}});
     nw.fit(data.X, data.Z);

@@ -83,7 +83,7 @@ TEST_CASE("rbf_regression at fixed width/ridge matches scikit-learn KernelRidge 
   const double range = data.Z.maxCoeff() - data.Z.minCoeff();
 
   SECTION("centres = all: W = (K + lambda I)^-1 Z") {
-    RbfRegression rbf = make_rbf({{"centres", "all"}, {"tune", "false"}, {"width", "0.3"}, {"ridge", "1e-3"}});
+    RbfRegression rbf = make_rbf({{"centres", "all"}, {"tune", "false"}, {"width", "0.3"}, {"ridge", "1e-3"}, {"evaluation", "exact"}});
     rbf.fit(X, data.Z);
     const Eigen::MatrixXd ours = rbf.predict(Q), theirs = oracle_predictions(rbf, X, data.Z, Q, true);
     const double err = (ours - theirs).cwiseAbs().maxCoeff() / range;
@@ -91,7 +91,7 @@ TEST_CASE("rbf_regression at fixed width/ridge matches scikit-learn KernelRidge 
     CHECK(err < 1e-6);
   }
   SECTION("centres = kmeans: subset-of-regressors ridge") {
-    RbfRegression rbf = make_rbf({{"n_centres", "40"}, {"tune", "false"}, {"width", "0.4"}, {"ridge", "1e-4"}});
+    RbfRegression rbf = make_rbf({{"n_centres", "40"}, {"tune", "false"}, {"width", "0.4"}, {"ridge", "1e-4"}, {"evaluation", "exact"}});
     rbf.fit(X, data.Z);
     CHECK(rbf.centres().rows() == 40);
     const Eigen::MatrixXd ours = rbf.predict(Q), theirs = oracle_predictions(rbf, X, data.Z, Q, false);
@@ -126,7 +126,7 @@ TEST_CASE("rbf_regression tuning lowers the held-out error and generalises") {
 TEST_CASE("rbf_regression grid evaluation stays close to the exact sum") {
   const auto data = mt::noisy_curve(1000, 8, 0.03, 8);
   const double range = data.Z.maxCoeff() - data.Z.minCoeff();
-  RbfRegression exact = make_rbf({{"n_centres", "100"}});
+  RbfRegression exact = make_rbf({{"n_centres", "100"}, {"evaluation", "exact"}});
   exact.fit(data.X, data.Z);
   StateArchive archive;
   exact.save(archive);
@@ -147,7 +147,7 @@ TEST_CASE("rbf_regression save/load gives bit-identical predictions") {
   const auto data = mt::noisy_curve(400, 4, 0.03, 9);
   const Eigen::MatrixXd Q = data.X.topRows(64).array() - 0.015;
   for (const char* centres : {"kmeans", "random", "all"})
-    for (const char* eval : {"exact", "grid"}) {
+    for (const char* eval : {"auto", "exact", "grid"}) {
       INFO(centres << " / " << eval);
       RbfRegression rbf = make_rbf({{"centres", centres}, {"n_centres", "50"}, {"evaluation", eval},
                                     {"max_evaluations", "25"}});
