@@ -2,3 +2,9 @@
 add_executable(bench_data bench_data.cpp)
 target_link_libraries(bench_data PRIVATE manitrack::data benchmark::benchmark)
 set_target_properties(bench_data PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+
+# Plain app: nearest-neighbour cross-check against method.md's reference figures.
+find_package(nanoflann REQUIRED)
+add_executable(data_check data_check.cpp)
+target_link_libraries(data_check PRIVATE manitrack::data nanoflann::nanoflann)
+set_target_properties(data_check PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
