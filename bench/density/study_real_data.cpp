@@ -4,9 +4,10 @@
 // embedding: grid vs exact log density (400 prior samples + 200 uniform points in the
 // bounding box) and the batch timings. Prints one block per configuration.
 //
-//   build-h3/bench/study_real_data [activity=walk] [temporal_exclusion=0]
+//   build-h3/bench/study_real_data [activity=walk] [temporal_exclusion=0] [k=10] [subsample=1] [connect=join]
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -44,6 +45,9 @@ double batch_us(const GaussianKde& kde, const Eigen::MatrixXd& Q, int reps) {
 int main(int argc, char** argv) try {
   const std::string activity = argc > 1 ? argv[1] : "walk";
   const std::string exclusion = argc > 2 ? argv[2] : "0";
+  const std::string k = argc > 3 ? argv[3] : "10";
+  const std::string subsample = argc > 4 ? argv[4] : "1";
+  const std::string connect = argc > 5 ? argv[5] : "join";
   const std::string dir = manitrack::data::data_root() + "/bandai-namco/dataset-2/data/";
   std::vector<manitrack::data::MotionFile> files;
   for (const char* style : {"active", "elderly", "exhausted", "feminine", "masculine", "normal", "youthful"})
@@ -67,13 +71,16 @@ int main(int argc, char** argv) try {
               static_cast<long>(Y.cols()), starts.size());
 
   LaplacianEigenmaps le(manitrack::resolve_parameters(LaplacianEigenmaps::parameters(),
-                                                      {{"temporal_exclusion", exclusion}}, "[study]"));
+                                                      {{"temporal_exclusion", exclusion}, {"k", k}, {"subsample", subsample}, {"connect", connect}},
+                                                      "[study]"));
   auto t0 = Clock::now();
+  const std::clock_t c0 = std::clock();
   const Eigen::MatrixXd X = le.fit_transform(Y, starts);
-  std::printf("laplacian_eigenmaps fit %.2f s\n%s\n", seconds_since(t0), le.fit_report().c_str());
+  std::printf("laplacian_eigenmaps fit %.2f s wall, %.2f s CPU\n%s\n", seconds_since(t0),
+              static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC, le.fit_report().c_str());
 
   for (const char* rule : {"scott", "loo"}) {
-    for (const char* res : {"2", "4", "8"}) {
+    for (const char* res : {"2", "4", "8"}) try {
       GaussianKde grid(manitrack::resolve_parameters(GaussianKde::parameters(),
                                                      {{"rule", rule}, {"grid_resolution", res}}, "[study]"));
       t0 = Clock::now();
@@ -98,6 +105,9 @@ int main(int argc, char** argv) try {
                   rule, grid.factor(), res, static_cast<long>(grid.grid_nodes()), fit_s, err.head(400).maxCoeff(),
                   err.head(400).mean(), err.tail(200).maxCoeff(), err.tail(200).mean(), batch_us(grid, Q400, 51),
                   batch_us(ex, Q400, 5));
+    } catch (const manitrack::Error& e) {
+      std::printf("kde rule %-5s res %s: %s\n", rule, res, e.what());
+      break;
     }
   }
   return 0;

@@ -200,7 +200,7 @@ void GaussianKde::fit(const MatrixRef& X) {
     const Eigen::Index m = std::min<Eigen::Index>(n, loo_max_points_);
     for (Eigen::Index j = 0; j < m; ++j) problem.S.push_back(j * n / m);
     nlopt::opt opt(nlopt::LN_BOBYQA, 1);
-    const double lo = std::log(scott / 100.0), hi = std::log(scott * 10.0);
+    const double lo = std::log(scott * 1e-4), hi = std::log(scott * 10.0);
     opt.set_lower_bounds(std::vector<double>{lo});
     opt.set_upper_bounds(std::vector<double>{hi});
     opt.set_max_objective(nlopt_objective, &problem);
@@ -263,14 +263,59 @@ void GaussianKde::build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, doub
     nx_ = static_cast<Eigen::Index>(cells_x) + 1;
     ny_ = static_cast<Eigen::Index>(cells_y) + 1;
     values_.resize(static_cast<std::size_t>(nx_ * ny_));
-    for (Eigen::Index iy = 0; iy < ny_; ++iy)
-      for (Eigen::Index ix = 0; ix < nx_; ++ix) {
-        const double z[2] = {origin_[0] + static_cast<double>(ix) * spacing_,
-                             origin_[1] + static_cast<double>(iy) * spacing_};
-        values_[static_cast<std::size_t>(iy * nx_ + ix)] = log_sum_truncated(z) + log_norm_;
-      }
+    fill_grid();
   }
   fitted_ = true;
+}
+
+// In whitened coordinates the kernel is N(0, I), so it factorises over the two axes:
+//   sum_j exp(-|g - z_j|^2 / 2) = sum_j a_j(g_x) b_j(g_y),
+// and the whole grid is one matrix product A^T B of per-axis kernel tables (N x nx and
+// N x ny), O((nx + ny) N) exponentials and a GEMM instead of nx ny N exponentials. Each
+// table column is scaled by its own largest entry (the nearest point along that axis),
+// and the scale is added back in log space. A node whose scaled sum is below 1e-280
+// (its dominant kernels are not the per-axis nearest ones, far from the data) is
+// recomputed by the truncated kd-tree sum, so no node loses precision to underflow.
+void GaussianKde::fill_grid() {
+  constexpr Eigen::Index kTileX = 128, kTileY = 256;  // tables of 128-256 columns x N
+  const Eigen::Index n = Z_.rows();
+  auto table = [&](Eigen::Index axis, Eigen::Index first, Eigen::Index count, Eigen::MatrixXd& T,
+                   Eigen::VectorXd& log_scale) {
+    T.resize(n, count);
+    log_scale.resize(count);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      const double g = origin_[axis] + static_cast<double>(first + i) * spacing_;
+      auto col = T.col(i).array();
+      col = (Z_.col(axis).array() - g).square();
+      const double m = col.minCoeff();
+      col = (-0.5 * (col - m)).max(kMinExponent).exp();
+      log_scale[i] = -0.5 * m;
+    }
+  };
+  Eigen::MatrixXd A, B, G;
+  Eigen::VectorXd la, lb;
+  for (Eigen::Index x0 = 0; x0 < nx_; x0 += kTileX) {
+    const Eigen::Index cx = std::min(kTileX, nx_ - x0);
+    table(0, x0, cx, A, la);
+    for (Eigen::Index y0 = 0; y0 < ny_; y0 += kTileY) {
+      const Eigen::Index cy = std::min(kTileY, ny_ - y0);
+      table(1, y0, cy, B, lb);
+      G.noalias() = A.transpose() * B;
+      for (Eigen::Index j = 0; j < cy; ++j)
+        for (Eigen::Index i = 0; i < cx; ++i) {
+          const double sum = G(i, j);
+          double v;
+          if (sum > 1e-280) {
+            v = std::log(sum) + la[i] + lb[j];
+          } else {
+            const double z[2] = {origin_[0] + static_cast<double>(x0 + i) * spacing_,
+                                 origin_[1] + static_cast<double>(y0 + j) * spacing_};
+            v = log_sum_truncated(z);
+          }
+          values_[static_cast<std::size_t>((y0 + j) * nx_ + x0 + i)] = v + log_norm_;
+        }
+    }
+  }
 }
 
 double GaussianKde::log_sum_truncated(const double* z) const {

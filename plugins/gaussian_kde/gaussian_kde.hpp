@@ -9,7 +9,7 @@
 //   loo        maximises the leave-one-out log-likelihood
 //              sum_{i in S} log( 1/(N-1) sum_{j != i} N(x_i; x_j, factor^2 C) )
 //              over log(factor) with NLopt LN_BOBYQA, started at Scott's factor, bounds
-//              [Scott / 100, Scott * 10], stopping when a step changes log(factor) by
+//              [Scott * 1e-4, Scott * 10], stopping when a step changes log(factor) by
 //              less than 1e-4 (xtol_abs) or after 200 evaluations. S is an evenly spaced
 //              subset of at most `loo_max_points` rows (every row stays a kernel centre),
 //              so one evaluation costs |S| x N kernels rather than N^2.
@@ -23,11 +23,13 @@
 //              kernel is at least exp(-cutoff^2 / 2) times the nearest one, so the
 //              relative error of the density is below N exp(-cutoff^2 / 2)
 //              (cutoff 8: < 1.3e-14 N).
-//   grid       2-D only. The truncated log density is precomputed on a regular grid in
+//   grid       2-D only. The log density is precomputed on a regular grid in
 //              whitened coordinates (kernel standard deviation = 1) covering the data's
 //              bounding box plus `grid_margin` standard deviations, `grid_resolution`
 //              nodes per standard deviation, and interpolated bilinearly; queries
-//              outside the grid use the truncated sum. The interpolation error of the
+//              outside the grid use the truncated sum. The grid is filled exactly (to
+//              rounding) by one GEMM of per-axis kernel tables, the isotropic kernel being
+//              separable in whitened coordinates. The interpolation error of the
 //              log density is about (1 / grid_resolution)^2 / 8 times its curvature
 //              (in whitened units); fit_report() and the density benchmark give measured
 //              figures.
@@ -95,6 +97,7 @@ class GaussianKde final : public Prior {
   void build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, double factor);
   double log_sum_truncated(const double* z) const;  // log sum_j exp(-|z - z_j|^2 / 2)
   double log_sum_exact(const double* z) const;
+  void fill_grid();  // values_ from the separable kernel tables (see the .cpp)
   void whiten(const MatrixRef& Xq, Eigen::MatrixXd& Zq) const;
 
   std::string rule_ = "scott";

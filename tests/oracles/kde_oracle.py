@@ -9,7 +9,7 @@
       The leave-one-out log-likelihood bandwidth factor h maximising
       sum_i log(1/(N-1) sum_{j!=i} N(x_i; x_j, h^2 C)) (C the full data covariance, every
       row evaluated), by scipy.optimize.minimize_scalar (bounded, xatol 1e-7) over
-      log h in [log(scott/100), log(scott*10)], with scipy.special.logsumexp.
+      log h in [log(scott*1e-4), log(scott*10)], with scipy.special.logsumexp.
 Text files: one row per point, whitespace separated. Exits non-zero when scipy is missing.
 """
 import sys
@@ -48,7 +48,7 @@ def loo(points_path, scott, out):
         return -(per_row.sum() + n * const)
 
     s = float(scott)
-    res = optimize.minimize_scalar(negative_loo, bounds=(np.log(s / 100), np.log(s * 10)),
+    res = optimize.minimize_scalar(negative_loo, bounds=(np.log(s * 1e-4), np.log(s * 10)),
                                    method="bounded", options={"xatol": 1e-7})
     np.savetxt(out, [np.exp(res.x)], fmt="%.17g")
 
