@@ -5,6 +5,7 @@
 //   manitrack-synth --dir FOLDER   --out DIR        (one sequence per .bvh file)
 //   manitrack-synth --manifest M.csv --out DIR      (one sequence per manifest row)
 //   manitrack-synth --fold bandai-10/take-6 --out DIR   (the fold's test sequences)
+//   manitrack-synth --split bandai-10/take --out DIR    (every fold: DIR/<fold>/<sequence>/)
 //
 // One sequence is written into DIR itself; several go to DIR/<sequence>/ with an index
 // DIR/sequences.csv. Output is written to a temporary sibling folder and renamed at the
@@ -50,7 +51,7 @@ bool is_empty_dir(const fs::path& p) { return fs::is_directory(p) && fs::directo
 
 int main(int argc, char** argv) {
   po::options_description opts("manitrack-synth options");
-  std::string bvh, dir, manifest, fold, out, observation = "pitch-roll";
+  std::string bvh, dir, manifest, fold, split, out, observation = "pitch-roll";
   std::uint64_t seed = 1;
   double fps = 30.0;
   int frame_step = 1;
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
     ("manifest", po::value(&manifest), "a manifest CSV (file,subject,activity,take[,first,last])")
     ("fold", po::value(&fold), "a named fold, e.g. bandai-10/take-6 (its test sequences; "
                                "list with --list-folds bandai-10/take)")
+    ("split", po::value(&split), "a named split, e.g. bandai-10/take: the test sequences of every fold")
     ("list-folds", po::value<std::string>(), "print the folds of a split and exit")
     ("out", po::value(&out), "output folder (must not exist or be empty, unless --force)")
     ("force", "replace a non-empty output folder")
@@ -85,8 +87,8 @@ int main(int argc, char** argv) {
       for (const auto& f : list_folds(vm["list-folds"].as<std::string>())) std::cout << f << "\n";
       return 0;
     }
-    const int inputs = !bvh.empty() + !dir.empty() + !manifest.empty() + !fold.empty();
-    if (inputs != 1) throw manitrack::Error("give exactly one of --bvh, --dir, --manifest, --fold");
+    const int inputs = !bvh.empty() + !dir.empty() + !manifest.empty() + !fold.empty() + !split.empty();
+    if (inputs != 1) throw manitrack::Error("give exactly one of --bvh, --dir, --manifest, --fold, --split");
     if (out.empty()) throw manitrack::Error("--out DIR is required");
     const fs::path out_dir = fs::absolute(out);
     if (fs::exists(out_dir) && !is_empty_dir(out_dir) && !vm.count("force")) {
@@ -103,13 +105,20 @@ int main(int argc, char** argv) {
     const bool tty = isatty(2);
 
     std::vector<Sequence> seqs;
-    if (!fold.empty()) {
-      const Fold f = load_fold(fold, fo);
-      for (const TestSequence& t : f.test) {
-        Sequence s{safe_name(t.frames.name), t.frames, {}, t.parts};
-        for (int a : t.activity) s.activity.push_back(f.activities[a]);
-        seqs.push_back(std::move(s));
+    if (!fold.empty() || !split.empty()) {
+      const std::vector<std::string> folds = fold.empty() ? list_folds(split) : std::vector<std::string>{fold};
+      for (std::size_t k = 0; k < folds.size(); ++k) {
+        if (tty && folds.size() > 1) std::fprintf(stderr, "\rloading fold %zu/%zu %s   ", k + 1, folds.size(), folds[k].c_str());
+        const Fold f = load_fold(folds[k], fo);
+        // With a split, sequences go to <fold>/<sequence> (fold name without the split prefix).
+        const std::string prefix = folds.size() > 1 ? folds[k].substr(folds[k].find('/') + 1) + "/" : "";
+        for (const TestSequence& t : f.test) {
+          Sequence s{prefix + safe_name(t.frames.name), t.frames, {}, t.parts};
+          for (int a : t.activity) s.activity.push_back(f.activities[a]);
+          seqs.push_back(std::move(s));
+        }
       }
+      if (tty && folds.size() > 1) std::fprintf(stderr, "\n");
     } else {
       std::vector<MotionFile> files;
       LoadOptions lo;
