@@ -43,6 +43,9 @@ inline manitrack::data::Recording recording(int activity, int take, int frames, 
   for (int t = 0; t < frames; ++t) {
     const double phase = t < lead ? 0.0 : 2 * M_PI * (t - lead) / 40.0;
     r.poses.row(t) = pose(activity, phase, amplitude);
+    // A standing person is never perfectly still (and identical rows would make leave-one-out
+    // bandwidths collapse).
+    for (int j = 0; j < 6; ++j) r.poses(t, j) += 0.002 * noise(rng);
     r.sensors.row(t) = sensors(r.poses.row(t));
     for (int j = 0; j < 4; ++j) r.sensors(t, j) += noise(rng);
   }

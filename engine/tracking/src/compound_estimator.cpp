@@ -91,7 +91,8 @@ void CompoundEstimator::save(StateArchive& archive) const {
   StateArchive model;
   model_->save(model);
   put_nested(archive, "model", model);
-  for (const auto& [k, v] : filter_->options().to_values().values()) archive.put("tracker." + k, v);
+  const ParameterValues tracker = filter_->options().to_values();  // named: values() refers into it
+  for (const auto& [k, v] : tracker.values()) archive.put("tracker." + k, v);
 }
 
 std::unique_ptr<CompoundEstimator> CompoundEstimator::load(const StateArchive& archive,
