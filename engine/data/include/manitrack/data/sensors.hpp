@@ -17,9 +17,11 @@
 //    roll) angles of Q in a z-up world, with yaw dropped.
 //    Neutral pose (limb hanging, y up): pitch = 0, roll = +90: 90 deg away from the
 //    gimbal lock (pitch = +-90, sensor x vertical) and from the roll wrap at +-180. A limb
-//    pointing straight up gives pitch 0, roll -90, also 90 deg from both. (Measured on
-//    bandai-10 arm activities this mounting has 2-4x fewer frames within 20 deg of a
-//    singularity than one with z along the bone; docs/formats.md.)
+//    pointing straight up gives pitch 0, roll -90, also 90 deg from both; a limb swung
+//    forward to horizontal is at the gimbal lock (any 2-angle chart has one). Measured on
+//    bandai-10 arm activities, this mounting has 2.5-3.8x fewer forearm frames (1.1-1.3x
+//    fewer upper-arm frames) within 20 deg of a singularity than one with z along the
+//    bone (docs/formats.md "Sensor conventions").
 //  * Gravity observation: g = Q^T * (0, -1, 0) = -u = (sin p, -sin r cos p, -cos r cos p).
 #pragma once
 
