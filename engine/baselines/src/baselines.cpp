@@ -4,6 +4,7 @@
 #include <cmath>
 #include <ostream>
 #include <sstream>
+#include <variant>
 
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
@@ -179,12 +180,22 @@ std::unique_ptr<DirectRegression> DirectRegression::train(const engine::Training
   out->regressor_ = out->make_regressor("[direct_regression] sensors -> pose");
   const auto start = std::chrono::steady_clock::now();
   out->regressor_->fit(out->index_->points(), out->poses_);
-  if (log)
+  if (log) {
     *log << "direct_regression: " << choice.plugin << " fitted on " << out->poses_.rows() << " frames ("
          << out->index_->dim() << " sensor values -> " << out->poses_.cols() << " pose values) in "
          << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s"
-         << (frames.dropped ? ", " + std::to_string(frames.dropped) + " frames with missing values left out" : "")
-         << "\n";
+         << (frames.dropped ? ", " + std::to_string(frames.dropped) + " frames with missing values left out" : "");
+    // Whatever the plugin calls its bandwidth, for the report (plugin-agnostic).
+    StateArchive state;
+    out->regressor_->save(state);
+    for (const auto& [key, value] : state.entries())
+      if (key.find("bandwidth") != std::string::npos && std::holds_alternative<Eigen::MatrixXd>(value)) {
+        const Eigen::MatrixXd& h = std::get<Eigen::MatrixXd>(value);
+        *log << "; " << key << " =";
+        for (Eigen::Index i = 0; i < h.size(); ++i) *log << " " << h.data()[i];
+      }
+    *log << "\n";
+  }
   return out;
 }
 

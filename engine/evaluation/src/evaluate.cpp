@@ -154,9 +154,19 @@ Report evaluate(const std::vector<MethodSpec>& methods, const EvaluateOptions& o
       const std::string tag = fold_name + " " + spec.label;
       log.progress(tag + ": training");
       start = std::chrono::steady_clock::now();
-      const engine::TrainContext ctx{spec.config, registry, nullptr, false};
+      // The method's own training summary is collected and printed as one block, so lines of
+      // folds trained in parallel do not interleave.
+      std::ostringstream train_log;
+      const engine::TrainContext ctx{spec.config, registry, &train_log, false};
       std::unique_ptr<engine::Estimator> estimator = engine::find_method(spec.method).train(set, ctx);
       const double train_seconds = seconds_since(start);
+      std::string summary = train_log.str();
+      while (!summary.empty() && summary.back() == '\n') summary.pop_back();
+      if (!summary.empty()) log.line(tag + " training:\n  " + [&] {
+        std::string indented;
+        for (char c : summary) indented += c == '\n' ? std::string("\n  ") : std::string(1, c);
+        return indented;
+      }());
       Scoreboard board = score_fold(fold, *estimator, y0.pose, options.idle, options.merged_groups, options.seed,
                                     [&](Eigen::Index done, Eigen::Index total) {
                                       log.progress(tag + ": test frame " + std::to_string(done) + "/" +
