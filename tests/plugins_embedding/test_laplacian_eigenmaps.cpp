@@ -100,6 +100,23 @@ TEST_CASE("laplacian_eigenmaps recovers the order along a 60-D curve and normali
   CHECK(again.fit_transform(Y, {0}) == X);
 }
 
+TEST_CASE("laplacian_eigenmaps degree normalisation gives D-orthonormal generalised eigenvectors") {
+  const Eigen::MatrixXd Y = noisy_curve(300, 20, 0.05, 11);
+  LaplacianEigenmaps le(params<LaplacianEigenmaps>({{"normalisation", "degree"}}));
+  const Eigen::MatrixXd V = le.fit_transform(Y, {0});
+  const auto& W = le.affinity();
+  const Eigen::VectorXd degree = W * Eigen::VectorXd::Ones(W.cols());
+  const Eigen::MatrixXd gram = V.transpose() * degree.asDiagonal() * V;
+  CHECK((gram - Eigen::MatrixXd::Identity(2, 2)).cwiseAbs().maxCoeff() < 1e-8);
+  // v is orthogonal to the constant (trivial) eigenvector in the D inner product ...
+  CHECK(std::abs(degree.dot(V.col(0))) < 1e-8);
+  // ... and solves L v = lambda D v.
+  for (Eigen::Index c = 0; c < 2; ++c) {
+    const Eigen::VectorXd Lv = degree.cwiseProduct(V.col(c)) - W * V.col(c);
+    CHECK((Lv - le.eigenvalues()[c] * degree.cwiseProduct(V.col(c))).norm() < 1e-8 * Lv.norm() + 1e-12);
+  }
+}
+
 TEST_CASE("laplacian_eigenmaps lanczos and shift-invert solvers give the same embedding") {
   const Eigen::MatrixXd Y = noisy_curve(300, 20, 0.05, 5);
   LaplacianEigenmaps a(params<LaplacianEigenmaps>());
