@@ -174,7 +174,7 @@ TEST_CASE("validation: unknown keys name file, line and the nearest key, bad val
   CHECK_THAT(several, Contains("p.ini:18: unknown section [trakcer]; did you mean 'tracker'?"));
 }
 
-TEST_CASE("validation: plugins must exist and be of the role's kind, every role is chosen") {
+TEST_CASE("validation: plugins must exist and be of the role's kind, required roles are chosen") {
   const auto sections = manitrack::test::example_sections();
   std::string text = base_ini();
   text.replace(text.find("plugin = fixture_prior"), 22, "plugin = fixture_regressor");
@@ -193,9 +193,18 @@ TEST_CASE("validation: plugins must exist and be of the role's kind, every role 
   CHECK_THAT(error_of([&] { validate(Config::from_string(text, "k.ini"), fixtures(), sections); }),
              StartsWith("k.ini:5: unknown plugin 'fixture_embeder' in [embedder]; did you mean 'fixture_embedder'?"));
 
+  // Required roles must be chosen; a role section that is present must choose a plugin.
   const std::string no_dynamics = base_ini().substr(0, base_ini().find("[dynamics]"));
-  CHECK_THAT(error_of([&] { validate(Config::from_string(no_dynamics, "k.ini"), fixtures(), sections); }),
-             StartsWith("k.ini: no plugin chosen for the role [dynamics]"));
+  CHECK_NOTHROW(validate(Config::from_string(no_dynamics, "k.ini"), fixtures(), sections));
+  CHECK_THAT(error_of([&] { validate(Config::from_string(no_dynamics, "k.ini"), fixtures(), sections, {}, all_roles()); }),
+             StartsWith("k.ini: no plugin chosen for the role [dynamics]; add 'plugin = <name>' under [dynamics] "
+                        "(dynamics plugins found: fixture_dynamics)"));
+  CHECK_THAT(error_of([&] { validate(Config::from_string(no_dynamics + "[dynamics]\nstep = 1\n", "k.ini"), fixtures(), sections); }),
+             StartsWith("k.ini:14: no plugin chosen for the role [dynamics]"));
+  // A config that uses no role at all (a baseline method) resolves without role sections.
+  const std::string engine_only = resolved_ini(Config::from_string("[tracker]\nseed = 3\n", "b.ini"), fixtures(), sections);
+  CHECK_THAT(engine_only, Contains("seed = 3\n"));
+  CHECK_THAT(engine_only, !Contains("[embedder]"));
 
   // Per-activity sections for activities that do not exist.
   const Config c = Config::from_string(base_ini("[embedder.wlak]\nscale = 2\n"), "k.ini");

@@ -303,6 +303,7 @@ struct Validator {
   const PluginRegistry& registry;
   const std::vector<SectionSpec>& engine_sections;
   const std::vector<std::string>& activities;
+  const std::vector<Role>& required_roles;
   std::vector<std::string> problems;
 
   const SectionSpec* engine_section(const std::string& name) const {
@@ -361,6 +362,8 @@ struct Validator {
   void check_role(Role role) {
     const std::string name = section_name(role);
     const auto plugin = config.get(name, "plugin");
+    const bool required = std::find(required_roles.begin(), required_roles.end(), role) != required_roles.end();
+    if (!plugin && !required && !config.has_section(name)) return;
     if (!plugin) {
       problems.push_back((config.has_section(name) ? config.section_location(name)
                                                    : (config.source().empty() ? std::string("configuration")
@@ -451,8 +454,8 @@ struct Validator {
 }  // namespace
 
 void validate(const Config& config, const PluginRegistry& registry, const std::vector<SectionSpec>& engine_sections,
-              const std::vector<std::string>& activities) {
-  Validator v{config, registry, engine_sections, activities, {}};
+              const std::vector<std::string>& activities, const std::vector<Role>& required_roles) {
+  Validator v{config, registry, engine_sections, activities, required_roles, {}};
   v.run();
   if (v.problems.empty()) return;
   std::string message;
@@ -465,7 +468,9 @@ ParameterValues section_values(const Config& config, const SectionSpec& spec) {
   PluginRegistry::Options none;
   none.use_environment = none.use_build_tree = none.use_install_prefix = false;
   static const PluginRegistry empty_registry(none);
-  Validator v{config, empty_registry, only, {}, {}};
+  static const std::vector<std::string> no_activities;
+  static const std::vector<Role> no_roles;
+  Validator v{config, empty_registry, only, no_activities, no_roles, {}};
   v.check_keys(spec.name, spec.parameters, "", false);
   if (!v.problems.empty()) {
     std::string message;
@@ -546,6 +551,7 @@ std::string resolved_ini(const Config& config, const PluginRegistry& registry,
     write_parameters(out, info.parameters, choice.parameters);
   };
   for (Role role : all_roles()) {
+    if (!config.get(section_name(role), "plugin")) continue;  // not used by this config's method
     write_component(section_name(role), role, "");
     // Per-activity sections: those present, in file order (restricted to `activities` when given).
     for (const auto& section : config.sections()) {

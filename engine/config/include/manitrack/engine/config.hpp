@@ -113,16 +113,20 @@ struct SectionSpec {
 // one per line, each starting with file:line: unknown section (nearest valid name), unknown
 // key (nearest valid key), bad value (the expected type), a role without a plugin, an
 // unknown or broken plugin, a plugin of the wrong kind for its role, a per-activity
-// section for an activity not in `activities` (checked only when the list is not empty).
-// Every role must choose a plugin.
+// section for an activity not in `activities` (checked only when the list is not empty),
+// a role of `required_roles` that chooses no plugin. A role section that is present must
+// choose a plugin either way. Pass all_roles() as `required_roles` for a method built
+// from all five components (the compound tracker); methods that use none or some of them
+// (baselines) pass those they use, so their configs need no unused sections.
 void validate(const Config& config, const PluginRegistry& registry, const std::vector<SectionSpec>& engine_sections,
-              const std::vector<std::string>& activities = {});
+              const std::vector<std::string>& activities = {}, const std::vector<Role>& required_roles = {});
 
 // The fully resolved config as INI text: every engine section with every key (defaults
 // filled in), every role with its plugin and all of its parameters, and a complete
 // [role.activity] section for each per-activity override present (or for each of
-// `activities` that has one). [P] plugin sections are folded into the roles. Reading the
-// text back and resolving again gives the same text. Validates first.
+// `activities` that has one). Roles the config does not choose are left out. [P] plugin
+// sections are folded into the roles. Reading the text back and resolving again gives the
+// same text. Validates first (without required roles).
 std::string resolved_ini(const Config& config, const PluginRegistry& registry,
                          const std::vector<SectionSpec>& engine_sections,
                          const std::vector<std::string>& activities = {});
