@@ -4,6 +4,9 @@
 //     kernels — the bandwidth found, and its LOO error measured exactly on all rows.
 //  B. Evaluation: truncated and grid predictions vs the exact sum on 400 particle-like
 //     queries — max and RMS abs error relative to the target range.
+//  C. The same for rbf_regression's grid (300 k-means centres, tuned).
+//  D. The direct-regression shape: 12-D inputs -> 63-D outputs, N = 20,000: LOO fit
+//     time and prediction time per batch of 1 and of 400 rows (truncated kd-tree).
 //
 //   ninja -C build-h4 regression_study && build-h4/bench/regression_study
 #include <algorithm>
@@ -17,8 +20,10 @@
 #include "curve_data.hpp"
 #include "manitrack/sdk/parameters.hpp"
 #include "nadaraya_watson.hpp"
+#include "rbf_regression.hpp"
 
 using manitrack::plugins::NadarayaWatson;
+using manitrack::plugins::RbfRegression;
 
 namespace {
 
@@ -114,6 +119,69 @@ int main() {
       std::printf("%-8.1f %-40s %10.2e %10.2e %10ld %10.3f\n", scale, m.label.c_str(), err.maxCoeff(),
                   std::sqrt(err.square().mean()), static_cast<long>(nw.fit_summary().grid_nodes), ms);
     }
+  }
+
+  // C. RBF grid vs exact.
+  {
+    std::map<std::string, std::string> values;
+    for (const auto& s : RbfRegression::parameters()) values[s.name] = s.default_value;
+    values["evaluation"] = "exact";
+    RbfRegression exact(manitrack::resolve_parameters(RbfRegression::parameters(), values, "[study]"));
+    const auto t0 = std::chrono::steady_clock::now();
+    exact.fit(data.X, data.Z);
+    const double fit_s = seconds_since(t0);
+    manitrack::StateArchive archive_rbf;
+    exact.save(archive_rbf);
+    const Eigen::MatrixXd ref = exact.predict(Q);
+    const auto& s = exact.fit_summary();
+    std::printf("\nC. rbf_regression, 300 k-means centres, tuned width %.4f ridge %.3g (held-out MSE %.4f, %d evaluations, fit %.1f s)\n",
+                s.width, s.ridge, s.validation_error, s.evaluations, fit_s);
+    std::printf("%-40s %10s %10s %10s\n", "mode", "max err", "RMS err", "nodes");
+    for (const char* res : {"2", "4", "8"}) {
+      values["evaluation"] = "grid";
+      values["grid_resolution"] = res;
+      values["grid_max_nodes"] = "262144";
+      RbfRegression grid(manitrack::resolve_parameters(RbfRegression::parameters(), values, "[study]"));
+      grid.load(archive_rbf);
+      const Eigen::ArrayXXd err = (grid.predict(Q) - ref).array().abs() / range;
+      std::printf("grid resolution %-24s %10.2e %10.2e %10ld\n", res, err.maxCoeff(), std::sqrt(err.square().mean()),
+                  static_cast<long>(grid.fit_summary().grid_nodes));
+    }
+  }
+
+  // D. 12-D sensors -> 63-D pose shape, N = 20,000 (a 3-D latent manifold seen through
+  // smooth maps plus noise, like sensor readings of a set of activities).
+  {
+    const Eigen::Index n12 = 20000, d_in = 12, d_pose = 63;
+    std::mt19937_64 g(4);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    Eigen::MatrixXd latent(n12, 3);
+    for (Eigen::Index i = 0; i < n12; ++i) latent.row(i) << normal(g), normal(g), normal(g);
+    const Eigen::MatrixXd A = Eigen::MatrixXd::Random(3, d_in), B = Eigen::MatrixXd::Random(3, d_pose);
+    Eigen::MatrixXd S = (latent * A).array().sin(), Y = (latent * B).array().cos();
+    for (Eigen::Index i = 0; i < n12; ++i)
+      for (Eigen::Index k = 0; k < d_in; ++k) S(i, k) += 0.02 * normal(g);
+    NadarayaWatson nw = make_nw({});
+    auto t0 = std::chrono::steady_clock::now();
+    nw.fit(S.topRows(n12 - 400), Y.topRows(n12 - 400));
+    const double fit_s = seconds_since(t0);
+    const Eigen::MatrixXd Sq = S.bottomRows(400), Yq = Y.bottomRows(400);
+    Eigen::MatrixXd out(400, d_pose), one(1, d_pose);
+    double batch_ms = 1e30, row_us = 1e30;
+    for (int round = 0; round < 3; ++round) {
+      t0 = std::chrono::steady_clock::now();
+      nw.predict(Sq, out);
+      batch_ms = std::min(batch_ms, 1e3 * seconds_since(t0));
+      t0 = std::chrono::steady_clock::now();
+      for (Eigen::Index i = 0; i < 400; ++i) nw.predict(Sq.row(i), one);
+      row_us = std::min(row_us, 1e6 * seconds_since(t0) / 400);
+    }
+    const double rmse = std::sqrt((out - Yq).array().square().mean());
+    std::printf("\nD. 12-D -> 63-D, N = %ld: LOO fit %.1f s (%d evaluations, %ld LOO rows), predict 400 rows %.2f ms, "
+                "one row %.1f us, held-out RMSE %.4f (target sd %.3f)\n",
+                static_cast<long>(n12 - 400), fit_s, nw.fit_summary().evaluations,
+                static_cast<long>(nw.fit_summary().loo_points), batch_ms, row_us, rmse,
+                std::sqrt((Yq.rowwise() - Yq.colwise().mean()).array().square().mean()));
   }
   return 0;
 }

@@ -20,10 +20,6 @@ namespace {
 
 using RowMatrix = NadarayaWatson::RowMatrix;
 
-// Rows a query falls back to when no training row lies inside the truncation radius:
-// far from the data the exact sum is dominated by the nearest rows, so a few dozen of
-// them with shifted weights reproduce its limit.
-constexpr int kFallbackNeighbours = 32;
 // Queries per block of the dense (exact) evaluation: the block's distance matrix
 // (block x N doubles) stays a few MB for N in the tens of thousands.
 constexpr Eigen::Index kExactBlock = 32;
@@ -64,13 +60,15 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
                                                    RowsAdaptor, -1, std::uint32_t>;
 
 // nanoflann result set that accumulates the kernel sums directly during the radius
-// search (no neighbour list, no sort): den += w, num += w z_i with w = exp(-|u|^2/2).
+// search (no neighbour list, no sort): den += w, num += w z_i with
+// w = exp(-(|u|^2 - shift)/2) (shift = 0 near the data; the nearest distance far away).
 struct KernelAccumulator {
   double radius2;
   const double* Z;       // row-major targets
   Eigen::Index d_out;
   std::int64_t skip;     // training row to leave out (LOO), or -1
   double* num;           // d_out
+  double shift = 0.0;
   double den = 0.0;
   std::size_t count = 0;
 
@@ -79,7 +77,7 @@ struct KernelAccumulator {
   double worstDist() const { return radius2; }
   bool addPoint(double dist2, std::uint32_t i) {
     if (dist2 >= radius2 || static_cast<std::int64_t>(i) == skip) return true;
-    const double w = std::exp(-0.5 * dist2);
+    const double w = std::exp(-0.5 * (dist2 - shift));
     den += w;
     const double* z = Z + static_cast<Eigen::Index>(i) * d_out;
     for (Eigen::Index c = 0; c < d_out; ++c) num[c] += w * z[c];
@@ -215,36 +213,34 @@ void NadarayaWatson::require_fitted(const char* what) const {
 namespace {
 
 // Truncated kernel sum at one scaled query u (= x / h) with row `skip` left out. Writes
-// f(u) into out (d_out). Rows beyond the radius are dropped; with none inside, the
-// nearest rows carry shifted weights (the exact sum's far-field limit).
+// f(u) into out (d_out). Rows beyond the radius r are dropped. With none inside, the
+// weights are shifted by the nearest squared distance d_min^2 and the ball grows to
+// d^2 < d_min^2 + r^2: the same relative cut-off (a weight below exp(-r^2/2) of the
+// largest), so far from the data the result is the exact sum's (nearest-dominated)
+// value even where the data pile up in near-duplicate clusters.
 void truncated_row(const KdTree& tree, const RowMatrix& Z, double radius2, const double* u,
                    std::int64_t skip, double* out) {
   const Eigen::Index d_out = Z.cols();
   std::fill(out, out + d_out, 0.0);
+  const nanoflann::SearchParams unsorted(32, 0.0f, false);
   KernelAccumulator acc{radius2, Z.data(), d_out, skip, out};
-  tree.findNeighbors(acc, u, nanoflann::SearchParams(32, 0.0f, false));
-  if (acc.count > 0) {
-    const double inv = 1.0 / acc.den;
-    for (Eigen::Index c = 0; c < d_out; ++c) out[c] *= inv;
-    return;
+  tree.findNeighbors(acc, u, unsorted);
+  if (acc.count == 0) {
+    std::uint32_t idx[2];
+    double dist2[2];
+    const std::size_t found = tree.knnSearch(u, skip >= 0 ? 2 : 1, idx, dist2);
+    double dmin2 = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < found; ++j)
+      if (static_cast<std::int64_t>(idx[j]) != skip) dmin2 = std::min(dmin2, dist2[j]);
+    // nextafter: the nearest row itself must pass the strict `dist2 < radius2` test.
+    KernelAccumulator far{std::nextafter(dmin2 + radius2, std::numeric_limits<double>::infinity()), Z.data(),
+                          d_out, skip, out};
+    far.shift = dmin2;
+    tree.findNeighbors(far, u, unsorted);
+    acc = far;
   }
-  const std::size_t n = tree.size(tree);
-  const std::size_t k = std::min<std::size_t>(n, kFallbackNeighbours + (skip >= 0 ? 1 : 0));
-  std::vector<std::uint32_t> idx(k);
-  std::vector<double> dist2(k);
-  const std::size_t found = tree.knnSearch(u, k, idx.data(), dist2.data());
-  double dmin = std::numeric_limits<double>::infinity();
-  for (std::size_t j = 0; j < found; ++j)
-    if (static_cast<std::int64_t>(idx[j]) != skip) dmin = std::min(dmin, dist2[j]);
-  double den = 0.0;
-  for (std::size_t j = 0; j < found; ++j) {
-    if (static_cast<std::int64_t>(idx[j]) == skip) continue;
-    const double w = std::exp(-0.5 * (dist2[j] - dmin));
-    den += w;
-    const double* z = Z.data() + static_cast<Eigen::Index>(idx[j]) * d_out;
-    for (Eigen::Index c = 0; c < d_out; ++c) out[c] += w * z[c];
-  }
-  for (Eigen::Index c = 0; c < d_out; ++c) out[c] /= den;
+  const double inv = 1.0 / acc.den;
+  for (Eigen::Index c = 0; c < d_out; ++c) out[c] *= inv;
 }
 
 // Dense kernel sums for the scaled queries U (m x d) against the scaled training inputs
@@ -396,6 +392,8 @@ Eigen::VectorXd NadarayaWatson::select_bandwidth() {
     fail(std::string("NLopt LN_BOBYQA failed while minimising the LOO error: ") + e.what());
   }
   summary_.loo_error = best;
+  for (unsigned k = 0; k < nparam; ++k)
+    if (theta[k] <= lower[k] + 1e-6) summary_.loo_at_lower_bound = true;
   summary_.evaluations = ctx.evaluations;
   summary_.nlopt_result = static_cast<int>(result);
   return to_h(theta);
@@ -484,6 +482,9 @@ void NadarayaWatson::build_accelerators() {
   const RegularGrid& geometry = g->grid;
   const Eigen::Index n_nodes = geometry.node_count();
   summary_.grid_nodes = n_nodes;
+  summary_.grid_nodes_per_bandwidth = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < dim; ++k)
+    summary_.grid_nodes_per_bandwidth = std::min(summary_.grid_nodes_per_bandwidth, h_(k) / geometry.spacing(k));
 
   // Splat each training row onto the nodes inside its truncation ball. The Gaussian is
   // separable: per dimension the 1-D factors are computed once per row and multiplied.

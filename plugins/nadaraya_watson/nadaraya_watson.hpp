@@ -33,8 +33,9 @@
 //               the correct far-field limit: the nearest rows dominate).
 //  * truncated: only rows within radius r*h of the query (kd-tree on x/h). The
 //               dropped weight per row is below exp(-r^2/2) of the nearest one. A
-//               query with no row inside the radius falls back to its 32 nearest
-//               rows with shifted weights (the far-field limit of the exact sum).
+//               query with no row inside the radius uses weights shifted by its
+//               nearest distance d_min and the rows with d^2 < d_min^2 + r^2 (the same
+//               relative cut-off; the exact sum's far-field value).
 //  * grid:      (input dimension <= 3) the numerator and denominator of f are
 //               splatted once onto a regular grid over the training box (padded by
 //               r*h) and interpolated multilinearly; queries outside the grid or in a
@@ -90,7 +91,11 @@ class NadarayaWatson final : public Regressor {
     int evaluations = 0;              // CV evaluations (loo only)
     int nlopt_result = 0;             // nlopt::result code (loo only)
     std::int64_t loo_points = 0;      // |S|
+    bool loo_at_lower_bound = false;  // some h_d ended at h_scott/1000: LOO wants a lookup
     std::int64_t grid_nodes = 0;      // nodes of the grid (evaluation = grid)
+    // Nodes per h actually achieved (min over dimensions); below ~2 the cap on nodes
+    // binds and most queries take the kd-tree path.
+    double grid_nodes_per_bandwidth = 0.0;
     double seconds = 0.0;
   };
 

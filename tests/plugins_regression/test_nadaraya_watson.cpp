@@ -115,6 +115,34 @@ TEST_CASE("nadaraya_watson far from the data predicts the nearest training targe
   }
 }
 
+TEST_CASE("nadaraya_watson far from a near-duplicate cluster matches the exact sum") {
+  // Real Laplacian-Eigenmaps embeddings pile frames into tight clusters; far from such a
+  // cluster the exact sum averages all of it, so no fixed number of nearest rows will do.
+  Eigen::MatrixXd X(101, 1), Z(101, 1);
+  for (Eigen::Index i = 0; i < 100; ++i) {
+    X(i, 0) = 1e-7 * static_cast<double>(i);
+    Z(i, 0) = static_cast<double>(i);
+  }
+  X(100, 0) = 1.0;
+  Z(100, 0) = 1000.0;
+  Eigen::MatrixXd q(2, 1);
+  q << -5.0, 7.0;
+  Eigen::MatrixXd ref;
+  for (const char* eval : {"exact", "truncated", "grid"}) {
+    INFO(eval);
+    NadarayaWatson nw = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.1"}, {"evaluation", eval}});
+    nw.fit(X, Z);
+    const Eigen::MatrixXd pred = nw.predict(q);
+    if (ref.size() == 0) {
+      ref = pred;
+      CHECK(ref(0, 0) == Approx(49.5).epsilon(0.01));  // the cluster's mean, not its first rows
+      CHECK(ref(1, 0) == Approx(1000.0));
+    }
+    CHECK(std::abs(pred(0, 0) - ref(0, 0)) < 1e-6 * 49.5);
+    CHECK(std::abs(pred(1, 0) - ref(1, 0)) < 1e-9 * 1000.0);
+  }
+}
+
 TEST_CASE("nadaraya_watson LOO bandwidth agrees with statsmodels KernelReg(cv_ls)") {
   // Same data to both: 1-D and 2-D inputs, N = 150, every row in the LOO sum, exact sums.
   std::mt19937_64 rng(7);
