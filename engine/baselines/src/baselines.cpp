@@ -144,6 +144,10 @@ std::unique_ptr<NearestNeighbour> NearestNeighbour::load(const StateArchive& arc
 
 DirectRegression::RegressorChoice DirectRegression::choice_from(const engine::Config& config) {
   RegressorChoice choice;
+  // One bandwidth for all twelve sensor angles (they share units and noise level): measured on
+  // bandai-10 take 6, noisy, LOO-tuned per-dimension bandwidths give 5.22 deg / 25.2 mm, one
+  // scalar LOO bandwidth 4.84 deg / 24.0 mm (docs/results.md). The config may override it.
+  choice.parameters["bandwidth_mode"] = "scalar";
   for (const auto& [key, entry] : config.section("direct_regression")) {
     if (key == "regressor") {
       choice.plugin = entry.value;

@@ -8,8 +8,10 @@
 //                     indexed.
 //
 // direct_regression   Pose = Nadaraya-Watson regression sensors -> pose (the registry's
-//                     `nadaraya_watson` plugin by default, bandwidth by leave-one-out per
-//                     input dimension: the plugin's defaults). Activity = that of the nearest
+//                     `nadaraya_watson` plugin by default, with its defaults except
+//                     bandwidth_mode = scalar: one leave-one-out bandwidth for all sensor
+//                     angles, measured better than per-dimension LOO on bandai-10, see
+//                     docs/results.md). Activity = that of the nearest
 //                     training frame (as nearest_neighbour), so its classification equals
 //                     nearest_neighbour's and the comparison isolates the pose estimate.
 //                     A query with missing values is regressed by a second regressor of the
@@ -86,7 +88,8 @@ class DirectRegression final : public engine::Estimator {
     std::string plugin = "nadaraya_watson";
     std::map<std::string, std::string> parameters;
   };
-  // Reads [direct_regression] (absent = defaults). Throws naming file:line on a bad `activity`.
+  // Reads [direct_regression] (absent = defaults: plugin nadaraya_watson, bandwidth_mode =
+  // scalar). Throws naming file:line on a bad `activity`.
   static RegressorChoice choice_from(const engine::Config& config);
 
   // Fits the regressor on every training frame with complete sensors.
