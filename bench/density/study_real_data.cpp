@@ -2,11 +2,15 @@
 // Bandai Namco dataset-2 poses of one activity (all 7 styles, takes 001-005, the
 // leave-one-take-out training set of take 6), then the Gaussian KDE prior on that
 // embedding: grid vs exact log density (400 prior samples + 200 uniform points in the
-// bounding box) and the batch timings. Prints one block per configuration.
+// bounding box) and the batch timings. Also prints, per latent column, the between-style
+// share of its variance (eta^2): 1 means the coordinate only tells the styles apart.
+// `centre` (experiment) subtracts each recording's mean pose before the embedding.
 //
-//   build-h3/bench/study_real_data [activity=walk] [temporal_exclusion=0] [k=10] [subsample=1] [connect=join]
+//   build-h3/bench/study_real_data [activity=walk] [temporal_exclusion=0] [k=10] [subsample=1]
+//                                  [connect=join] [centre]
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <cstdio>
 #include <string>
@@ -48,6 +52,7 @@ int main(int argc, char** argv) try {
   const std::string k = argc > 3 ? argv[3] : "10";
   const std::string subsample = argc > 4 ? argv[4] : "1";
   const std::string connect = argc > 5 ? argv[5] : "join";
+  const bool centre = argc > 6 && std::string(argv[6]) == "centre";
   const std::string dir = manitrack::data::data_root() + "/bandai-namco/dataset-2/data/";
   std::vector<manitrack::data::MotionFile> files;
   for (const char* style : {"active", "elderly", "exhausted", "feminine", "masculine", "normal", "youthful"})
@@ -73,11 +78,36 @@ int main(int argc, char** argv) try {
   LaplacianEigenmaps le(manitrack::resolve_parameters(LaplacianEigenmaps::parameters(),
                                                       {{"temporal_exclusion", exclusion}, {"k", k}, {"subsample", subsample}, {"connect", connect}},
                                                       "[study]"));
+  if (centre) {  // experiment: remove each recording's mean pose before embedding
+    for (std::size_t r = 0; r < starts.size(); ++r) {
+      const Eigen::Index end = r + 1 < starts.size() ? starts[r + 1] : Y.rows();
+      auto block = Y.middleRows(starts[r], end - starts[r]);
+      const Eigen::RowVectorXd mu = block.colwise().mean();
+      block.rowwise() -= mu;
+    }
+  }
   auto t0 = Clock::now();
   const std::clock_t c0 = std::clock();
   const Eigen::MatrixXd X = le.fit_transform(Y, starts);
   std::printf("laplacian_eigenmaps fit %.2f s wall, %.2f s CPU\n%s\n", seconds_since(t0),
               static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC, le.fit_report().c_str());
+  // How much of each latent coordinate is just "which style": the between-style share of
+  // its variance (eta^2; 1 = the coordinate only separates styles, 0 = styles overlap).
+  // Recordings are style-major, 5 takes per style.
+  for (Eigen::Index c = 0; c < X.cols(); ++c) {
+    Eigen::VectorXd sum = Eigen::VectorXd::Zero(7), count = Eigen::VectorXd::Zero(7);
+    for (std::size_t r = 0; r < starts.size(); ++r) {
+      const Eigen::Index end = r + 1 < starts.size() ? starts[r + 1] : X.rows();
+      sum[static_cast<Eigen::Index>(r / 5)] += X.col(c).segment(starts[r], end - starts[r]).sum();
+      count[static_cast<Eigen::Index>(r / 5)] += static_cast<double>(end - starts[r]);
+    }
+    const double mean = X.col(c).mean();
+    double between = 0;
+    for (int g = 0; g < 7; ++g) between += count[g] * std::pow(sum[g] / count[g] - mean, 2);
+    const double total = (X.col(c).array() - mean).square().sum();
+    std::printf("latent column %ld: between-style share of variance eta^2 = %.3f\n", static_cast<long>(c),
+                between / total);
+  }
 
   for (const char* rule : {"scott", "loo"}) {
     for (const char* res : {"2", "4", "8"}) try {
