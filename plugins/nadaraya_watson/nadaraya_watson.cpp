@@ -59,6 +59,20 @@ struct RowsAdaptor {
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, RowsAdaptor>,
                                                    RowsAdaptor, -1, std::uint32_t>;
 
+// Training rows [first, last] left out of a kernel sum: row j alone for classic LOO,
+// rows j-w..j+w for the windowed LOO (time series: adjacent frames are near copies).
+struct Skip {
+  std::int64_t first = 1, last = 0;  // empty by default
+  bool contains(std::uint32_t i) const {
+    return static_cast<std::int64_t>(i) >= first && static_cast<std::int64_t>(i) <= last;
+  }
+  std::int64_t size() const { return last >= first ? last - first + 1 : 0; }
+};
+
+Skip skip_window(Eigen::Index row, std::int64_t window, Eigen::Index n) {
+  return {std::max<std::int64_t>(0, row - window), std::min<std::int64_t>(n - 1, row + window)};
+}
+
 // nanoflann result set that accumulates the kernel sums directly during the radius
 // search (no neighbour list, no sort): den += w, num += w z_i with
 // w = exp(-(|u|^2 - shift)/2) (shift = 0 near the data; the nearest distance far away).
@@ -66,7 +80,7 @@ struct KernelAccumulator {
   double radius2;
   const double* Z;       // row-major targets
   Eigen::Index d_out;
-  std::int64_t skip;     // training row to leave out (LOO), or -1
+  Skip skip;             // training rows left out (LOO)
   double* num;           // d_out
   double shift = 0.0;
   double den = 0.0;
@@ -76,7 +90,7 @@ struct KernelAccumulator {
   bool full() const { return true; }
   double worstDist() const { return radius2; }
   bool addPoint(double dist2, std::uint32_t i) {
-    if (dist2 >= radius2 || static_cast<std::int64_t>(i) == skip) return true;
+    if (dist2 >= radius2 || skip.contains(i)) return true;
     const double w = std::exp(-0.5 * (dist2 - shift));
     den += w;
     const double* z = Z + static_cast<Eigen::Index>(i) * d_out;
@@ -125,6 +139,10 @@ std::vector<ParameterSpec> NadarayaWatson::parameters() {
        "rows at which the LOO error is evaluated (seeded random subset); 0 = all rows (O(N) "
        "per evaluation times neighbours)",
        {}},
+      {"loo_exclude_window", T::Int, "0",
+       "LOO leaves out rows j-w..j+w, not just j: set to a few frames for time series, where "
+       "adjacent frames are near copies and classic LOO (0, statsmodels') drives h to a lookup",
+       {}},
       {"loo_max_evaluations", T::Int, "200",
        "NLopt stop: at most this many LOO evaluations (BOBYQA needs 2n+1 to start)", {}},
       {"evaluation", T::String, "auto",
@@ -169,6 +187,7 @@ NadarayaWatson::Options NadarayaWatson::options_from(const ParameterValues& valu
   o.bandwidth_scale = values.get_real("bandwidth_scale");
   o.loo_max_points = values.get_int("loo_max_points");
   o.loo_max_evaluations = values.get_int("loo_max_evaluations");
+  o.loo_exclude_window = values.get_int("loo_exclude_window");
   o.truncation_radius = values.get_real("truncation_radius");
   o.grid_nodes_per_bandwidth = values.get_real("grid_nodes_per_bandwidth");
   o.grid_max_nodes = values.get_int("grid_max_nodes");
@@ -188,6 +207,8 @@ NadarayaWatson::NadarayaWatson(Options options) : options_(options) {
     fail("truncation_radius must be > 0 (in units of h), found " + fmt(o.truncation_radius));
   if (o.loo_max_points < 0 || o.loo_max_points == 1 || o.loo_max_points == 2)
     fail("loo_max_points must be 0 (all rows) or >= 3, found " + std::to_string(o.loo_max_points));
+  if (o.loo_exclude_window < 0)
+    fail("loo_exclude_window must be >= 0 (rows), found " + std::to_string(o.loo_exclude_window));
   if (o.loo_max_evaluations < 1)
     fail("loo_max_evaluations must be >= 1, found " + std::to_string(o.loo_max_evaluations));
   if (!(o.grid_nodes_per_bandwidth > 0))
@@ -212,26 +233,28 @@ void NadarayaWatson::require_fitted(const char* what) const {
 
 namespace {
 
-// Truncated kernel sum at one scaled query u (= x / h) with row `skip` left out. Writes
+// Truncated kernel sum at one scaled query u (= x / h) with rows `skip` left out. Writes
 // f(u) into out (d_out). Rows beyond the radius r are dropped. With none inside, the
 // weights are shifted by the nearest squared distance d_min^2 and the ball grows to
 // d^2 < d_min^2 + r^2: the same relative cut-off (a weight below exp(-r^2/2) of the
 // largest), so far from the data the result is the exact sum's (nearest-dominated)
 // value even where the data pile up in near-duplicate clusters.
 void truncated_row(const KdTree& tree, const RowMatrix& Z, double radius2, const double* u,
-                   std::int64_t skip, double* out) {
+                   Skip skip, double* out) {
   const Eigen::Index d_out = Z.cols();
   std::fill(out, out + d_out, 0.0);
   const nanoflann::SearchParams unsorted(32, 0.0f, false);
   KernelAccumulator acc{radius2, Z.data(), d_out, skip, out};
   tree.findNeighbors(acc, u, unsorted);
   if (acc.count == 0) {
-    std::uint32_t idx[2];
-    double dist2[2];
-    const std::size_t found = tree.knnSearch(u, skip >= 0 ? 2 : 1, idx, dist2);
+    // Among the size()+1 nearest rows at least one is not left out.
+    const std::size_t k = static_cast<std::size_t>(skip.size()) + 1;
+    std::vector<std::uint32_t> idx(k);
+    std::vector<double> dist2(k);
+    const std::size_t found = tree.knnSearch(u, k, idx.data(), dist2.data());
     double dmin2 = std::numeric_limits<double>::infinity();
     for (std::size_t j = 0; j < found; ++j)
-      if (static_cast<std::int64_t>(idx[j]) != skip) dmin2 = std::min(dmin2, dist2[j]);
+      if (!skip.contains(idx[j])) dmin2 = std::min(dmin2, dist2[j]);
     // nextafter: the nearest row itself must pass the strict `dist2 < radius2` test.
     KernelAccumulator far{std::nextafter(dmin2 + radius2, std::numeric_limits<double>::infinity()), Z.data(),
                           d_out, skip, out};
@@ -244,10 +267,10 @@ void truncated_row(const KdTree& tree, const RowMatrix& Z, double radius2, const
 }
 
 // Dense kernel sums for the scaled queries U (m x d) against the scaled training inputs
-// (given transposed, d x N, so each dimension is contiguous). skip[q] >= 0 leaves that
-// training row out of query q's sum. Writes m x d_out into out.
+// (given transposed, d x N, so each dimension is contiguous). skip (if given) lists, per
+// query, the training rows left out of its sum. Writes m x d_out into out.
 void exact_rows(const RowMatrix& XsT, const RowMatrix& Z, const RowMatrix& U,
-                const std::vector<std::int64_t>* skip, Eigen::Ref<Eigen::MatrixXd> out) {
+                const std::vector<Skip>* skip, Eigen::Ref<Eigen::MatrixXd> out) {
   const Eigen::Index n = XsT.cols(), d = XsT.rows(), m = U.rows();
   RowMatrix D2(std::min(kExactBlock, m), n);
   for (Eigen::Index b0 = 0; b0 < m; b0 += kExactBlock) {
@@ -257,8 +280,8 @@ void exact_rows(const RowMatrix& XsT, const RowMatrix& Z, const RowMatrix& U,
       row.setZero();
       for (Eigen::Index k = 0; k < d; ++k) row += (XsT.row(k).array() - U(b0 + q, k)).square();
       if (skip) {
-        const std::int64_t s = (*skip)[static_cast<std::size_t>(b0 + q)];
-        if (s >= 0) row(s) = std::numeric_limits<double>::infinity();
+        const Skip& sk = (*skip)[static_cast<std::size_t>(b0 + q)];
+        for (std::int64_t c = sk.first; c <= sk.last; ++c) row(c) = std::numeric_limits<double>::infinity();
       }
       // Shift by the smallest distance so the largest weight is 1: no underflow to 0/0
       // far from the data, and the ratio is unchanged.
@@ -279,23 +302,24 @@ double NadarayaWatson::loo_error(const Eigen::VectorXd& h, const std::vector<Eig
   require_fitted("loo_error");
   if (h.size() != X_.cols()) fail("loo_error: bandwidth has " + std::to_string(h.size()) +
                                   " entries, expected " + std::to_string(X_.cols()));
-  const Eigen::Index d_out = Z_.cols();
+  const Eigen::Index d_out = Z_.cols(), n = X_.rows();
+  const std::int64_t window = options_.loo_exclude_window;
   double total = 0.0;
   if (truncated) {
     const Index index(X_, h);
     const double radius2 = options_.truncation_radius * options_.truncation_radius;
     Eigen::VectorXd pred(d_out);
     for (const Eigen::Index j : rows) {
-      truncated_row(index.tree, Z_, radius2, index.scaled.row(j).data(), j, pred.data());
+      truncated_row(index.tree, Z_, radius2, index.scaled.row(j).data(), skip_window(j, window, n), pred.data());
       total += (Z_.row(j).transpose() - pred).squaredNorm();
     }
   } else {
     const RowMatrix XsT = (X_ * h.cwiseInverse().asDiagonal()).transpose();
     RowMatrix U(static_cast<Eigen::Index>(rows.size()), X_.cols());
-    std::vector<std::int64_t> skip(rows.size());
+    std::vector<Skip> skip(rows.size());
     for (std::size_t q = 0; q < rows.size(); ++q) {
       U.row(static_cast<Eigen::Index>(q)) = X_.row(rows[q]).cwiseQuotient(h.transpose());
-      skip[q] = rows[q];
+      skip[q] = skip_window(rows[q], window, n);
     }
     Eigen::MatrixXd pred(U.rows(), d_out);
     exact_rows(XsT, Z_, U, &skip, pred);
@@ -422,6 +446,9 @@ void NadarayaWatson::fit(const MatrixRef& X, const MatrixRef& Z) {
              "); a data-driven bandwidth needs spread in every input dimension (drop the column "
              "or use bandwidth_rule = fixed)");
   }
+  if (options_.bandwidth_rule == BandwidthRule::Loo && 2 * options_.loo_exclude_window + 2 > X.rows())
+    fail("fit: loo_exclude_window = " + std::to_string(options_.loo_exclude_window) + " leaves no row for some of the " +
+         std::to_string(X.rows()) + " LOO sums; need 2 w + 2 <= rows");
   if (options_.bandwidth_rule == BandwidthRule::Loo) {
     // Identical inputs make leave-one-out see the twin and pull h towards 0.
     std::vector<Eigen::Index> order(static_cast<std::size_t>(X.rows()));
@@ -572,7 +599,7 @@ void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Ei
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::Index q = rows.empty() ? j : rows[static_cast<std::size_t>(j)];
     u = Xq.row(q).transpose().cwiseQuotient(h_);
-    truncated_row(index_->tree, Z_, radius2, u.data(), -1, f.data());
+    truncated_row(index_->tree, Z_, radius2, u.data(), Skip{}, f.data());
     out.row(q) = f.transpose();
   }
 }

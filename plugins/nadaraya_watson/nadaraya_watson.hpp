@@ -11,7 +11,8 @@
 // Bandwidth selection (inside fit):
 //  * loo: minimise the leave-one-out squared error
 //      CV(h) = 1/|S| sum_{j in S} || z_j - f_{-j}(x_j) ||^2
-//    (f_{-j} omits training row j; the squared norm sums over all output columns, so
+//    (f_{-j} omits training row j — or rows j-w..j+w with loo_exclude_window = w, for
+//    time series whose adjacent rows are near copies; the squared norm sums over all output columns, so
 //    outputs in larger units weigh more) over log h with NLopt LN_BOBYQA, started at
 //    Scott's rule, bounded to [h_scott/1000, 10 h_scott], stopped when a step changes
 //    every log h_d by less than 1e-3 (0.1 % of h) or the relative change of CV is
@@ -74,6 +75,7 @@ class NadarayaWatson final : public Regressor {
     double bandwidth = 1.0;          // used only when bandwidth_rule = fixed; > 0
     double bandwidth_scale = 1.0;    // multiplier after selection; > 0
     std::int64_t loo_max_points = 2000;      // |S|; 0 = every row
+    std::int64_t loo_exclude_window = 0;     // w: LOO leaves out rows j-w..j+w
     std::int64_t loo_max_evaluations = 200;  // NLopt maxeval
     Evaluation evaluation = Evaluation::Auto;  // grid for d <= 2, else truncated
     double truncation_radius = 4.0;  // r, in units of h; > 0
@@ -115,8 +117,9 @@ class NadarayaWatson final : public Regressor {
   void save(StateArchive& archive) const override;
   void load(const StateArchive& archive) override;
 
-  // Leave-one-out squared error (as CV above) at bandwidth h (size input_dim) over the
-  // rows `rows` of the fitted data, with exact or truncated kernel sums. Exposed so
+  // Leave-one-out squared error (as CV above, leaving out loo_exclude_window rows either
+  // side) at bandwidth h (size input_dim) over the rows `rows` of the fitted data, with
+  // exact or truncated kernel sums. Exposed so
   // that tools can measure what subsampling and truncation cost.
   double loo_error(const Eigen::VectorXd& h, const std::vector<Eigen::Index>& rows,
                    bool truncated) const;

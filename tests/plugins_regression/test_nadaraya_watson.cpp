@@ -229,6 +229,36 @@ TEST_CASE("nadaraya_watson subsampled truncated LOO lands near the exact LOO ban
   CHECK(at_fast >= at_exact * (1 - 1e-9));  // the exact optimum is (locally) optimal
 }
 
+TEST_CASE("nadaraya_watson windowed LOO resists temporally adjacent near-copies") {
+  // A densely sampled trajectory (rows in time order): each row's neighbours in time are
+  // near copies with correlated target noise, so classic LOO favours a lookup.
+  const Eigen::Index n = 1200;
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::MatrixXd X(n, 2), Z(n, 2);
+  double drift = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double phi = 6 * M_PI * static_cast<double>(i) / static_cast<double>(n);  // three laps
+    drift = 0.95 * drift + 0.05 * normal(rng);  // slowly varying (autocorrelated) noise
+    X.row(i) << std::cos(phi) + 0.02 * normal(rng), std::sin(phi) + 0.02 * normal(rng);
+    Z.row(i) << std::sin(2 * phi) + drift, std::cos(3 * phi) + drift;
+  }
+  NadarayaWatson classic = make_nw({{"evaluation", "exact"}, {"loo_max_points", "0"}});
+  classic.fit(X, Z);
+  NadarayaWatson windowed = make_nw({{"evaluation", "exact"}, {"loo_max_points", "0"}, {"loo_exclude_window", "10"}});
+  windowed.fit(X, Z);
+  INFO("classic h " << classic.bandwidth().transpose() << ", windowed h " << windowed.bandwidth().transpose());
+  CHECK(windowed.bandwidth()(0) > 1.5 * classic.bandwidth()(0));
+  // Truncated and exact windowed CV agree at the same h.
+  NadarayaWatson truncated = make_nw({{"loo_exclude_window", "10"}, {"loo_max_points", "0"}});
+  truncated.fit(X, Z);
+  std::vector<Eigen::Index> rows{0, 1, 5, 300, 600, 1199};
+  CHECK(truncated.loo_error(windowed.bandwidth(), rows, true) ==
+        Approx(windowed.loo_error(windowed.bandwidth(), rows, false)).epsilon(1e-3));
+  CHECK_THROWS_WITH(make_nw({{"loo_exclude_window", "700"}}).fit(X, Z), Catch::Contains("loo_exclude_window = 700"));
+  CHECK_THROWS_WITH(make_nw({{"loo_exclude_window", "-1"}}), Catch::Contains("loo_exclude_window"));
+}
+
 TEST_CASE("nadaraya_watson save/load gives bit-identical predictions") {
   const auto data = mt::noisy_curve(500, 5, 0.03, 2);
   Eigen::MatrixXd Q = data.X.topRows(50).array() + 0.01;
