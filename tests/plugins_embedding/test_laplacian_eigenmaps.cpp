@@ -176,6 +176,23 @@ TEST_CASE("laplacian_eigenmaps subsample embeds every row and matches the full g
   CHECK(sub.fit_report().find("600 skipped rows interpolated") != std::string::npos);
 }
 
+TEST_CASE("laplacian_eigenmaps works at the smallest allowed sizes and with repeated poses") {
+  LaplacianEigenmaps tiny(params<LaplacianEigenmaps>({{"k", "2"}}));
+  const Eigen::MatrixXd X = tiny.fit_transform(noisy_curve(5, 3, 0.01, 12), {0});
+  CHECK(X.rows() == 5);
+  CHECK(X.allFinite());
+  CHECK_THROWS_WITH(tiny.fit_transform(noisy_curve(4, 3, 0.01, 12), {0}), Catch::Contains("d_x = 2 needs at least 5"));
+  // A standing pose held for 40 frames (exact duplicates) inside a motion.
+  Eigen::MatrixXd Y = noisy_curve(200, 10, 0.02, 13);
+  for (Eigen::Index i = 80; i < 120; ++i) Y.row(i) = Y.row(80);
+  LaplacianEigenmaps le(params<LaplacianEigenmaps>());
+  const Eigen::MatrixXd Xd = le.fit_transform(Y, {0});
+  CHECK(Xd.allFinite());
+  // Identical poses land together, though not exactly: with 39 tied candidates each copy
+  // keeps a different k of them (ties go to the lower index), so their graph rows differ.
+  CHECK((Xd.middleRows(80, 40).rowwise() - Xd.row(80)).cwiseAbs().maxCoeff() < 0.01);
+}
+
 TEST_CASE("laplacian_eigenmaps save/load round trip restores the embedding bit-exactly") {
   const Eigen::MatrixXd Y = noisy_curve(200, 12, 0.05, 8);
   LaplacianEigenmaps le(params<LaplacianEigenmaps>());
