@@ -31,13 +31,15 @@ using namespace manitrack::engine;
 
 int main(int argc, char** argv) {
   std::string model_path, split;
-  std::vector<std::string> variants;
+  std::vector<std::string> variants, component_sets;
   std::uint64_t seed = 1;
   po::options_description options("tracker-ablation options");
   options.add_options()("help,h", "help")("model", po::value(&model_path)->required(), "compound model file")(
       "split", po::value(&split)->required(), "fold, e.g. bandai-10/take-6")(
       "variant", po::value(&variants)->composing(), "\"name: key=value,key=value\" ([tracker] keys), repeatable")(
-      "seed", po::value(&seed), "tracker seed (sequence k runs with seed + k)");
+      "seed", po::value(&seed), "tracker seed (sequence k runs with seed + k)")(
+      "component-set", po::value(&component_sets)->composing(),
+      "role.key=value: replace a stored plugin parameter on load, e.g. pose_regressor.evaluation=exact");
   try {
     po::variables_map vm;
     po::store(po::parse_command_line(argc, argv, options), vm);
@@ -49,9 +51,14 @@ int main(int argc, char** argv) {
     register_compound_methods();
     const ModelFile file = read_model_file(model_path);
     const PluginRegistry registry;
-    std::unique_ptr<Estimator> base = load_estimator(file, registry);
-    auto* compound = dynamic_cast<CompoundEstimator*>(base.get());
-    if (!compound) throw Error("tracker-ablation needs a compound or global_manifold model");
+    CompoundModel::ParameterOverrides overrides;
+    for (const auto& a : component_sets) {
+      const auto eq = a.find('='), dot = a.rfind('.', eq);
+      if (eq == std::string::npos || dot == std::string::npos) throw Error("--component-set '" + a + "': expected role.key=value");
+      overrides[a.substr(0, dot)][a.substr(dot + 1, eq - dot - 1)] = a.substr(eq + 1);
+    }
+    std::unique_ptr<CompoundEstimator> base = CompoundEstimator::load(file.estimator, registry, overrides);
+    CompoundEstimator* compound = base.get();
     const Config trained_with = Config::from_string(file.config_text, model_path + " (stored config)");
     const data::FoldOptions fold_opts = fold_options(section_values(trained_with, data_section()));
     std::fprintf(stderr, "loading %s (noise %s)...\n", split.c_str(), fold_opts.noise.enabled ? "on" : "off");

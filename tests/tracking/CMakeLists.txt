@@ -5,3 +5,14 @@ endif()
 manitrack_add_test(test_tracking
   SOURCES test_particle_filter.cpp
   LIBRARIES manitrack::tracking)
+if(TARGET manitrack-train AND TARGET manitrack-track)
+  manitrack_add_test(test_apps
+    SOURCES test_apps.cpp
+    LIBRARIES manitrack::tracking manitrack::model manitrack::data)
+  add_dependencies(test_apps manitrack-train manitrack-track)
+  foreach(_plugin laplacian_eigenmaps nadaraya_watson gaussian_kde random_walk)
+    if(TARGET ${_plugin})
+      add_dependencies(test_apps ${_plugin})
+    endif()
+  endforeach()
+endif()

@@ -43,7 +43,8 @@ int major_version(const std::string& v) { return std::atoi(v.c_str()); }
 
 template <class T>
 std::shared_ptr<T> restore(const StateArchive& ar, const std::string& prefix, const std::string& activity,
-                           const char* role, const PluginRegistry& registry, ComponentRecord& record) {
+                           const char* role, const PluginRegistry& registry, ComponentRecord& record,
+                           const CompoundModel::ParameterOverrides& overrides) {
   StateArchive inner = get_nested(ar, prefix);
   record.role = role;
   record.plugin = inner.plugin;
@@ -52,6 +53,9 @@ std::shared_ptr<T> restore(const StateArchive& ar, const std::string& prefix, co
   for (auto it = ar.entries().lower_bound(lead);
        it != ar.entries().end() && it->first.compare(0, lead.size(), lead) == 0; ++it) {
     record.parameters[it->first.substr(lead.size())] = std::get<std::string>(it->second);
+  }
+  if (auto o = overrides.find(role); o != overrides.end()) {
+    for (const auto& [k, v] : o->second) record.parameters[k] = v;
   }
   const std::string where = "activity '" + activity + "', role " + role + ", plugin '" + record.plugin + "'";
   if (!registry.has(record.plugin)) {
@@ -122,7 +126,8 @@ void CompoundModel::save(StateArchive& ar) const {
   }
 }
 
-CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& registry) {
+CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& registry,
+                                  const ParameterOverrides& overrides) {
   ar.require_version(kArchiveName, kArchiveVersion);
   CompoundModel model;
   model.activities = get_strings(ar, "activities");
@@ -147,12 +152,12 @@ CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& 
     a.activity_train = ar.get_matrix(p + ".activity_train").col(0).cast<int>();
     a.embedding_report = ar.get_string(p + ".embedding_report");
     a.components.resize(5);
-    a.embedder = restore<Embedder>(ar, p + ".embedder", a.name, kRoles[0], registry, a.components[0]);
-    a.pose_regressor = restore<Regressor>(ar, p + ".pose_regressor", a.name, kRoles[1], registry, a.components[1]);
+    a.embedder = restore<Embedder>(ar, p + ".embedder", a.name, kRoles[0], registry, a.components[0], overrides);
+    a.pose_regressor = restore<Regressor>(ar, p + ".pose_regressor", a.name, kRoles[1], registry, a.components[1], overrides);
     a.sensor_regressor =
-        restore<Regressor>(ar, p + ".sensor_regressor", a.name, kRoles[2], registry, a.components[2]);
-    a.prior = restore<Prior>(ar, p + ".prior", a.name, kRoles[3], registry, a.components[3]);
-    a.dynamics = restore<Dynamics>(ar, p + ".dynamics", a.name, kRoles[4], registry, a.components[4]);
+        restore<Regressor>(ar, p + ".sensor_regressor", a.name, kRoles[2], registry, a.components[2], overrides);
+    a.prior = restore<Prior>(ar, p + ".prior", a.name, kRoles[3], registry, a.components[3], overrides);
+    a.dynamics = restore<Dynamics>(ar, p + ".dynamics", a.name, kRoles[4], registry, a.components[4], overrides);
     model.manifolds.push_back(std::move(a));
   }
   return model;

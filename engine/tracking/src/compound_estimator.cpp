@@ -96,12 +96,13 @@ void CompoundEstimator::save(StateArchive& archive) const {
 }
 
 std::unique_ptr<CompoundEstimator> CompoundEstimator::load(const StateArchive& archive,
-                                                           const PluginRegistry& registry) {
+                                                           const PluginRegistry& registry,
+                                                           const CompoundModel::ParameterOverrides& overrides) {
   if (archive.plugin != "compound" && archive.plugin != "global_manifold") {
     throw Error("state of method '" + archive.plugin + "' cannot be loaded as the compound tracker");
   }
   archive.require_version(archive.plugin, 1);
-  auto model = std::make_shared<CompoundModel>(CompoundModel::load(get_nested(archive, "model"), registry));
+  auto model = std::make_shared<CompoundModel>(CompoundModel::load(get_nested(archive, "model"), registry, overrides));
   std::map<std::string, std::string> given;
   for (const auto& spec : TrackerOptions::parameters()) {
     if (archive.has("tracker." + spec.name)) given[spec.name] = archive.get_string("tracker." + spec.name);

@@ -81,7 +81,12 @@ struct CompoundModel {
   // Restores a model saved by save(): creates each plugin through the registry and loads its
   // state. Throws manitrack::Error naming the activity, role and plugin when a plugin is
   // missing, has another major version, or its state does not load.
-  static CompoundModel load(const StateArchive& archive, const PluginRegistry& registry);
+  // `overrides` (role -> parameter -> value, e.g. {"pose_regressor", {{"evaluation", "exact"}}})
+  // replace stored construction parameters for every activity: evaluation-time options such as
+  // the regressors' `evaluation` can be changed on a trained model to measure their cost.
+  using ParameterOverrides = std::map<std::string, std::map<std::string, std::string>>;
+  static CompoundModel load(const StateArchive& archive, const PluginRegistry& registry,
+                            const ParameterOverrides& overrides = {});
 };
 
 // y0, the standing pose: the mean of the first `lead_frames` frames of every recording that

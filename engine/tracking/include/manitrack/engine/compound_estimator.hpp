@@ -54,7 +54,8 @@ class CompoundEstimator final : public Estimator {
   const CompoundModel& model() const { return *model_; }
   const ParticleFilter& filter() const { return *filter_; }
 
-  static std::unique_ptr<CompoundEstimator> load(const StateArchive& archive, const PluginRegistry& registry);
+  static std::unique_ptr<CompoundEstimator> load(const StateArchive& archive, const PluginRegistry& registry,
+                                                 const CompoundModel::ParameterOverrides& overrides = {});
 
  private:
   struct LatentIndex;

@@ -1,0 +1,101 @@
+// Tracking throughput of a trained compound model (issue 5 point 7: bandai-10's 10
+// activities, 400 particles, target >= 10,000 frames/s on one core).
+//
+//   MANITRACK_BENCH_MODEL=model.mtm build-*/bench/tracking/bench_tracking
+//
+// The model comes from manitrack-train (e.g. share/configs/default.ini on bandai-10/take-6).
+// Observations are drawn along the model's own manifolds (f_x->s of prior samples of a
+// randomly chosen activity, changing every 300 frames) plus 2 degrees of noise, so the filter
+// sees a realistic stream with switches. Each benchmark iteration is one frame.
+// BM_Track/<n>: n particles. BM_TrackExact: the regressors and prior with evaluation = exact
+// (the accuracy reference for the grid approximations).
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <memory>
+#include <random>
+
+#include "manitrack/engine/compound_estimator.hpp"
+#include "manitrack/engine/model_file.hpp"
+#include "manitrack/engine/registry.hpp"
+
+using namespace manitrack;
+using namespace manitrack::engine;
+
+namespace {
+
+const char* model_path() { return std::getenv("MANITRACK_BENCH_MODEL"); }
+
+struct Fixture {
+  std::unique_ptr<CompoundEstimator> estimator;
+  Eigen::MatrixXd stream;  // frames x d_s
+};
+
+Fixture make(const CompoundModel::ParameterOverrides& overrides) {
+  Fixture f;
+  const ModelFile file = read_model_file(model_path());
+  const PluginRegistry registry;
+  f.estimator = CompoundEstimator::load(file.estimator, registry, overrides);
+  const CompoundModel& model = f.estimator->model();
+  const Eigen::Index frames = 3000;
+  f.stream.resize(frames, model.sensor_dim);
+  Rng rng(42);
+  std::normal_distribution<double> noise(0.0, 2.0);
+  std::uniform_int_distribution<int> pick(0, static_cast<int>(model.manifolds.size()) - 1);
+  for (Eigen::Index start = 0; start < frames; start += 300) {
+    const ActivityModel& a = model.manifolds[pick(rng)];
+    const Eigen::Index n = std::min<Eigen::Index>(300, frames - start);
+    Eigen::MatrixXd x(n, a.latent_dim);
+    a.prior->sample(rng, x);
+    // A slow path through the latent space instead of independent draws: cumulative mean.
+    for (Eigen::Index i = 1; i < n; ++i) x.row(i) = 0.9 * x.row(i - 1) + 0.1 * x.row(i);
+    f.stream.middleRows(start, n) = a.sensor_regressor->predict(x);
+  }
+  for (Eigen::Index i = 0; i < f.stream.size(); ++i) f.stream.data()[i] += noise(rng);
+  return f;
+}
+
+void run(benchmark::State& state, Fixture& f) {
+  FrameEstimate est;
+  f.estimator->reset(1);
+  Eigen::Index t = 0;
+  for (auto _ : state) {
+    f.estimator->step(f.stream.row(t).transpose(), est);
+    benchmark::DoNotOptimize(est.pose.data());
+    if (++t == f.stream.rows()) t = 0;
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
+void BM_Track(benchmark::State& state) {
+  if (!model_path()) {
+    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
+    return;
+  }
+  static Fixture f = make({});
+  TrackerOptions o = f.estimator->options();
+  o.particles = static_cast<int>(state.range(0));
+  f.estimator->set_options(o);
+  run(state, f);
+}
+BENCHMARK(BM_Track)->Arg(100)->Arg(400)->Arg(1600)->Unit(benchmark::kMicrosecond);
+
+void BM_TrackExact(benchmark::State& state) {
+  if (!model_path()) {
+    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
+    return;
+  }
+  static Fixture f = make({{"pose_regressor", {{"evaluation", "exact"}}},
+                           {"sensor_regressor", {{"evaluation", "exact"}}},
+                           {"prior", {{"evaluation", "exact"}}}});
+  TrackerOptions o = f.estimator->options();
+  o.particles = 400;
+  f.estimator->set_options(o);
+  run(state, f);
+}
+BENCHMARK(BM_TrackExact)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
