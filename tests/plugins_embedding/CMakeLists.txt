@@ -8,4 +8,4 @@ if(TARGET pca_impl)
 endif()
 manitrack_add_test(test_plugins_embedding SOURCES ${_sources} LIBRARIES ${_libs})
 # The nm -D check reads the registered modules.
-add_dependencies(test_plugins_embedding laplacian_eigenmaps)
+add_dependencies(test_plugins_embedding laplacian_eigenmaps pca)
