@@ -269,6 +269,7 @@ LaplacianEigenmaps::LaplacianEigenmaps(const ParameterValues& values) {
 
 Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
                                                   const std::vector<Index>& sequence_starts) {
+  fitted_ = false;  // a fit that throws leaves no half-updated state behind
   const Index N = Y.rows();
   if (Y.cols() < 1) throw Error(where() + ": fit_transform needs poses with at least one column, found 0");
   for (Index c = 0; c < Y.cols(); ++c)
@@ -390,7 +391,7 @@ Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
                               "edge between them; lower temporal_exclusion");
       sizes = component_sizes(uf, n);
     }
-    report << "  joined with " << added << " edges (longest squared distance " << longest << " = "
+    report << "  joined with " << added << (added == 1 ? " edge" : " edges") << " (longest squared distance " << longest << " = "
            << longest / t << " t, weight " << std::exp(-longest / t) << ")\n";
   } else {
     report << "  graph is connected\n";

@@ -134,7 +134,7 @@ TEST_CASE("laplacian_eigenmaps handles a disconnected graph as the connect param
 
   LaplacianEigenmaps join(params<LaplacianEigenmaps>({{"connect", "join"}}));
   const Eigen::MatrixXd X = join.fit_transform(Y, {0, 150});
-  CHECK(join.fit_report().find("joined with 1 edges") != std::string::npos);
+  CHECK(join.fit_report().find("joined with 1 edge (") != std::string::npos);
   CHECK(X.allFinite());
   // With one weak bridge the first coordinate separates the two clusters.
   CHECK((X.col(0).head(150).array() * X.col(0).tail(150).mean() < 0).all());
