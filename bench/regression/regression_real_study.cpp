@@ -7,10 +7,11 @@
 // particle-like queries (training latents plus a random-walk step of 0.1 latent sd), and
 // the direct 12-D sensors -> pose regression on the held-out take.
 //
-//   ninja -C build-h4 regression_real_study && build-h4/bench/regression_real_study [activity]
+//   ninja -C build-h4 regression_real_study && build-h4/bench/regression_real_study [activity [--exact-loo]]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <random>
 #include <string>
@@ -108,6 +109,21 @@ int main(int argc, char** argv) {
     auto t0 = std::chrono::steady_clock::now();
     const Eigen::MatrixXd X = le.fit_transform(train.Y, train.starts);
     std::printf("Laplacian Eigenmaps: %.1f s\n", seconds_since(t0));
+    {
+      // How the latent points are spread: nearest-neighbour distances (brute force) in
+      // units of the latent sd (1 by the embedder's unit_variance normalisation).
+      std::vector<double> nn(static_cast<std::size_t>(X.rows()));
+      for (Eigen::Index i = 0; i < X.rows(); ++i) {
+        double best = std::numeric_limits<double>::infinity();
+        for (Eigen::Index j = 0; j < X.rows(); ++j)
+          if (j != i) best = std::min(best, (X.row(i) - X.row(j)).squaredNorm());
+        nn[static_cast<std::size_t>(i)] = std::sqrt(best);
+      }
+      std::sort(nn.begin(), nn.end());
+      auto q = [&](double f) { return nn[static_cast<std::size_t>(f * static_cast<double>(nn.size() - 1))]; };
+      std::printf("latent nearest-neighbour distance: 10%% %.2e, median %.2e, 90%% %.2e, max %.2e\n", q(0.1), q(0.5),
+                  q(0.9), q(1.0));
+    }
 
     std::mt19937_64 rng(3);
     std::uniform_int_distribution<Eigen::Index> pick(0, X.rows() - 1);
@@ -115,41 +131,46 @@ int main(int argc, char** argv) {
     Eigen::MatrixXd Q(400, 2);
     for (Eigen::Index i = 0; i < Q.rows(); ++i) Q.row(i) = X.row(pick(rng)) + Eigen::RowVector2d(step(rng), step(rng));
 
+    const bool exact_loo = argc > 2 && std::string(argv[2]) == "--exact-loo";
     for (const auto& [label, Z] : {std::pair<const char*, const Eigen::MatrixXd*>{"x->y", &train.Y}, {"x->s", &train.S}}) {
-      NadarayaWatson nw = make<NadarayaWatson>({});
-      t0 = std::chrono::steady_clock::now();
-      nw.fit(X, *Z);
-      const auto& s = nw.fit_summary();
-      std::printf("NW %s: LOO h = (%.4g, %.4g) [Scott start (%.4f, %.4f)]%s, CV %.5f, %d evaluations, fit %.2f s\n", label,
-                  nw.bandwidth()(0), nw.bandwidth()(1), s.start_bandwidth(0), s.start_bandwidth(1),
-                  s.loo_at_lower_bound ? " AT THE LOWER BOUND" : "", s.loo_error, s.evaluations, seconds_since(t0));
-      compare(label, nw, Q, Z->maxCoeff() - Z->minCoeff());
-      // The exact LOO over every row at the subsampled-truncated bandwidth and at the
-      // exact optimum: what the approximation costs on real data.
-      NadarayaWatson exact = make<NadarayaWatson>({{"evaluation", "exact"}, {"loo_max_points", "0"}});
-      t0 = std::chrono::steady_clock::now();
-      exact.fit(X, *Z);
-      std::vector<Eigen::Index> all(static_cast<std::size_t>(X.rows()));
-      for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Eigen::Index>(i);
-      const double cv_fast = exact.loo_error(nw.bandwidth(), all, false);
-      std::printf("  exact LOO (all rows, dense): h = (%.4f, %.4f), CV %.5f (%.1f s); default's h scores %.5f exactly (+%.3f%%)\n",
-                  exact.bandwidth()(0), exact.bandwidth()(1), exact.fit_summary().loo_error, seconds_since(t0), cv_fast,
-                  100.0 * (cv_fast / exact.fit_summary().loo_error - 1.0));
+      for (const char* window : {"0", "10"}) {
+        NadarayaWatson nw = make<NadarayaWatson>({{"loo_exclude_window", window}});
+        t0 = std::chrono::steady_clock::now();
+        nw.fit(X, *Z);
+        const auto& s = nw.fit_summary();
+        std::printf("NW %s, loo_exclude_window %s: LOO h = (%.4g, %.4g) [Scott (%.4f, %.4f)]%s, CV %.5f, %d evaluations, fit %.2f s\n",
+                    label, window, nw.bandwidth()(0), nw.bandwidth()(1), s.start_bandwidth(0), s.start_bandwidth(1),
+                    s.loo_at_lower_bound ? " AT THE LOWER BOUND" : "", s.loo_error, s.evaluations, seconds_since(t0));
+        compare(label, nw, Q, Z->maxCoeff() - Z->minCoeff());
+        if (!exact_loo || window[0] != '0') continue;
+        // The exact LOO over every row, against the subsampled-truncated default.
+        NadarayaWatson exact = make<NadarayaWatson>({{"evaluation", "exact"}, {"loo_max_points", "0"}});
+        t0 = std::chrono::steady_clock::now();
+        exact.fit(X, *Z);
+        std::vector<Eigen::Index> all(static_cast<std::size_t>(X.rows()));
+        for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Eigen::Index>(i);
+        const double cv_fast = exact.loo_error(nw.bandwidth(), all, false);
+        std::printf("  exact LOO (all rows, dense): h = (%.4g, %.4g), CV %.5f (%.1f s); default's h scores %.5f exactly (+%.3f%%)\n",
+                    exact.bandwidth()(0), exact.bandwidth()(1), exact.fit_summary().loo_error, seconds_since(t0), cv_fast,
+                    100.0 * (cv_fast / exact.fit_summary().loo_error - 1.0));
+      }
     }
 
     // Direct regression sensors -> pose (the baseline's shape), held-out take 006.
-    NadarayaWatson direct = make<NadarayaWatson>({});
-    t0 = std::chrono::steady_clock::now();
-    direct.fit(train.S, train.Y);
-    const double fit_s = seconds_since(t0);
-    t0 = std::chrono::steady_clock::now();
-    const Eigen::MatrixXd pred = direct.predict(test.S);
-    const double pred_s = seconds_since(t0);
-    const double rmse = std::sqrt((pred - test.Y).array().square().mean());
-    std::printf("NW s->y (12-D): fit %.1f s (%d evaluations, LOO CV %.5f), predict %ld held-out rows %.1f ms (%.1f us/row), "
-                "RMSE %.4f rad per pose coordinate\n",
-                fit_s, direct.fit_summary().evaluations, direct.fit_summary().loo_error, static_cast<long>(test.S.rows()),
-                1e3 * pred_s, 1e6 * pred_s / static_cast<double>(test.S.rows()), rmse);
+    for (const char* window : {"0", "10"}) {
+      NadarayaWatson direct = make<NadarayaWatson>({{"loo_exclude_window", window}});
+      t0 = std::chrono::steady_clock::now();
+      direct.fit(train.S, train.Y);
+      const double fit_s = seconds_since(t0);
+      t0 = std::chrono::steady_clock::now();
+      const Eigen::MatrixXd pred = direct.predict(test.S);
+      const double pred_s = seconds_since(t0);
+      const double rmse = std::sqrt((pred - test.Y).array().square().mean());
+      std::printf("NW s->y (12-D), loo_exclude_window %s: fit %.1f s (%d evaluations, LOO CV %.5f, mean h %.3g), predict %ld "
+                  "held-out rows %.1f ms (%.1f us/row), RMSE %.4f rad per pose coordinate\n",
+                  window, fit_s, direct.fit_summary().evaluations, direct.fit_summary().loo_error, direct.bandwidth().mean(),
+                  static_cast<long>(test.S.rows()), 1e3 * pred_s, 1e6 * pred_s / static_cast<double>(test.S.rows()), rmse);
+    }
   } catch (const manitrack::Error& e) {
     std::fprintf(stderr, "regression_real_study: %s\n", e.what());
     return 1;

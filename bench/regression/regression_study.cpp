@@ -8,7 +8,7 @@
 //  D. The direct-regression shape: 12-D inputs -> 63-D outputs, N = 20,000: LOO fit
 //     time and prediction time per batch of 1 and of 400 rows (truncated kd-tree).
 //
-//   ninja -C build-h4 regression_study && build-h4/bench/regression_study
+//   ninja -C build-h4 regression_study && build-h4/bench/regression_study [ABCD]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -40,13 +40,17 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  // Parts to run (default all): e.g. `regression_study BD`.
+  const std::string parts = argc > 1 ? argv[1] : "ABCD";
+  auto want = [&](char part) { return parts.find(part) != std::string::npos; };
   const Eigen::Index n = 5000, d_out = 60;
   const auto data = manitrack::test::noisy_curve(n, d_out, 0.03, 1);
   const double range = data.Z.maxCoeff() - data.Z.minCoeff();
   std::vector<Eigen::Index> all(static_cast<std::size_t>(n));
   std::iota(all.begin(), all.end(), Eigen::Index{0});
 
+  if (want('A')) {
   std::printf("A. LOO bandwidth selection, N = %ld, 2-D -> %ld-D\n", static_cast<long>(n), static_cast<long>(d_out));
   std::printf("%-34s %10s %10s %12s %10s %6s %8s\n", "variant", "h0", "h1", "CV exact,all", "excess", "evals", "seconds");
   struct Variant { const char* label; std::map<std::string, std::string> p; };
@@ -72,6 +76,8 @@ int main() {
                 100.0 * (cv / cv_ref - 1.0), nw.fit_summary().evaluations, secs);
   }
 
+  }
+
   // B. Evaluation accuracy on particle-like queries: training points plus a random-walk step.
   std::mt19937_64 rng(2);
   std::uniform_int_distribution<Eigen::Index> pick(0, n - 1);
@@ -79,6 +85,7 @@ int main() {
   Eigen::MatrixXd Q(400, 2);
   for (Eigen::Index i = 0; i < Q.rows(); ++i) Q.row(i) = data.X.row(pick(rng)) + Eigen::RowVector2d(step(rng), step(rng));
 
+  if (want('B')) {
   NadarayaWatson tuned = make_nw({});
   tuned.fit(data.X, data.Z);
   manitrack::StateArchive archive;
@@ -121,8 +128,10 @@ int main() {
     }
   }
 
+  }
+
   // C. RBF grid vs exact.
-  {
+  if (want('C')) {
     std::map<std::string, std::string> values;
     for (const auto& s : RbfRegression::parameters()) values[s.name] = s.default_value;
     values["evaluation"] = "exact";
@@ -151,7 +160,7 @@ int main() {
 
   // D. 12-D sensors -> 63-D pose shape, N = 20,000 (a 3-D latent manifold seen through
   // smooth maps plus noise, like sensor readings of a set of activities).
-  {
+  if (want('D')) {
     const Eigen::Index n12 = 20000, d_in = 12, d_pose = 63;
     std::mt19937_64 g(4);
     std::normal_distribution<double> normal(0.0, 1.0);

@@ -373,50 +373,72 @@ Eigen::VectorXd NadarayaWatson::select_bandwidth() {
   summary_.loo_points = static_cast<std::int64_t>(rows.size());
   const bool truncated = evaluation_for(d) != Evaluation::Exact;
 
-  // Optimise over theta = log h (one entry in scalar mode): positivity for free and a
-  // scale-free step; BOBYQA builds a quadratic model, which suits the smooth CV curve.
-  const unsigned nparam = scalar ? 1u : static_cast<unsigned>(d);
-  auto to_h = [&](const std::vector<double>& theta) {
-    Eigen::VectorXd h(d);
-    for (Eigen::Index k = 0; k < d; ++k) h(k) = std::exp(theta[scalar ? 0 : static_cast<std::size_t>(k)]);
-    return h;
-  };
+  // Optimise over theta = log h: positivity for free and a scale-free step; BOBYQA
+  // builds a quadratic model, which suits the smooth CV curve. Bounds: log h_scott
+  // - log 1000 .. + log 10 per dimension.
+  //  stage 1: one common factor on Scott's vector (the only stage in scalar mode);
+  //  stage 2 (per_dim with d >= 2): every log h_d, started from stage 1's result — far
+  //           fewer evaluations than starting the d-dimensional search at Scott's.
+  // Both share the loo_max_evaluations budget.
+  const Eigen::ArrayXd log_scott = h_scott.array().log();
+  const double lo_factor = -std::log(1000.0), hi_factor = std::log(10.0);
   struct Context {
     const NadarayaWatson* self;
     const std::vector<Eigen::Index>* rows;
     bool truncated;
-    decltype(to_h)* bandwidth_of;
+    const Eigen::ArrayXd* log_scott;
     int evaluations;
-  } ctx{this, &rows, truncated, &to_h, 0};
+  } ctx{this, &rows, truncated, &log_scott, 0};
+  // theta of size 1: the common log factor; of size d: log h itself.
+  auto to_h = [&log_scott](const std::vector<double>& theta) -> Eigen::VectorXd {
+    if (theta.size() == 1) return (log_scott + theta[0]).exp().matrix();
+    return Eigen::Map<const Eigen::VectorXd>(theta.data(), static_cast<Eigen::Index>(theta.size())).array().exp().matrix();
+  };
   auto objective = [](const std::vector<double>& theta, std::vector<double>&, void* data) {
     auto* c = static_cast<Context*>(data);
     ++c->evaluations;
-    return c->self->loo_error((*c->bandwidth_of)(theta), *c->rows, c->truncated);
+    Eigen::VectorXd h;
+    if (theta.size() == 1) h = (*c->log_scott + theta[0]).exp().matrix();
+    else h = Eigen::Map<const Eigen::VectorXd>(theta.data(), static_cast<Eigen::Index>(theta.size())).array().exp().matrix();
+    return c->self->loo_error(h, *c->rows, c->truncated);
   };
-
-  nlopt::opt opt(nlopt::LN_BOBYQA, nparam);
-  std::vector<double> theta(nparam), lower(nparam), upper(nparam), step(nparam, 0.5);
-  for (unsigned k = 0; k < nparam; ++k) {
-    theta[k] = std::log(h_scott(static_cast<Eigen::Index>(k)));
-    lower[k] = theta[k] - std::log(1000.0);
-    upper[k] = theta[k] + std::log(10.0);
-  }
-  opt.set_lower_bounds(lower);
-  opt.set_upper_bounds(upper);
-  opt.set_initial_step(step);
-  opt.set_xtol_abs(1e-3);
-  opt.set_ftol_rel(1e-9);
-  opt.set_maxeval(static_cast<int>(options_.loo_max_evaluations));
-  opt.set_min_objective(objective, &ctx);
+  auto run = [&](std::vector<double>& theta, const std::vector<double>& lower, const std::vector<double>& upper,
+                 int max_evaluations, double& best) {
+    nlopt::opt opt(nlopt::LN_BOBYQA, static_cast<unsigned>(theta.size()));
+    opt.set_lower_bounds(lower);
+    opt.set_upper_bounds(upper);
+    opt.set_initial_step(std::vector<double>(theta.size(), 0.5));
+    opt.set_xtol_abs(1e-3);
+    opt.set_ftol_rel(1e-9);
+    opt.set_maxeval(max_evaluations);
+    opt.set_min_objective(objective, &ctx);
+    try {
+      return opt.optimize(theta, best);
+    } catch (const std::exception& e) {
+      fail(std::string("NLopt LN_BOBYQA failed while minimising the LOO error: ") + e.what());
+    }
+  };
+  const int budget = static_cast<int>(options_.loo_max_evaluations);
   double best = 0.0;
-  nlopt::result result;
-  try {
-    result = opt.optimize(theta, best);
-  } catch (const std::exception& e) {
-    fail(std::string("NLopt LN_BOBYQA failed while minimising the LOO error: ") + e.what());
+  std::vector<double> factor{0.0};
+  nlopt::result result = run(factor, {lo_factor}, {hi_factor}, budget, best);
+  std::vector<double> theta = factor;
+  std::vector<double> lower{lo_factor}, upper{hi_factor};
+  if (!scalar && d >= 2 && ctx.evaluations < budget) {
+    theta.resize(static_cast<std::size_t>(d));
+    lower.resize(theta.size());
+    upper.resize(theta.size());
+    for (Eigen::Index k = 0; k < d; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      lower[i] = log_scott(k) + lo_factor;
+      upper[i] = log_scott(k) + hi_factor;
+      // Start strictly inside the box: BOBYQA needs room for its initial simplex.
+      theta[i] = std::clamp(log_scott(k) + factor[0], lower[i] + 0.5, upper[i] - 0.5);
+    }
+    result = run(theta, lower, upper, budget - ctx.evaluations, best);
   }
   summary_.loo_error = best;
-  for (unsigned k = 0; k < nparam; ++k)
+  for (std::size_t k = 0; k < theta.size(); ++k)
     if (theta[k] <= lower[k] + 1e-6) summary_.loo_at_lower_bound = true;
   summary_.evaluations = ctx.evaluations;
   summary_.nlopt_result = static_cast<int>(result);

@@ -12,11 +12,12 @@
 //  * loo: minimise the leave-one-out squared error
 //      CV(h) = 1/|S| sum_{j in S} || z_j - f_{-j}(x_j) ||^2
 //    (f_{-j} omits training row j — or rows j-w..j+w with loo_exclude_window = w, for
-//    time series whose adjacent rows are near copies; the squared norm sums over all output columns, so
-//    outputs in larger units weigh more) over log h with NLopt LN_BOBYQA, started at
-//    Scott's rule, bounded to [h_scott/1000, 10 h_scott], stopped when a step changes
-//    every log h_d by less than 1e-3 (0.1 % of h) or the relative change of CV is
-//    below 1e-9, or after `loo_max_evaluations` objective evaluations.
+//    time series whose adjacent rows are near copies; the squared norm sums over all
+//    output columns, so outputs in larger units weigh more) over log h with NLopt
+//    LN_BOBYQA in two stages: a common factor on Scott's bandwidths, then (per_dim,
+//    d >= 2) every log h_d started from there. Bounds [h_scott/1000, 10 h_scott]; each
+//    stage stops when a step changes every log h_d by less than 1e-3 (0.1 % of h) or the
+//    relative change of CV is below 1e-9; both share `loo_max_evaluations` evaluations.
 //    S is all rows, or a seeded random subset of `loo_max_points` rows; unless
 //    evaluation = exact the kernel sums inside CV are truncated at radius
 //    `truncation_radius` (in units of h) and found with a nanoflann kd-tree, so one

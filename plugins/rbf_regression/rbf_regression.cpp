@@ -175,7 +175,7 @@ std::vector<ParameterSpec> RbfRegression::parameters() {
       {"width", T::Real, "1.0", "Gaussian std sigma in z-score input units, used when tune = false", {}},
       {"ridge", T::Real, "1e-6", "ridge lambda, used when tune = false; raise when the data are noisy", {}},
       {"validation_fraction", T::Real, "0.2", "share of rows held out for tuning, in (0, 0.9]", {}},
-      {"max_evaluations", T::Int, "60", "NLopt stop: at most this many held-out evaluations", {}},
+      {"max_evaluations", T::Int, "100", "NLopt stop: at most this many held-out evaluations", {}},
       {"kmeans_iterations", T::Int, "50", "cap on Lloyd iterations (stops earlier when stable)", {}},
       {"evaluation", T::String, "auto",
        "auto: grid for input dim <= 2 (latent spaces), else exact; exact: dense Phi(Xq) W; "

@@ -64,7 +64,7 @@ class RbfRegression final : public Regressor {
     double width = 1.0;                  // sigma in z-score units when tune = false
     double ridge = 1e-6;                 // lambda when tune = false
     double validation_fraction = 0.2;    // held-out share for tuning, in (0, 0.9]
-    std::int64_t max_evaluations = 60;   // NLopt maxeval
+    std::int64_t max_evaluations = 100;  // NLopt maxeval
     std::int64_t kmeans_iterations = 50; // Lloyd iterations (stops earlier when stable)
     Evaluation evaluation = Evaluation::Auto;  // grid for d <= 2, else exact
     double grid_resolution = 4.0;        // grid nodes per length scale (see above)

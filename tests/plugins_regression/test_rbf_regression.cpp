@@ -108,7 +108,7 @@ TEST_CASE("rbf_regression tuning lowers the held-out error and generalises") {
   tuned.fit(data.X, data.Z);
   const auto& s = tuned.fit_summary();
   CHECK(s.evaluations > 0);
-  CHECK(s.evaluations <= 60);
+  CHECK(s.evaluations <= 100);
   CHECK(s.width > 0);
   // The start (sigma_0, lambda = 1e-3) evaluated on the same split is no better.
   RbfRegression start = make_rbf({{"n_centres", "120"}, {"tune", "false"}, {"width", str(s.start_width)},
