@@ -46,7 +46,9 @@ int main(int argc, char** argv) {
                                                "bandai-10/style, a,b,... (see docs/data.md)")
       ("methods", po::value(&methods_list), "comma-separated columns of the report: config names in the "
                                             "--config's folder (paper, default), .ini paths, or method names "
-                                            "(nearest_neighbour, direct_regression, global_manifold, compound); "
+                                            "(nearest_neighbour, direct_regression, global_manifold, compound), "
+                                            "each optionally with its own overrides: "
+                                            "paper[tracker.smoothness_weight=0;dynamics.covariance=consecutive]; "
                                             "default: the --config alone")
       ("noise", po::value(&noise), "on|off: noisy or clean virtual sensors (default: the config's [data] noise)")
       ("set", po::value(&overrides)->composing(), "section.key=value override applied to every config (repeatable)")
@@ -131,9 +133,41 @@ int main(int argc, char** argv) {
       if (config_path.empty()) throw Error("give --config, --methods, or both.");
       methods.push_back(evaluation::resolve_method(config_path, base, configs_dir, overrides));
     }
-    std::stringstream items(methods_list);
-    for (std::string item; std::getline(items, item, ',');)
-      if (!item.empty()) methods.push_back(evaluation::resolve_method(item, base, configs_dir, overrides));
+    // Items are split at commas outside brackets: "paper[tracker.smoothness_weight=0;...]" is
+    // one item, a config or method with its own overrides (for ablation columns).
+    std::vector<std::string> items;
+    int depth = 0;
+    std::string current;
+    for (char c : methods_list + ",") {
+      depth += c == '[' ? 1 : c == ']' ? -1 : 0;
+      if (c == ',' && depth == 0) {
+        if (!current.empty()) items.push_back(current);
+        current.clear();
+      } else {
+        current += c;
+      }
+    }
+    if (depth != 0) throw Error("--methods: unbalanced [ ] in '" + methods_list + "'.");
+    for (const std::string& item : items) {
+      const auto open = item.find('[');
+      std::vector<std::string> item_overrides = overrides;
+      std::string name = item;
+      if (open != std::string::npos) {
+        if (item.back() != ']') throw Error("--methods: '" + item + "' must end with ']' after its overrides.");
+        name = item.substr(0, open);
+        std::stringstream assignments(item.substr(open + 1, item.size() - open - 2));
+        for (std::string a; std::getline(assignments, a, ';');)
+          if (!a.empty()) item_overrides.push_back(a);
+      }
+      evaluation::MethodSpec spec = evaluation::resolve_method(name, base, configs_dir, item_overrides);
+      if (open != std::string::npos) {
+        spec.label = item;
+        // A method name without a config takes the base config: apply the item's overrides to a copy.
+        if (spec.config_path.empty())
+          for (std::size_t k = overrides.size(); k < item_overrides.size(); ++k) spec.config.set_override(item_overrides[k]);
+      }
+      methods.push_back(std::move(spec));
+    }
 
     const evaluation::Report report = evaluation::evaluate(methods, eval, registry);
     evaluation::write_report_files(report, out_dir);
