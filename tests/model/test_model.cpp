@@ -245,3 +245,32 @@ TEST_CASE("training-set problems are reported before training", "[model]") {
   set.activities.push_back("jump");
   CHECK_THROWS_WITH(set.validate(), Catch::Contains("'jump' has no training frames"));
 }
+
+TEST_CASE("the tabulated switching prior tracks like the exact one", "[model]") {
+  // switch_grid replaces f_{x→y} of every particle by a bilinear table of the switching
+  // distance; on the synthetic set the two must agree on nearly every frame.
+  const Trained& t = trained("compound");
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const TrackerOptions stored = compound.options();
+  std::vector<int> truth;
+  const Eigen::MatrixXd s = synthetic_set::test_stream(120, &truth);
+  TrackerOptions exact = stored, table = stored;
+  exact.switch_grid = 0;
+  table.switch_grid = 64;
+  compound.set_options(exact);
+  auto a = run(compound, s, 3);
+  compound.set_options(table);
+  auto b = run(compound, s, 3);
+  compound.set_options(stored);
+  int agree = 0, correct_a = 0, correct_b = 0;
+  for (std::size_t f = 0; f < a.size(); ++f) {
+    agree += a[f].activity == b[f].activity;
+    if (f % 120 >= 15) {
+      correct_a += a[f].activity == truth[f];
+      correct_b += b[f].activity == truth[f];
+    }
+  }
+  INFO("agree " << agree << "/240, correct exact " << correct_a << ", tabulated " << correct_b);
+  CHECK(agree >= 0.95 * 240);
+  CHECK(correct_b >= correct_a - 5);
+}

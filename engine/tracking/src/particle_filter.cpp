@@ -43,6 +43,8 @@ std::vector<ParameterSpec> TrackerOptions::parameters() {
       {"switch_covariance_scale", T::Real, "1", "multiplies Sigma_y in the switching prior (paper: 1)", {}},
       {"switch_floor", T::Real, "0.01", "p_k, minimum switching probability per particle and frame", {}},
       {"top_fraction", T::Real, "0.1", "fraction of highest-weight particles that decide the estimate", {}},
+      {"switch_grid", T::Int, "0",
+       "switching prior per particle: 0 = exact (paper), G = tabulated on a G x G latent grid (2-D manifolds)", {}},
   };
 }
 
@@ -60,6 +62,7 @@ TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   o.switch_covariance_scale = v.get_real("switch_covariance_scale");
   o.switch_floor = v.get_real("switch_floor");
   o.top_fraction = v.get_real("top_fraction");
+  o.switch_grid = static_cast<int>(v.get_int("switch_grid"));
   o.validate();
   return o;
 }
@@ -83,6 +86,7 @@ ParameterValues TrackerOptions::to_values() const {
   m["switch_covariance_scale"] = real(switch_covariance_scale);
   m["switch_floor"] = real(switch_floor);
   m["top_fraction"] = real(top_fraction);
+  m["switch_grid"] = std::to_string(switch_grid);
   return ParameterValues(std::move(m), "[tracker]");
 }
 
@@ -101,6 +105,9 @@ void TrackerOptions::validate() const {
   if (!(switch_covariance_scale > 0)) fail("switch_covariance_scale", "a scale > 0", switch_covariance_scale);
   if (!(switch_floor >= 0 && switch_floor <= 1)) fail("switch_floor", "a probability in [0, 1]", switch_floor);
   if (!(top_fraction > 0 && top_fraction <= 1)) fail("top_fraction", "a fraction in (0, 1]", top_fraction);
+  if (switch_grid != 0 && (switch_grid < 2 || switch_grid > 4096)) {
+    fail("switch_grid", "0 (exact) or a grid size in [2, 4096]", switch_grid);
+  }
   if (sensor_covariance != "data" && sensor_covariance != "residual") {
     throw Error("[tracker] sensor_covariance: expected data or residual, found '" + sensor_covariance + "'");
   }
@@ -181,7 +188,48 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   obs_mask_.setZero(ds_);
   previous_pose_.setZero(dy_);
   latent_est_.setZero(dx_);
+  for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
+}
+
+void ParticleFilter::tabulate_switching(int m) {
+  const ActivityModel& a = model_->manifolds[m];
+  Terms& t = terms_[m];
+  const int g = options_.switch_grid;
+  if (g == 0 || a.latent_dim != 2 || a.latent_train.rows() == 0) return;
+  const Eigen::RowVector2d lo = a.latent_train.colwise().minCoeff(), hi = a.latent_train.colwise().maxCoeff();
+  const Eigen::RowVector2d margin = 0.1 * (hi - lo).cwiseMax(1e-9);
+  t.lo0 = lo[0] - margin[0];
+  t.lo1 = lo[1] - margin[1];
+  t.step0 = (hi[0] - lo[0] + 2 * margin[0]) / (g - 1);
+  t.step1 = (hi[1] - lo[1] + 2 * margin[1]) / (g - 1);
+  Eigen::MatrixXd nodes(static_cast<Eigen::Index>(g) * g, 2);
+  for (int i = 0; i < g; ++i)
+    for (int j = 0; j < g; ++j) nodes.row(static_cast<Eigen::Index>(i) * g + j) << t.lo0 + i * t.step0, t.lo1 + j * t.step1;
+  const Eigen::MatrixXd fy = a.pose_regressor->predict(nodes);
+  t.switch_table.resize(g, g);
+  for (int i = 0; i < g; ++i) {
+    for (int j = 0; j < g; ++j) {
+      const Eigen::Index r = static_cast<Eigen::Index>(i) * g + j;
+      t.switch_table(i, j) =
+          ((fy.row(r).transpose() - model_->standing_pose).array().square() * t.switch_inv_var).sum();
+    }
+  }
+}
+
+// acc_b_[off, off+cnt) = bilinear interpolation of the tabulated Mahalanobis distance.
+void ParticleFilter::switching_from_table(int m, Eigen::Index off, Eigen::Index cnt) {
+  const Terms& t = terms_[m];
+  const Eigen::Index g = t.switch_table.rows();
+  for (Eigen::Index r = off; r < off + cnt; ++r) {
+    const double u = std::clamp((x_(r, 0) - t.lo0) / t.step0, 0.0, static_cast<double>(g - 1));
+    const double v = std::clamp((x_(r, 1) - t.lo1) / t.step1, 0.0, static_cast<double>(g - 1));
+    const Eigen::Index i = std::min<Eigen::Index>(static_cast<Eigen::Index>(u), g - 2);
+    const Eigen::Index j = std::min<Eigen::Index>(static_cast<Eigen::Index>(v), g - 2);
+    const double fu = u - i, fv = v - j;
+    acc_b_[r] = (1 - fu) * ((1 - fv) * t.switch_table(i, j) + fv * t.switch_table(i, j + 1)) +
+                fu * ((1 - fv) * t.switch_table(i + 1, j) + fv * t.switch_table(i + 1, j + 1));
+  }
 }
 
 void ParticleFilter::reset(std::uint64_t seed) {
@@ -299,7 +347,10 @@ void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use
     const Terms& t = terms_[m];
     const auto xa = x_.block(off, 0, cnt, a.latent_dim);
     a.sensor_regressor->predict(xa, pred_s_.middleRows(off, cnt));
-    a.pose_regressor->predict(xa, pred_y_.middleRows(off, cnt));
+    // f_{x→y} of every particle is needed by the smoothness term and by the exact switching
+    // prior; with the smoothness term off and the switching distance tabulated it is skipped.
+    const bool tabulated = t.switch_table.size() > 0;
+    if (smooth || !tabulated) a.pose_regressor->predict(xa, pred_y_.middleRows(off, cnt));
 
     // Sensor term: -½ Σ_j mask_j [(f_j - s_j)² / σ_j² + log 2πσ_j²], column by column (the
     // particle block is contiguous down each column, so each line is one vectorised loop).
@@ -317,11 +368,17 @@ void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use
     auto smo = acc_a_.segment(off, cnt).array();
     auto sw = acc_b_.segment(off, cnt).array();
     if (smooth) smo.setZero();
-    sw.setZero();
-    for (Eigen::Index j = 0; j < dy_; ++j) {
-      const auto fy = pred_y_.col(j).segment(off, cnt).array();
-      if (smooth) smo += t.smooth_inv_var[j] * (fy - previous_pose_[j]).square();
-      sw += t.switch_inv_var[j] * (fy - y0[j]).square();
+    if (tabulated) {
+      switching_from_table(m, off, cnt);
+    } else {
+      sw.setZero();
+    }
+    if (smooth || !tabulated) {
+      for (Eigen::Index j = 0; j < dy_; ++j) {
+        const auto fy = pred_y_.col(j).segment(off, cnt).array();
+        if (smooth) smo += t.smooth_inv_var[j] * (fy - previous_pose_[j]).square();
+        if (!tabulated) sw += t.switch_inv_var[j] * (fy - y0[j]).square();
+      }
     }
     if (smooth) lw += options_.smoothness_weight * (t.smooth_log_norm - 0.5 * smo);
 

@@ -78,6 +78,13 @@ struct TrackerOptions {
   double switch_floor = 0.01;
   // Fraction of the n particles, highest weight first, that decide the estimate (at least 1).
   double top_fraction = 0.1;
+  // How the switching prior's Mahalanobis distance (f_{x→y}(x) - y0)ᵀ Σ⁻¹ (f_{x→y}(x) - y0) is
+  // evaluated per particle. 0 = exactly, from f_{x→y} of every particle every frame (paper).
+  // G > 0 = for 2-D manifolds, tabulated once on a G x G grid over the training embedding's
+  // bounding box (plus 10 % margin; clamped outside) and interpolated bilinearly, which saves
+  // the d_y-output pose regression of every particle when the smoothness term is off (the
+  // tracker's largest cost). default.ini: 64.
+  int switch_grid = 0;
 
   static std::vector<ParameterSpec> parameters();
   // From resolved [tracker] values (every key present; see resolve_parameters).
@@ -139,7 +146,12 @@ class ParticleFilter {
     double smooth_log_norm = 0;                     // -½ Σ log(2π σ²)
     Eigen::ArrayXd switch_inv_var;                  // dy
     double switch_log_norm = 0;                     // 0 for peak_normalised
+    // switch_grid: the squared Mahalanobis distance to y0 at G x G nodes (row = x0 index).
+    Eigen::MatrixXd switch_table;
+    double lo0 = 0, lo1 = 0, step0 = 1, step1 = 1;
   };
+  void tabulate_switching(int m);
+  void switching_from_table(int m, Eigen::Index off, Eigen::Index cnt);
   std::vector<Terms> terms_;
 
   Rng rng_;
