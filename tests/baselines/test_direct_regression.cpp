@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <random>
+#include <sstream>
 
 #include "manitrack/baselines/baselines.hpp"
 #include "manitrack/engine/registry.hpp"
@@ -94,4 +95,21 @@ TEST_CASE("direct_regression passes a bad regressor parameter on as a clear erro
   DirectRegression::RegressorChoice choice;
   choice.parameters["bandwith_rule"] = "loo";
   REQUIRE_THROWS_WITH(DirectRegression::train(smooth_set(), choice, registry()), Catch::Contains("bandwith_rule"));
+}
+
+TEST_CASE("direct_regression fits on repeated sensor vectors (clean sensors hold frames)") {
+  if (!registry().has("nadaraya_watson")) FAIL("nadaraya_watson plugin not built");
+  engine::TrainingSet set = smooth_set();
+  // Repeat a sensor vector exactly, as a held mocap frame does; LOO must not collapse.
+  set.recordings[0].sensors.row(5) = set.recordings[0].sensors.row(4);
+  set.recordings[1].sensors.row(7) = set.recordings[0].sensors.row(4);
+  std::ostringstream log;
+  auto dr = DirectRegression::train(set, {}, registry(), &log);
+  CHECK(log.str().find("2 repeated sensor vectors left out") != std::string::npos);
+  engine::FrameEstimate est;
+  dr->step(Eigen::Vector2d(0.5, 0.2), est);
+  CHECK(est.pose[0] == Approx(std::sin(0.5)).margin(0.05));
+  // The same repetition seen through a dropout pattern (only the first coordinate).
+  dr->step(Eigen::Vector2d(0.5, std::nan("")), est);
+  CHECK(est.pose[0] == Approx(std::sin(0.5)).margin(0.05));
 }

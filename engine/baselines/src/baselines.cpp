@@ -1,5 +1,6 @@
 #include "manitrack/baselines/baselines.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ostream>
@@ -49,6 +50,23 @@ StackedFrames get_frames(const StateArchive& a, std::size_t activities) {
     throw Error("state of '" + a.plugin + "': an activity index is outside 0.." + std::to_string(activities - 1) +
                 "; the model file is corrupt.");
   return f;
+}
+
+// Indices of the first occurrence of each distinct row, ascending.
+std::vector<Eigen::Index> unique_rows(const SensorIndex::RowMatrix& m) {
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(m.rows()));
+  for (Eigen::Index i = 0; i < m.rows(); ++i) order[static_cast<std::size_t>(i)] = i;
+  const auto less = [&](Eigen::Index a, Eigen::Index b) {
+    for (Eigen::Index c = 0; c < m.cols(); ++c)
+      if (m(a, c) != m(b, c)) return m(a, c) < m(b, c);
+    return a < b;
+  };
+  std::sort(order.begin(), order.end(), less);
+  std::vector<Eigen::Index> keep;
+  for (std::size_t k = 0; k < order.size(); ++k)
+    if (k == 0 || !(m.row(order[k]).array() == m.row(order[k - 1]).array()).all()) keep.push_back(order[k]);
+  std::sort(keep.begin(), keep.end());
+  return keep;
 }
 
 void check_query(const std::string& method, const Eigen::Ref<const Eigen::VectorXd>& s, Eigen::Index expected) {
@@ -183,12 +201,28 @@ std::unique_ptr<DirectRegression> DirectRegression::train(const engine::Training
   out->full_mask_ = (std::uint64_t{1} << out->index_->dim()) - 1;
   out->regressor_ = out->make_regressor("[direct_regression] sensors -> pose");
   const auto start = std::chrono::steady_clock::now();
-  out->regressor_->fit(out->index_->points(), out->poses_);
+  // Clean virtual sensors can repeat a sensor vector exactly (a held frame in the mocap);
+  // leave-one-out bandwidth selection collapses on such pairs, so the regressor sees each
+  // sensor vector once (its first occurrence). The nearest-neighbour index keeps every row.
+  const std::vector<Eigen::Index> unique = unique_rows(out->index_->points());
+  const Eigen::Index duplicates = out->index_->points().rows() - static_cast<Eigen::Index>(unique.size());
+  if (duplicates == 0) {
+    out->regressor_->fit(out->index_->points(), out->poses_);
+  } else {
+    Eigen::MatrixXd X(static_cast<Eigen::Index>(unique.size()), out->index_->dim());
+    Eigen::MatrixXd Y(static_cast<Eigen::Index>(unique.size()), out->poses_.cols());
+    for (std::size_t i = 0; i < unique.size(); ++i) {
+      X.row(static_cast<Eigen::Index>(i)) = out->index_->points().row(unique[i]);
+      Y.row(static_cast<Eigen::Index>(i)) = out->poses_.row(unique[i]);
+    }
+    out->regressor_->fit(X, Y);
+  }
   if (log) {
     *log << "direct_regression: " << choice.plugin << " fitted on " << out->poses_.rows() << " frames ("
          << out->index_->dim() << " sensor values -> " << out->poses_.cols() << " pose values) in "
          << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s"
-         << (frames.dropped ? ", " + std::to_string(frames.dropped) + " frames with missing values left out" : "");
+         << (frames.dropped ? ", " + std::to_string(frames.dropped) + " frames with missing values left out" : "")
+         << (duplicates ? ", " + std::to_string(duplicates) + " repeated sensor vectors left out" : "");
     // Whatever the plugin calls its bandwidth, for the report (plugin-agnostic).
     StateArchive state;
     out->regressor_->save(state);
@@ -211,10 +245,18 @@ const Regressor& DirectRegression::regressor_for(std::uint64_t mask) const {
   std::vector<Eigen::Index> columns;
   for (Eigen::Index d = 0; d < index_->dim(); ++d)
     if (mask >> d & 1u) columns.push_back(d);
-  Eigen::MatrixXd X(index_->points().rows(), static_cast<Eigen::Index>(columns.size()));
-  for (std::size_t c = 0; c < columns.size(); ++c) X.col(c) = index_->points().col(columns[c]);
+  SensorIndex::RowMatrix projected(index_->points().rows(), static_cast<Eigen::Index>(columns.size()));
+  for (std::size_t c = 0; c < columns.size(); ++c) projected.col(c) = index_->points().col(columns[c]);
+  // Fewer columns repeat more often: each distinct vector once, as in train().
+  const std::vector<Eigen::Index> unique = unique_rows(projected);
+  Eigen::MatrixXd X(static_cast<Eigen::Index>(unique.size()), projected.cols());
+  Eigen::MatrixXd Y(static_cast<Eigen::Index>(unique.size()), poses_.cols());
+  for (std::size_t i = 0; i < unique.size(); ++i) {
+    X.row(static_cast<Eigen::Index>(i)) = projected.row(unique[i]);
+    Y.row(static_cast<Eigen::Index>(i)) = poses_.row(unique[i]);
+  }
   std::shared_ptr<Regressor> r = make_regressor("[direct_regression] sensors -> pose, dropout pattern");
-  r->fit(X, poses_);
+  r->fit(X, Y);
   return *partial_.emplace(mask, std::move(r)).first->second;
 }
 
