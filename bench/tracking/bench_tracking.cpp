@@ -7,7 +7,7 @@
 // Observations are drawn along the model's own manifolds (f_x->s of prior samples of a
 // randomly chosen activity, changing every 300 frames) plus 2 degrees of noise, so the filter
 // sees a realistic stream with switches. Each benchmark iteration is one frame.
-// BM_Track/<n>: n particles. BM_TrackExact: the regressors and prior with evaluation = exact
+// BM_Track/<n>/<G>: n particles, switch_grid G; the other [tracker] keys as stored in the model. BM_TrackExact: the regressors and prior with evaluation = exact
 // (the accuracy reference for the grid approximations).
 #include <benchmark/benchmark.h>
 
@@ -76,10 +76,17 @@ void BM_Track(benchmark::State& state) {
   static Fixture f = make({});
   TrackerOptions o = f.estimator->options();
   o.particles = static_cast<int>(state.range(0));
+  o.switch_grid = static_cast<int>(state.range(1));
   f.estimator->set_options(o);
   run(state, f);
 }
-BENCHMARK(BM_Track)->Arg(100)->Arg(400)->Arg(1600)->Unit(benchmark::kMicrosecond);
+// Args: particles, [tracker] switch_grid (0 = exact switching prior per particle).
+BENCHMARK(BM_Track)
+    ->Args({100, 64})
+    ->Args({400, 0})
+    ->Args({400, 64})
+    ->Args({1600, 64})
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_TrackExact(benchmark::State& state) {
   if (!model_path()) {
