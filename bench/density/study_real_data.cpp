@@ -105,8 +105,17 @@ int main(int argc, char** argv) try {
     double between = 0;
     for (int g = 0; g < 7; ++g) between += count[g] * std::pow(sum[g] / count[g] - mean, 2);
     const double total = (X.col(c).array() - mean).square().sum();
-    std::printf("latent column %ld: between-style share of variance eta^2 = %.3f\n", static_cast<long>(c),
-                between / total);
+    // Temporal smoothness: mean squared frame-to-frame step within recordings over the
+    // column's variance (0 = moves slowly along the manifold; ~2 = unrelated to time).
+    double step2 = 0;
+    Eigen::Index pairs = 0;
+    for (std::size_t r = 0; r < starts.size(); ++r) {
+      const Eigen::Index end = r + 1 < starts.size() ? starts[r + 1] : X.rows();
+      for (Eigen::Index i = starts[r]; i + 1 < end; ++i, ++pairs) step2 += std::pow(X(i + 1, c) - X(i, c), 2);
+    }
+    std::printf("latent column %ld: between-style share of variance eta^2 = %.3f, mean squared step / variance "
+                "= %.4f\n",
+                static_cast<long>(c), between / total, step2 / static_cast<double>(pairs) / (total / X.rows()));
   }
 
   for (const char* rule : {"scott", "loo"}) {

@@ -112,6 +112,7 @@ struct UnionFind {
 struct Edge {
   Index i, j;  // i < j
   double d2;
+  bool bridge = false;  // added by connect = bridge: weighted with t_bridge
 };
 
 std::vector<Edge> union_edges(const Neighbours& nb, Index n) {
@@ -229,8 +230,9 @@ std::vector<ParameterSpec> LaplacianEigenmaps::parameters() {
       {"subsample", ParameterType::Int, "1",
        "graph on every n-th frame per recording; other rows interpolated by heat-weighted kNN", {}},
       {"connect", ParameterType::String, "join",
-       "disconnected graph: join (shortest edges between components), grow (double k), error",
-       {"join", "grow", "error"}},
+       "disconnected graph: join (shortest edges between components), bridge (kNN across components), "
+       "grow (double k), error",
+       {"join", "bridge", "grow", "error"}},
       {"normalisation", ParameterType::String, "unit_variance",
        "unit_variance: zero-mean unit-variance columns; degree: v^T D v = 1; sign: largest |entry| > 0",
        {"unit_variance", "degree"}},
@@ -255,8 +257,8 @@ LaplacianEigenmaps::LaplacianEigenmaps(const ParameterValues& values) {
   if (excl < 0) throw Error(ctx + ": parameter 'temporal_exclusion' must be >= 0, found " + std::to_string(excl));
   if (sub < 1) throw Error(ctx + ": parameter 'subsample' must be >= 1, found " + std::to_string(sub));
   if (t_ < 0) throw Error(ctx + ": parameter 't' must be >= 0 (0 = auto), found " + std::to_string(t_));
-  if (connect_ != "join" && connect_ != "grow" && connect_ != "error")
-    throw Error(ctx + ": parameter 'connect' must be join, grow or error, found '" + connect_ + "'");
+  if (connect_ != "join" && connect_ != "bridge" && connect_ != "grow" && connect_ != "error")
+    throw Error(ctx + ": parameter 'connect' must be join, bridge, grow or error, found '" + connect_ + "'");
   if (normalisation_ != "unit_variance" && normalisation_ != "degree")
     throw Error(ctx + ": parameter 'normalisation' must be unit_variance or degree, found '" + normalisation_ + "'");
   if (eigensolver_ != "shift_invert" && eigensolver_ != "lanczos")
@@ -356,10 +358,36 @@ Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
   report << "  kNN graph: k = " << k << ", " << edges.size() << " undirected edges after union, t = " << t
          << (t_ == 0.0 ? " (auto: mean squared kNN distance)" : " (given)") << "\n";
 
+  double t_bridge = 0;
+  if (sizes.size() > 1 && connect_ == "bridge") {
+    // Every graph row also links to its k nearest rows in other components, weighted
+    // with their own heat width t_bridge (mean squared bridge distance): components that
+    // are far apart in pose space (e.g. styles of one activity) are glued along their
+    // most similar poses instead of hanging on one weak edge.
+    std::vector<Index> label(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) label[i] = uf.find(i);
+    const int kb = static_cast<int>(std::min<Index>(k, n - sizes.front()));
+    const Neighbours cross =
+        knn(P, P, kb, [&](Index i, Index j) { return label[i] == label[j] || excluded(i, j); });
+    double sum = 0;
+    for (double d : cross.d2) sum += d;
+    t_bridge = sum / static_cast<double>(cross.d2.size());
+    if (!(t_bridge > 0)) t_bridge = t;
+    std::vector<Edge> bridges = union_edges(cross, n);
+    for (Edge& e : bridges) {
+      e.bridge = true;
+      uf.unite(e.i, e.j);
+    }
+    report << "  graph has " << sizes.size() << " components (" << sizes_text(sizes) << "); bridged with "
+           << bridges.size() << " edges to the " << kb << " nearest rows of other components, t_bridge = "
+           << t_bridge << " = " << t_bridge / t << " t\n";
+    edges.insert(edges.end(), bridges.begin(), bridges.end());
+    sizes = component_sizes(uf, n);
+  }
   if (sizes.size() > 1) {
     if (connect_ == "error")
       throw Error(where() + ": the kNN graph has " + std::to_string(sizes.size()) + " components (sizes " +
-                  sizes_text(sizes) + "); raise k, set temporal_exclusion/subsample, or connect = join|grow");
+                  sizes_text(sizes) + "); raise k, set temporal_exclusion/subsample, or connect = join|bridge|grow");
     // Boruvka rounds: each component adds its shortest allowed edge to another component.
     report << "  graph has " << sizes.size() << " components (" << sizes_text(sizes) << "); joining\n";
     std::size_t added = 0;
@@ -393,7 +421,7 @@ Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
     }
     report << "  joined with " << added << (added == 1 ? " edge" : " edges") << " (longest squared distance " << longest << " = "
            << longest / t << " t, weight " << std::exp(-longest / t) << ")\n";
-  } else {
+  } else if (t_bridge == 0) {
     report << "  graph is connected\n";
   }
 
@@ -403,7 +431,7 @@ Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
   triplets.reserve(edges.size() * 2);
   Eigen::VectorXd degree = Eigen::VectorXd::Zero(n);
   for (const Edge& e : edges) {
-    const double w = std::max(std::exp(-e.d2 / t), std::numeric_limits<double>::min());
+    const double w = std::max(std::exp(-e.d2 / (e.bridge ? t_bridge : t)), std::numeric_limits<double>::min());
     triplets.emplace_back(e.i, e.j, w);
     triplets.emplace_back(e.j, e.i, w);
     degree[e.i] += w;

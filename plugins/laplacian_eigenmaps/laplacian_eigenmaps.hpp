@@ -56,8 +56,17 @@ class LaplacianEigenmaps final : public Embedder {
   //                        interpolated (step 6 above). Speeds up large fits.
   //   connect = join       what to do with a disconnected graph: `join` adds, Boruvka-style,
   //                        the shortest allowed edge between components until one remains
-  //                        (a minimum spanning forest of the components); `grow` doubles k
-  //                        until connected; `error` throws.
+  //                        (a minimum spanning forest of the components; the paper's
+  //                        "connect the graph", but the few weak edges leave eigenvalues
+  //                        near 0, so the first coordinates only say which component);
+  //                        `bridge` links every graph row to its k nearest rows in OTHER
+  //                        components, weighted exp(-d^2 / t_bridge) with t_bridge the mean
+  //                        squared bridge distance (then `join` if still disconnected): the
+  //                        components, e.g. styles of one activity, are glued along their
+  //                        most similar poses and share the latent coordinates (measured on
+  //                        Bandai walk, 7 styles: between-style share of the latent variance
+  //                        1.00 with join, 0.001/0.05 with bridge; bench/density/study_real_data);
+  //                        `grow` doubles k until connected; `error` throws.
   //   normalisation = unit_variance  `unit_variance`: every latent column has zero mean and
   //                        unit variance (population, over all training rows); `degree`:
   //                        Belkin-Niyogi's v^T D v = 1 scale, no centring. In both, the sign

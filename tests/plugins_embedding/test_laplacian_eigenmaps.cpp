@@ -145,6 +145,33 @@ TEST_CASE("laplacian_eigenmaps handles a disconnected graph as the connect param
   CHECK(grow.fit_report().find("graph is connected") != std::string::npos);
 }
 
+TEST_CASE("laplacian_eigenmaps connect = bridge glues offset copies of one motion along matching poses") {
+  // Two "styles" of one motion: the same curve, the second offset along one pose
+  // dimension (a posture difference), far enough that no kNN edge crosses.
+  Eigen::VectorXd s;
+  const Eigen::MatrixXd a = noisy_curve(200, 10, 0.01, 3, &s);
+  Eigen::MatrixXd Y(400, 10);
+  Y.topRows(200) = a;
+  Y.bottomRows(200) = a;
+  Y.bottomRows(200).col(0).array() += 1.0;
+  LaplacianEigenmaps join(params<LaplacianEigenmaps>({{"connect", "join"}}));
+  LaplacianEigenmaps bridge(params<LaplacianEigenmaps>({{"connect", "bridge"}}));
+  const Eigen::MatrixXd Xj = join.fit_transform(Y, {0, 200});
+  const Eigen::MatrixXd Xb = bridge.fit_transform(Y, {0, 200});
+  CHECK(bridge.fit_report().find("bridged with") != std::string::npos);
+  CHECK(bridge.fit_report().find("graph is connected") == std::string::npos);
+  // join: the first coordinate only says which copy; bridge: it follows the motion in
+  // both copies alike.
+  CHECK(std::abs(Xj.col(0).head(200).mean() - Xj.col(0).tail(200).mean()) > 1.5);
+  INFO(join.fit_report() << "\n" << bridge.fit_report());
+  INFO("copy means " << Xb.col(0).head(200).mean() << " " << Xb.col(0).tail(200).mean() << ", corr "
+       << correlation(Xb.col(0).head(200), Xb.col(0).tail(200)));
+  CHECK(std::abs(Xb.col(0).head(200).mean() - Xb.col(0).tail(200).mean()) < 0.2);
+  CHECK(correlation(Xb.col(0).head(200), Xb.col(0).tail(200)) > 0.95);
+  CHECK(std::abs(correlation(ranks(Xb.col(0).head(200)), ranks(s))) > 0.95);
+  CHECK(bridge.eigenvalues()[0] > 100 * join.eigenvalues()[0]);
+}
+
 TEST_CASE("laplacian_eigenmaps temporal_exclusion removes edges between nearby frames of one recording") {
   const Eigen::MatrixXd Y = noisy_curve(300, 10, 0.01, 6);
   const std::vector<Eigen::Index> starts{0, 100, 200};
