@@ -13,6 +13,20 @@ target_include_directories(manitrack_sdk PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(manitrack_sdk PUBLIC Eigen3::Eigen)
 target_compile_features(manitrack_sdk PUBLIC cxx_std_17)
+# Eigen matrices cross the plugin boundary (returned by plugins, freed by the engine, and
+# the reverse), so a plugin must allocate the way the engine frees. Eigen's allocator
+# depends on compile flags: under AddressSanitizer it stops relying on malloc alignment,
+# and -march=native with AVX raises the alignment to 32 bytes; a plugin built without the
+# flag then hands over blocks the engine frees at the wrong address (heap corruption, or
+# an ASan report). The installed SDK target therefore carries these flags to every
+# out-of-tree plugin (in-tree targets get them from the top-level CMakeLists).
+if(MANITRACK_SANITIZE)
+  target_compile_options(manitrack_sdk INTERFACE $<INSTALL_INTERFACE:-fsanitize=address,undefined -fno-omit-frame-pointer>)
+  target_link_options(manitrack_sdk INTERFACE $<INSTALL_INTERFACE:-fsanitize=address,undefined>)
+endif()
+if(MANITRACK_NATIVE)
+  target_compile_options(manitrack_sdk INTERFACE $<INSTALL_INTERFACE:-march=native>)
+endif()
 set_target_properties(manitrack_sdk PROPERTIES
   EXPORT_NAME sdk
   VERSION ${PROJECT_VERSION}

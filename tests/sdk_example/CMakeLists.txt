@@ -17,6 +17,7 @@ add_test(NAME sdk_example
     -DLOADER=$<TARGET_FILE:test_sdk_example_load>
     -DLISTER=$<TARGET_FILE:manitrack-plugins>
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_example.cmake)
-set_tests_properties(sdk_example PROPERTIES TIMEOUT 300)
+# Cold builds of the example take ~10 s in Release, minutes under ASan on a loaded machine.
+set_tests_properties(sdk_example PROPERTIES TIMEOUT 900)
 # The SDK library, the loader and the lister must exist before the test runs.
 add_dependencies(test_sdk_example_load manitrack_sdk manitrack-plugins)
