@@ -92,9 +92,12 @@ class DirectRegression final : public engine::Estimator {
   // scalar). Throws naming file:line on a bad `activity`.
   static RegressorChoice choice_from(const engine::Config& config);
 
-  // Fits the regressor on every training frame with complete sensors.
+  // Fits the regressor on every distinct sensor vector of the training frames with complete
+  // sensors. `registry` must outlive the estimator: a query with a new dropout pattern
+  // creates (and fits) another regressor through it.
   static std::unique_ptr<DirectRegression> train(const engine::TrainingSet& set, const RegressorChoice& choice,
                                                  const engine::PluginRegistry& registry, std::ostream* log = nullptr);
+  // Restores a saved estimator; `registry` must outlive it, as for train().
   static std::unique_ptr<DirectRegression> load(const StateArchive& archive,
                                                 const engine::PluginRegistry& registry);
 
