@@ -24,6 +24,8 @@ using RowMatrix = NadarayaWatson::RowMatrix;
 // (block x N doubles) stays a few MB for N in the tens of thousands.
 constexpr Eigen::Index kExactBlock = 32;
 constexpr Eigen::Index kMinRows = 3;
+// evaluation = auto uses the grid only when it resolves h with at least this many nodes.
+constexpr double kAutoMinNodesPerBandwidth = 1.0;
 
 [[noreturn]] void fail(const std::string& message) {
   throw Error(std::string(NadarayaWatson::kName) + ": " + message);
@@ -534,6 +536,12 @@ void NadarayaWatson::build_accelerators() {
   summary_.grid_nodes_per_bandwidth = std::numeric_limits<double>::infinity();
   for (int k = 0; k < dim; ++k)
     summary_.grid_nodes_per_bandwidth = std::min(summary_.grid_nodes_per_bandwidth, h_(k) / geometry.spacing(k));
+  // `auto` drops a grid coarser than one node per h (the node cap binds, e.g. a tiny LOO
+  // bandwidth): it would send nearly every query to the kd-tree anyway.
+  if (options_.evaluation == Evaluation::Auto && summary_.grid_nodes_per_bandwidth < kAutoMinNodesPerBandwidth) {
+    summary_.grid_nodes = 0;
+    return;
+  }
 
   // Splat each training row onto the nodes inside its truncation ball. The Gaussian is
   // separable: per dimension the 1-D factors are computed once per row and multiplied.
@@ -601,7 +609,10 @@ void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> ou
     case Evaluation::Auto:  // resolved by evaluation_for
     case Evaluation::Exact: predict_exact(Xq, out); return;
     case Evaluation::Truncated: predict_truncated(Xq, {}, out); return;
-    case Evaluation::Grid: predict_grid(Xq, out); return;
+    case Evaluation::Grid:
+      if (grid_) predict_grid(Xq, out);
+      else predict_truncated(Xq, {}, out);  // `auto` found the grid too coarse
+      return;
   }
 }
 

@@ -29,7 +29,8 @@
 // The chosen h is then multiplied by `bandwidth_scale`.
 //
 // Evaluation of f at a batch of queries (`auto`, the default: grid for input dimension
-// <= 2 — the paper's latent spaces — else truncated):
+// <= 2 — the paper's latent spaces — unless grid_max_nodes cannot give one node per h,
+// else truncated):
 //  * exact:     dense sums over all N training rows (blocked; weights shifted by the
 //               smallest distance per query so nothing underflows, which also gives
 //               the correct far-field limit: the nearest rows dominate).

@@ -211,6 +211,25 @@ TEST_CASE("nadaraya_watson truncated and grid evaluation stay close to the exact
   }
 }
 
+TEST_CASE("nadaraya_watson auto drops a grid that cannot resolve h") {
+  const auto data = mt::noisy_curve(400, 3, 0.03, 12);
+  const Eigen::MatrixXd Q = data.X.topRows(40).array() + 1e-5;
+  NadarayaWatson fine = make_nw({{"bandwidth_rule", "scott"}});  // auto: grid at 4 nodes per h
+  fine.fit(data.X, data.Z);
+  CHECK(fine.fit_summary().grid_nodes > 0);
+  CHECK(fine.fit_summary().grid_nodes_per_bandwidth >= 1.0);
+  NadarayaWatson coarse = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "1e-4"}});
+  coarse.fit(data.X, data.Z);
+  CHECK(coarse.fit_summary().grid_nodes == 0);
+  NadarayaWatson truncated = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "1e-4"}, {"evaluation", "truncated"}});
+  truncated.fit(data.X, data.Z);
+  CHECK((coarse.predict(Q).array() == truncated.predict(Q).array()).all());
+  NadarayaWatson forced = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "1e-4"}, {"evaluation", "grid"}});
+  forced.fit(data.X, data.Z);
+  CHECK(forced.fit_summary().grid_nodes > 0);  // an explicit grid is kept (and falls back per query)
+  CHECK((forced.predict(Q) - truncated.predict(Q)).cwiseAbs().maxCoeff() < 1e-9);
+}
+
 TEST_CASE("nadaraya_watson subsampled truncated LOO lands near the exact LOO bandwidth") {
   const auto data = mt::noisy_curve(1500, 3, 0.03, 11);
   NadarayaWatson exact = make_nw({{"evaluation", "exact"}, {"loo_max_points", "0"}});
