@@ -48,3 +48,9 @@ set_tests_properties(manitrack_plugins_missing_name PROPERTIES
   PASS_REGULAR_EXPRESSION "no plugin named 'fixture_priro'; did you mean 'fixture_prior'")
 add_test(NAME manitrack_plugins_missing_name_fails COMMAND manitrack-plugins --plugin-path ${MANITRACK_FIXTURE_DIR}/good --name fixture_priro)
 set_tests_properties(manitrack_plugins_missing_name_fails PROPERTIES WILL_FAIL TRUE)
+# --config: the directories of a config's [plugins] path (relative to the config file).
+file(WRITE ${MANITRACK_FIXTURE_DIR}/fixtures.ini "[plugins]\npath = good\n")
+add_test(NAME manitrack_plugins_config_path
+  COMMAND manitrack-plugins --config ${MANITRACK_FIXTURE_DIR}/fixtures.ini --name fixture_dynamics)
+set_tests_properties(manitrack_plugins_config_path PROPERTIES
+  PASS_REGULAR_EXPRESSION "fixture_dynamics  \\[dynamics\\]  version 1\\.0\\.0\n    test fixture: constant drift\n    file: [^\n]*/fixtures/good/libfixture_dynamics\\.so")

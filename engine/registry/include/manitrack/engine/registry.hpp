@@ -15,7 +15,7 @@
 // from build/ gets the plugins they just compiled, not stale installed ones. The
 // environment precedes the config file like LD_LIBRARY_PATH precedes RUNPATH: it is the
 // per-session override of a file that is shared. Shadowing is listed by manitrack-plugins
-// and plugins_shadowed(), so a stale override is visible.
+// and shadowed(), so a stale override is visible.
 //
 // In each directory the files named lib*.so are candidates, in lexicographic order. Each is
 // loaded by absolute path with Boost.DLL (rtld_local | rtld_now, so an unresolved symbol
