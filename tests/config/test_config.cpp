@@ -80,6 +80,14 @@ TEST_CASE("syntax errors name file and line") {
   CHECK_THAT(error_of([] { Config::from_string("[tracker]\nseed = 1\n\nseed = 2\n", "a.ini"); }),
              StartsWith("a.ini:4: key 'seed' in [tracker] is already set at line 2"));
   CHECK_THAT(error_of([] { Config::from_string("[tracker\n", "a.ini"); }), StartsWith("a.ini:1: a section header"));
+  CHECK_THAT(error_of([] { Config::from_string("# x\n[ tracker ]\n", "a.ini"); }),
+             StartsWith("a.ini:2: section name '[ tracker ]' contains blanks"));
+  CHECK_THAT(error_of([] { Config::from_string("[embedder..walk]\n", "a.ini"); }),
+             StartsWith("a.ini:1: invalid section name"));
+  // Windows line endings and a value containing '=' parse like anything else.
+  const Config crlf = Config::from_string("[plugins]\r\npath = a=b\r\n", "w.ini");
+  CHECK(crlf.get("plugins", "path")->value == "a=b");
+  CHECK(crlf.get("plugins", "path")->line == 2);
   CHECK_THAT(error_of([] { Config::from_file("/nonexistent/x.ini"); }), Contains("cannot read config file '/nonexistent/x.ini'"));
 }
 

@@ -119,8 +119,14 @@ Config Config::from_string(const std::string& text, const std::string& name) {
       if (line.empty()) continue;
       if (line.front() == '[') {
         if (line.back() != ']') throw Error(where + "a section header must end with ']', found '" + line + "'");
-        current = trim(line.substr(1, line.size() - 2));
+        current = line.substr(1, line.size() - 2);
         if (current.empty()) throw Error(where + "empty section name '[]'");
+        // Boost.PO keeps the text between the brackets verbatim, so "[ embedder ]" would be
+        // a different section there than here: refuse blanks instead of guessing.
+        if (current.find_first_of(" \t") != std::string::npos) {
+          throw Error(where + "section name '[" + current + "]' contains blanks; write it without spaces, "
+                      "as in [embedder.walk]");
+        }
         if (current.front() == '.' || current.back() == '.' || current.find("..") != std::string::npos) {
           throw Error(where + "invalid section name '[" + current + "]' (dots separate role and activity, "
                       "as in [embedder.walk])");
