@@ -7,7 +7,7 @@
 // particle-like queries (training latents plus a random-walk step of 0.1 latent sd), and
 // the direct 12-D sensors -> pose regression on the held-out take.
 //
-//   ninja -C build-h4 regression_real_study && build-h4/bench/regression_real_study [activity [--exact-loo]]
+//   ninja -C build-h4 regression_real_study && build-h4/bench/regression_real_study [activity [--exact-loo] [le_param=value]...]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -105,7 +105,14 @@ int main(int argc, char** argv) {
                 static_cast<long>(train.Y.rows()), train_recs.size(), static_cast<long>(test.Y.rows()),
                 static_cast<long>(train.Y.cols()), static_cast<long>(train.S.cols()));
 
-    auto le = make<manitrack::plugins::LaplacianEigenmaps>({{"temporal_exclusion", "5"}});
+    // Laplacian Eigenmaps parameters: temporal_exclusion = 5, overridden by key=value args.
+    std::map<std::string, std::string> le_params{{"temporal_exclusion", "5"}};
+    for (int i = 2; i < argc; ++i) {
+      const std::string arg = argv[i];
+      const auto eq = arg.find('=');
+      if (eq != std::string::npos) le_params[arg.substr(0, eq)] = arg.substr(eq + 1);
+    }
+    auto le = make<manitrack::plugins::LaplacianEigenmaps>(le_params);
     auto t0 = std::chrono::steady_clock::now();
     const Eigen::MatrixXd X = le.fit_transform(train.Y, train.starts);
     std::printf("Laplacian Eigenmaps: %.1f s\n", seconds_since(t0));
@@ -131,7 +138,8 @@ int main(int argc, char** argv) {
     Eigen::MatrixXd Q(400, 2);
     for (Eigen::Index i = 0; i < Q.rows(); ++i) Q.row(i) = X.row(pick(rng)) + Eigen::RowVector2d(step(rng), step(rng));
 
-    const bool exact_loo = argc > 2 && std::string(argv[2]) == "--exact-loo";
+    bool exact_loo = false;
+    for (int i = 2; i < argc; ++i) exact_loo = exact_loo || std::string(argv[i]) == "--exact-loo";
     for (const auto& [label, Z] : {std::pair<const char*, const Eigen::MatrixXd*>{"x->y", &train.Y}, {"x->s", &train.S}}) {
       for (const char* window : {"0", "10"}) {
         NadarayaWatson nw = make<NadarayaWatson>({{"loo_exclude_window", window}});
