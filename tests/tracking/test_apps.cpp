@@ -227,7 +227,8 @@ TEST_CASE("manitrack-train trains on real BVH files from a manifest and manitrac
   const fs::path model = ws.dir / "real.mtm";
   Result t = run(kBin + "manitrack-train --config '" + std::string(MANITRACK_SOURCE_DIR) +
                      "/share/configs/default.ini' --manifest '" + (ws.dir / "manifest.csv").string() +
-                     "' --set data.frame_step=2 --set tracker.particles=100 --out '" + model.string() + "'",
+                     "' --set data.frame_step=2 --set tracker.particles=100 "
+                     "--set embedder.k=10 --set embedder.subsample=1 --set embedder.temporal_exclusion=3 --out '" + model.string() + "'",
                  ws.dir);
   INFO(t.err);
   REQUIRE(t.status == 0);
