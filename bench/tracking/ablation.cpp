@@ -33,11 +33,13 @@ int main(int argc, char** argv) {
   std::string model_path, split;
   std::vector<std::string> variants, component_sets;
   std::uint64_t seed = 1;
+  std::size_t max_sequences = 0;
   po::options_description options("tracker-ablation options");
   options.add_options()("help,h", "help")("model", po::value(&model_path)->required(), "compound model file")(
       "split", po::value(&split)->required(), "fold, e.g. bandai-10/take-6")(
       "variant", po::value(&variants)->composing(), "\"name: key=value,key=value\" ([tracker] keys), repeatable")(
       "seed", po::value(&seed), "tracker seed (sequence k runs with seed + k)")(
+      "max-sequences", po::value(&max_sequences), "score only the first N test sequences (0 = all)")(
       "component-set", po::value(&component_sets)->composing(),
       "role.key=value: replace a stored plugin parameter on load, e.g. pose_regressor.evaluation=exact");
   try {
@@ -62,7 +64,8 @@ int main(int argc, char** argv) {
     const Config trained_with = Config::from_string(file.config_text, model_path + " (stored config)");
     const data::FoldOptions fold_opts = fold_options(section_values(trained_with, data_section()));
     std::fprintf(stderr, "loading %s (noise %s)...\n", split.c_str(), fold_opts.noise.enabled ? "on" : "off");
-    const data::Fold fold = data::load_fold(split, fold_opts);
+    data::Fold fold = data::load_fold(split, fold_opts);
+    if (max_sequences > 0 && fold.test.size() > max_sequences) fold.test.resize(max_sequences);
     const Eigen::VectorXd y0 = compound->model().standing_pose;
     if (variants.empty()) variants.push_back("stored:");
     const TrackerOptions stored = compound->options();
