@@ -51,7 +51,7 @@ const Trained& trained(const std::string& method) {
   TrainContext ctx{config, registry(), nullptr, false};
   const TrainingSet set = synthetic_set::training_set();
   SensorSetup sensors;
-  sensors.sensors = {{"a", "SegA", "EndA"}, {"b", "SegB", "EndB"}};
+  sensors.sensors = {{"a", "SegA", "EndA", "left"}, {"b", "SegB", "EndB", "right"}};
   sensors.columns = set.sensor_columns;
   TrainedMethod t = train_method(method, set, sensors, ctx, synthetic_set::config_text());
   return cache[method] = Trained{std::move(t.estimator), std::move(t.file)};
@@ -106,6 +106,10 @@ TEST_CASE("a model file round trip gives bit-identical tracking", "[model]") {
   CHECK(back.activities == t.file.activities);
   CHECK(back.sensors.columns == t.file.sensors.columns);
   CHECK(back.sensors.sensor_names() == std::vector<std::string>{"a", "b"});
+  REQUIRE(back.sensors.sensors.size() == 2);
+  CHECK(back.sensors.sensors[0].side == "left");  // mounting mirror survives the file
+  CHECK(back.sensors.sensors[0].toward == "EndA");
+  CHECK(back.sensors.sensors[1].side == "right");
   CHECK(back.config_text == synthetic_set::config_text());
   CHECK(back.sdk_abi == MANITRACK_SDK_ABI_VERSION);
   CHECK(serialize_model(back) == bytes);  // stable encoding

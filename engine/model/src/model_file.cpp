@@ -156,6 +156,7 @@ std::string serialize_model(const ModelFile& model) {
     p.str(s.name);
     p.str(s.segment);
     p.str(s.toward);
+    p.str(s.side);
   }
   p.strings(model.sensors.columns);
   p.pod<std::uint8_t>(model.body ? 1 : 0);
@@ -224,7 +225,9 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
     data::SensorSpec s;
     s.name = r.str("sensor name");
     s.segment = r.str("sensor segment");
-    s.toward = r.str("sensor segment");
+    s.toward = r.str("sensor bone end");
+    s.side = r.str("sensor side");
+    if (s.side != "left" && s.side != "right") r.fail("sensor side '" + s.side + "' is neither left nor right");
     model.sensors.sensors.push_back(std::move(s));
   }
   model.sensors.columns = r.strings("sensor columns");

@@ -34,7 +34,7 @@
 
 namespace manitrack::engine {
 
-constexpr std::uint32_t kModelFormatVersion = 1;
+constexpr std::uint32_t kModelFormatVersion = 2;  // 2: sensor side (mounting mirror) stored
 
 // The sensors a model was trained for; a sensor stream must provide exactly these.
 struct SensorSetup {
