@@ -1,9 +1,43 @@
 #!/usr/bin/env bash
-# The main job from a fresh machine: install missing packages, build into build/, run.
-# Until the tracker's apps are wired in here, the main job lists the plugins found.
+# The main job from a fresh machine: install missing packages, build into build/, then
+#   1. train the default compound model on bandai-10 fold take-6 (takes 1-5 train),
+#   2. synthesise the fold's noisy held-out test sequences (virtual sensors + ground truth),
+#   3. track one of them with manitrack-track (per-frame CSV),
+#   4. evaluate default against the baselines on the whole fold and print the table.
+# Outputs go to out/main/ (MANITRACK_OUT to change). Data: ../shared/data or $MANITRACK_DATA.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/deps.sh
 manitrack_ensure_packages
 manitrack_build "$@"
-"$MANITRACK_BUILD_DIR/bin/manitrack-plugins"
+
+bin="$MANITRACK_BUILD_DIR/bin"
+out="${MANITRACK_OUT:-$MANITRACK_ROOT/out/main}"
+fold="bandai-10/take-6"
+config="share/configs/default.ini"
+mkdir -p "$out"
+
+echo "== 1/4 train: $config on $fold"
+"$bin/manitrack-train" --config "$config" --split "$fold" --out "$out/model.mtm"
+
+echo "== 2/4 synthesise the held-out test sequences of $fold (noisy sensors)"
+"$bin/manitrack-synth" --fold "$fold" --noise --seed 1 --out "$out/test" --force
+sequence=$(find "$out/test" -name sensors.csv -printf '%h\n' | sort | head -n 1)
+
+echo "== 3/4 track $(basename "$sequence")"
+"$bin/manitrack-track" --model "$out/model.mtm" --sensors "$sequence/sensors.csv" --out "$out/estimate.csv"
+
+echo "== 4/4 evaluate default against the baselines on $fold (noisy)"
+"$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on \
+  --methods default,nearest_neighbour,direct_regression --out "$out/evaluation"
+
+echo
+cat "$out/evaluation/table.md"
+cat <<MSG
+
+Outputs:
+  model              $out/model.mtm
+  test sequences     $out/test/   (sensors.csv + ground truth per sequence; docs/formats.md)
+  tracked sequence   $out/estimate.csv   (from $sequence/sensors.csv)
+  evaluation         $out/evaluation/   (table.md, activities.csv, confusion.csv, report.json)
+MSG
