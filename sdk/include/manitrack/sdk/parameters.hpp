@@ -1,6 +1,7 @@
 // Declared plugin parameters and their resolved values.
 #pragma once
 
+#include <cstddef>
 #include <map>
 #include <string>
 #include <vector>
@@ -54,6 +55,9 @@ class MANITRACK_SDK_API ParameterValues {
   std::map<std::string, std::string> values_;
   std::string context_;
 };
+
+// Levenshtein distance; the engine uses it for every "did you mean ...?" in its errors.
+MANITRACK_SDK_API std::size_t edit_distance(const std::string& a, const std::string& b);
 
 // Fills defaults from `specs` into `given` and validates every value. Unknown names and
 // bad values throw manitrack::Error naming the parameter, the context and the nearest
