@@ -12,6 +12,7 @@
 #include <nanoflann.hpp>
 #include <nlopt.hpp>
 
+#include "manitrack/plugins/common/choice.hpp"
 #include "manitrack/plugins/common/regular_grid.hpp"
 #include "manitrack/sdk/error.hpp"
 
@@ -169,22 +170,21 @@ std::vector<ParameterSpec> NadarayaWatson::parameters() {
 NadarayaWatson::Options NadarayaWatson::options_from(const ParameterValues& values) {
   Options o;
   const std::string where = values.context().empty() ? std::string() : " in " + values.context();
-  const std::string mode = values.get_string("bandwidth_mode");
-  if (mode == "scalar") o.bandwidth_mode = BandwidthMode::Scalar;
-  else if (mode == "per_dim") o.bandwidth_mode = BandwidthMode::PerDim;
-  else fail("bandwidth_mode must be scalar or per_dim, found '" + mode + "'" + where);
-  const std::string rule = values.get_string("bandwidth_rule");
-  if (rule == "loo") o.bandwidth_rule = BandwidthRule::Loo;
-  else if (rule == "scott") o.bandwidth_rule = BandwidthRule::Scott;
-  else if (rule == "silverman") o.bandwidth_rule = BandwidthRule::Silverman;
-  else if (rule == "fixed") o.bandwidth_rule = BandwidthRule::Fixed;
-  else fail("bandwidth_rule must be loo, scott, silverman or fixed, found '" + rule + "'" + where);
-  const std::string eval = values.get_string("evaluation");
-  if (eval == "auto") o.evaluation = Evaluation::Auto;
-  else if (eval == "exact") o.evaluation = Evaluation::Exact;
-  else if (eval == "truncated") o.evaluation = Evaluation::Truncated;
-  else if (eval == "grid") o.evaluation = Evaluation::Grid;
-  else fail("evaluation must be auto, exact, truncated or grid, found '" + eval + "'" + where);
+  using manitrack::plugins::choice;
+  o.bandwidth_mode = choice<BandwidthMode>(values, "bandwidth_mode",
+                                           {{"scalar", BandwidthMode::Scalar}, {"per_dim", BandwidthMode::PerDim}}, kName);
+  o.bandwidth_rule = choice<BandwidthRule>(values, "bandwidth_rule",
+                                           {{"loo", BandwidthRule::Loo},
+                                            {"scott", BandwidthRule::Scott},
+                                            {"silverman", BandwidthRule::Silverman},
+                                            {"fixed", BandwidthRule::Fixed}},
+                                           kName);
+  o.evaluation = choice<Evaluation>(values, "evaluation",
+                                    {{"auto", Evaluation::Auto},
+                                     {"exact", Evaluation::Exact},
+                                     {"truncated", Evaluation::Truncated},
+                                     {"grid", Evaluation::Grid}},
+                                    kName);
   o.bandwidth = values.get_real("bandwidth");
   o.bandwidth_scale = values.get_real("bandwidth_scale");
   o.loo_max_points = values.get_int("loo_max_points");

@@ -11,6 +11,7 @@
 #include <Eigen/Cholesky>
 #include <nlopt.hpp>
 
+#include "manitrack/plugins/common/choice.hpp"
 #include "manitrack/plugins/common/regular_grid.hpp"
 #include "manitrack/sdk/error.hpp"
 
@@ -193,16 +194,12 @@ std::vector<ParameterSpec> RbfRegression::parameters() {
 RbfRegression::Options RbfRegression::options_from(const ParameterValues& values) {
   Options o;
   const std::string where = values.context().empty() ? std::string() : " in " + values.context();
-  const std::string centres = values.get_string("centres");
-  if (centres == "kmeans") o.centres = Centres::KMeans;
-  else if (centres == "random") o.centres = Centres::Random;
-  else if (centres == "all") o.centres = Centres::All;
-  else fail("centres must be kmeans, random or all, found '" + centres + "'" + where);
-  const std::string eval = values.get_string("evaluation");
-  if (eval == "auto") o.evaluation = Evaluation::Auto;
-  else if (eval == "exact") o.evaluation = Evaluation::Exact;
-  else if (eval == "grid") o.evaluation = Evaluation::Grid;
-  else fail("evaluation must be auto, exact or grid, found '" + eval + "'" + where);
+  using manitrack::plugins::choice;
+  o.centres = choice<Centres>(values, "centres",
+                              {{"kmeans", Centres::KMeans}, {"random", Centres::Random}, {"all", Centres::All}}, kName);
+  o.evaluation = choice<Evaluation>(values, "evaluation",
+                                    {{"auto", Evaluation::Auto}, {"exact", Evaluation::Exact}, {"grid", Evaluation::Grid}},
+                                    kName);
   o.n_centres = values.get_int("n_centres");
   o.tune = values.get_bool("tune");
   o.width = values.get_real("width");
