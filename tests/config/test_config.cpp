@@ -204,7 +204,7 @@ TEST_CASE("validation: plugins must exist and be of the role's kind, required ro
   // Required roles must be chosen; a role section that is present must choose a plugin.
   const std::string no_dynamics = base_ini().substr(0, base_ini().find("[dynamics]"));
   CHECK_NOTHROW(validate(Config::from_string(no_dynamics, "k.ini"), fixtures(), sections));
-  CHECK_THAT(error_of([&] { validate(Config::from_string(no_dynamics, "k.ini"), fixtures(), sections, {}, all_roles()); }),
+  CHECK_THAT(error_of([&] { validate(Config::from_string(no_dynamics, "k.ini"), fixtures(), sections, {}, compound_roles()); }),
              StartsWith("k.ini: no plugin chosen for the role [dynamics]; add 'plugin = <name>' under [dynamics] "
                         "(dynamics plugins found: fixture_dynamics)"));
   CHECK_THAT(error_of([&] { validate(Config::from_string(no_dynamics + "[dynamics]\nstep = 1\n", "k.ini"), fixtures(), sections); }),
@@ -248,7 +248,7 @@ TEST_CASE("the resolved config fills every default and reads back to itself") {
   // Identical apart from the first line, which names the source file.
   const std::string twice = resolved_ini(again, fixtures(), sections, {"walk", "run"});
   CHECK(twice.substr(twice.find('\n')) == resolved.substr(resolved.find('\n')));
-  for (Role role : all_roles()) {
+  for (Role role : compound_roles()) {
     for (const std::string activity : {"", "walk", "run"}) {
       const auto a = component(c, role, activity);
       const auto b = component(again, role, activity);

@@ -61,7 +61,7 @@ TEST_CASE("share/configs validate against the built plugins") {
       continue;
     }
     const auto sections = engine_sections_for(config);
-    CHECK_NOTHROW(validate(config, registry, sections, {}, all_roles()));  // shipped configs are full trackers
+    CHECK_NOTHROW(validate(config, registry, sections, {}, compound_roles()));  // shipped configs are full trackers
     // The resolved form of a shipped config must itself be valid and stable.
     const std::string resolved = resolved_ini(config, registry, sections);
     const Config again = Config::from_string(resolved, file + " (resolved)");

@@ -77,6 +77,14 @@ inline Eigen::MatrixXd test_stream(int frames, std::vector<int>* truth = nullptr
   return s;
 }
 
+// The true poses of test_stream(frames).
+inline Eigen::MatrixXd test_poses(int frames) {
+  manitrack::data::Recording a = recording(0, 7, frames, 5, 991), b = recording(1, 7, frames, 5, 992);
+  Eigen::MatrixXd y(2 * frames, 6);
+  y << a.poses, b.poses;
+  return y;
+}
+
 inline const char* config_text() {
   return "[model]\nmethod = compound\n"
          "[embedder]\nplugin = laplacian_eigenmaps\nk = 10\n"

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
@@ -39,22 +40,25 @@ struct Trained {
   ModelFile file;
 };
 
-// Trains once per method and caches (training takes a fraction of a second, but several
-// cases share it).
-const Trained& trained(const std::string& method) {
+// Trains once per method and set of --set style overrides and caches (training takes a
+// fraction of a second, but several cases share it).
+const Trained& trained(const std::string& method, const std::vector<std::string>& overrides = {}) {
   static std::map<std::string, Trained> cache;
-  auto it = cache.find(method);
+  std::string key = method;
+  for (const auto& o : overrides) key += ";" + o;
+  auto it = cache.find(key);
   if (it != cache.end()) return it->second;
   register_compound_methods();
   Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
   config.set_override("model.method=" + method);
+  for (const auto& o : overrides) config.set_override(o);
   TrainContext ctx{config, registry(), nullptr, false};
   const TrainingSet set = synthetic_set::training_set();
   SensorSetup sensors;
   sensors.sensors = {{"a", "SegA", "EndA", "left"}, {"b", "SegB", "EndB", "right"}};
   sensors.columns = set.sensor_columns;
   TrainedMethod t = train_method(method, set, sensors, ctx, synthetic_set::config_text());
-  return cache[method] = Trained{std::move(t.estimator), std::move(t.file)};
+  return cache[key] = Trained{std::move(t.estimator), std::move(t.file)};
 }
 
 std::vector<FrameEstimate> run(Estimator& e, const Eigen::MatrixXd& s, std::uint64_t seed) {
@@ -277,4 +281,163 @@ TEST_CASE("the tabulated switching prior tracks like the exact one", "[model]") 
   INFO("agree " << agree << "/240, correct exact " << correct_a << ", tabulated " << correct_b);
   CHECK(agree >= 0.95 * 240);
   CHECK(correct_b >= correct_a - 5);
+}
+
+namespace {
+// Mean Euclidean pose error over the frames after each activity's ambiguous lead-in.
+double pose_error(const std::vector<FrameEstimate>& est, const Eigen::MatrixXd& truth, int frames) {
+  double sum = 0;
+  int n = 0;
+  for (std::size_t f = 0; f < est.size(); ++f) {
+    if (static_cast<int>(f) % frames < 15) continue;
+    sum += (est[f].pose - truth.row(static_cast<Eigen::Index>(f)).transpose()).norm();
+    ++n;
+  }
+  return sum / n;
+}
+}  // namespace
+
+TEST_CASE("the optional pose readout is trained, stored, and read out with the observation", "[model]") {
+  const std::vector<std::string> with_readout{"pose_readout.plugin=nadaraya_watson"};
+  const Trained& t = trained("compound", with_readout);
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const CompoundModel& model = compound.model();
+  REQUIRE(model.has_pose_readout());
+  for (const auto& m : model.manifolds) {
+    REQUIRE(m.components.size() == 6);
+    CHECK(m.components[5].role == "pose_readout");
+    CHECK(m.components[5].plugin == "nadaraya_watson");
+    CHECK(m.pose_readout->input_dim() == m.latent_dim + 4);  // [x s]
+  }
+  CHECK_FALSE(dynamic_cast<const CompoundEstimator&>(*trained("compound").estimator).model().has_pose_readout());
+
+  const int frames = 120;
+  const Eigen::MatrixXd s = synthetic_set::test_stream(frames);
+  const Eigen::MatrixXd truth = synthetic_set::test_poses(frames);
+  const TrackerOptions stored = compound.options();
+  TrackerOptions latent = stored, readout = stored, mixture = stored;
+  latent.pose_estimate = "latent";
+  readout.pose_estimate = "readout";
+  mixture.pose_estimate = "readout_mixture";
+  compound.set_options(latent);
+  const auto a = run(compound, s, 3);
+  compound.set_options(readout);
+  const auto b = run(compound, s, 3);
+  compound.set_options(mixture);
+  const auto c = run(compound, s, 3);
+  // The readout changes the pose only, never the filter: same activities and latents.
+  for (std::size_t f = 0; f < a.size(); ++f) {
+    REQUIRE(a[f].activity == b[f].activity);
+    REQUIRE(a[f].latent == b[f].latent);
+    REQUIRE(a[f].latent == c[f].latent);
+  }
+  const double e_latent = pose_error(a, truth, frames), e_readout = pose_error(b, truth, frames),
+               e_mixture = pose_error(c, truth, frames);
+  INFO("mean pose error: latent " << e_latent << ", readout " << e_readout << ", mixture " << e_mixture);
+  CHECK(e_readout < e_latent);
+  CHECK(e_mixture < e_latent);
+
+  SECTION("a frame with a missing sensor value falls back to f_x->y of the latent estimate") {
+    compound.set_options(readout);
+    compound.reset(3);
+    FrameEstimate est;
+    for (Eigen::Index f = 0; f < 40; ++f) compound.step(s.row(f).transpose(), est);
+    Eigen::VectorXd partial = s.row(40).transpose();
+    partial[1] = std::numeric_limits<double>::quiet_NaN();
+    compound.step(partial, est);
+    const ActivityModel& m = model.manifolds[est.activity];
+    const Eigen::MatrixXd expected = m.pose_regressor->predict(est.latent.transpose());
+    CHECK((est.pose.transpose() - expected).norm() < 1e-12);
+  }
+  SECTION("the readout survives the model file") {
+    compound.set_options(readout);
+    const auto before = run(compound, s, 5);
+    ModelFile back = parse_model(serialize_model(t.file), "r.mtm");
+    std::unique_ptr<Estimator> reloaded = load_estimator(back, registry());
+    auto& again = dynamic_cast<CompoundEstimator&>(*reloaded);
+    REQUIRE(again.model().has_pose_readout());
+    again.set_options(readout);
+    const auto after = run(again, s, 5);
+    for (std::size_t f = 0; f < before.size(); ++f) REQUIRE(before[f].pose == after[f].pose);
+  }
+  SECTION("sensors-only inputs") {
+    const Trained& so = trained("compound", {"pose_readout.plugin=nadaraya_watson", "train.readout_inputs=sensors"});
+    auto& e = dynamic_cast<CompoundEstimator&>(*so.estimator);
+    CHECK(e.model().manifolds[0].pose_readout->input_dim() == 4);
+    e.set_options(readout);
+    CHECK(pose_error(run(e, s, 3), truth, frames) < e_latent);
+  }
+  compound.set_options(stored);
+}
+
+TEST_CASE("pose_estimate = readout needs a model with a pose readout", "[model]") {
+  auto& compound = dynamic_cast<CompoundEstimator&>(*trained("compound").estimator);
+  TrackerOptions o = compound.options();
+  o.pose_estimate = "readout";
+  CHECK_THROWS_WITH(compound.set_options(o),
+                    Catch::Contains("[tracker] pose_estimate = readout, but the model has no pose_readout"));
+  o.pose_estimate = "posterior";
+  CHECK_THROWS_WITH(o.validate(), Catch::Contains("[tracker] pose_estimate: expected latent, readout, readout_mixture or readout_bayes"));
+}
+
+TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled sensor -> pose regression", "[model]") {
+  // Exact kernel sums on both sides, so the decomposition sum_a q_a(s) readout_a(s) can be checked
+  // to rounding.
+  const Trained& t = trained("compound", {"pose_readout.plugin=nadaraya_watson", "pose_readout.bandwidth_mode=scalar",
+                                          "pose_readout.evaluation=exact", "train.readout_inputs=sensors",
+                                          "train.readout_bandwidth=pooled"});
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const CompoundModel& model = compound.model();
+  REQUIRE(model.activity_density);
+  CHECK(model.activity_density->output_dim() == 2);
+  const std::string h = model.activity_density_record.parameters.at("bandwidth");
+  for (const auto& m : model.manifolds) {
+    CHECK(m.components[5].parameters.at("bandwidth_rule") == "fixed");
+    CHECK(m.components[5].parameters.at("bandwidth") == h);  // one bandwidth for every readout
+  }
+  // The reference: one regression over every training frame with that bandwidth.
+  const TrainingSet set = synthetic_set::training_set();
+  Eigen::Index rows = 0;
+  for (const auto& r : set.recordings) rows += r.sensors.rows();
+  Eigen::MatrixXd S(rows, 4), Y(rows, 6);
+  rows = 0;
+  for (const auto& r : set.recordings) {
+    S.middleRows(rows, r.sensors.rows()) = r.sensors;
+    Y.middleRows(rows, r.poses.rows()) = r.poses;
+    rows += r.sensors.rows();
+  }
+  auto pooled = registry().create<Regressor>(
+      "nadaraya_watson", {{"bandwidth_rule", "fixed"}, {"bandwidth", h}, {"evaluation", "exact"}}, "test");
+  pooled->fit(S, Y);
+
+  const Eigen::MatrixXd s = synthetic_set::test_stream(60);
+  TrackerOptions o = compound.options();
+  o.pose_estimate = "readout_bayes";
+  o.readout_prior_blend = 1;
+  o.readout_min_mass = 0;
+  compound.set_options(o);
+  const auto est = run(compound, s, 2);
+  const Eigen::MatrixXd expected = pooled->predict(s);
+  double worst = 0;
+  for (std::size_t f = 0; f < est.size(); ++f) {
+    worst = std::max(worst, (est[f].pose.transpose() - expected.row(static_cast<Eigen::Index>(f))).cwiseAbs().maxCoeff());
+  }
+  INFO("largest difference to the pooled regression: " << worst);
+  CHECK(worst < 1e-9);
+
+  // Trusting the filter's posterior (blend 0) changes the pose but keeps it close to the truth.
+  o.readout_prior_blend = 0;
+  compound.set_options(o);
+  const auto trusting = run(compound, s, 2);
+  double moved = 0;
+  for (std::size_t f = 0; f < est.size(); ++f) moved = std::max(moved, (trusting[f].pose - est[f].pose).norm());
+  CHECK(moved > 1e-6);
+
+  SECTION("the pooled density needs sensors-only readouts") {
+    Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    config.set_override("pose_readout.plugin=nadaraya_watson");
+    config.set_override("train.readout_bandwidth=pooled");
+    CHECK_THROWS_WITH(TrainOptions::from(section_values(config, train_section())),
+                      Catch::Contains("[train] readout_bandwidth = pooled: expected readout_inputs = sensors"));
+  }
 }

@@ -239,6 +239,12 @@ Config load_config(const std::string& path, const std::vector<std::string>& over
 
 const std::vector<Role>& all_roles() {
   static const std::vector<Role> roles{Role::Embedder, Role::PoseRegressor, Role::SensorRegressor, Role::Prior,
+                                       Role::Dynamics,  Role::PoseReadout};
+  return roles;
+}
+
+const std::vector<Role>& compound_roles() {
+  static const std::vector<Role> roles{Role::Embedder, Role::PoseRegressor, Role::SensorRegressor, Role::Prior,
                                        Role::Dynamics};
   return roles;
 }
@@ -250,6 +256,7 @@ const char* section_name(Role role) {
     case Role::SensorRegressor: return "sensor_regressor";
     case Role::Prior: return "prior";
     case Role::Dynamics: return "dynamics";
+    case Role::PoseReadout: return "pose_readout";
   }
   return "unknown";
 }
@@ -258,11 +265,21 @@ PluginKind kind_of(Role role) {
   switch (role) {
     case Role::Embedder: return PluginKind::Embedder;
     case Role::PoseRegressor:
-    case Role::SensorRegressor: return PluginKind::Regressor;
+    case Role::SensorRegressor:
+    case Role::PoseReadout: return PluginKind::Regressor;
     case Role::Prior: return PluginKind::Prior;
     case Role::Dynamics: return PluginKind::Dynamics;
   }
   return PluginKind::Embedder;
+}
+
+bool chooses(const Config& config, Role role, const std::string& activity) {
+  const std::string base = section_name(role);
+  auto given = [&](const std::string& section) {
+    const auto entry = config.get(section, "plugin");
+    return entry && !entry->value.empty();
+  };
+  return given(base) || (!activity.empty() && given(base + "." + activity));
 }
 
 ComponentChoice component(const Config& config, Role role, const std::string& activity) {

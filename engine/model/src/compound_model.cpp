@@ -13,7 +13,7 @@ namespace {
 constexpr const char* kArchiveName = "manitrack.compound";
 constexpr int kArchiveVersion = 1;
 
-const char* const kRoles[] = {"embedder", "pose_regressor", "sensor_regressor", "prior", "dynamics"};
+const char* const kRoles[] = {"embedder", "pose_regressor", "sensor_regressor", "prior", "dynamics", "pose_readout"};
 
 void put_strings(StateArchive& ar, const std::string& key, const std::vector<std::string>& list) {
   ar.put(key + ".count", static_cast<std::int64_t>(list.size()));
@@ -81,6 +81,14 @@ std::shared_ptr<T> restore(const StateArchive& ar, const std::string& prefix, co
 
 }  // namespace
 
+bool CompoundModel::has_pose_readout() const {
+  if (manifolds.empty()) return false;
+  for (const auto& m : manifolds) {
+    if (!m.pose_readout) return false;
+  }
+  return true;
+}
+
 Eigen::Index CompoundModel::max_latent_dim() const {
   Eigen::Index d = 0;
   for (const auto& m : manifolds) d = std::max(d, m.latent_dim);
@@ -97,6 +105,12 @@ void CompoundModel::save(StateArchive& ar) const {
   ar.put("sensor_dim", static_cast<std::int64_t>(sensor_dim));
   ar.put("standing_pose", as_column(standing_pose));
   ar.put("manifolds", static_cast<std::int64_t>(manifolds.size()));
+  if (activity_density) {
+    StateArchive inner;
+    activity_density->save(inner);
+    put_nested(ar, "activity_density", inner, activity_density_record.version);
+    for (const auto& [k, v] : activity_density_record.parameters) ar.put("activity_density:param." + k, v);
+  }
   for (std::size_t i = 0; i < manifolds.size(); ++i) {
     const ActivityModel& a = manifolds[i];
     const std::string p = "manifold." + std::to_string(i);
@@ -111,9 +125,12 @@ void CompoundModel::save(StateArchive& ar) const {
     ar.put(p + ".activity_train", Eigen::MatrixXd(a.activity_train.cast<double>()));
     ar.put(p + ".embedding_report", a.embedding_report);
     const Plugin* objects[] = {a.embedder.get(), a.pose_regressor.get(), a.sensor_regressor.get(), a.prior.get(),
-                               a.dynamics.get()};
-    if (a.components.size() != 5) throw Error("CompoundModel::save: manifold '" + a.name + "' lacks its component records");
-    for (int r = 0; r < 5; ++r) {
+                               a.dynamics.get(), a.pose_readout.get()};
+    const std::size_t roles = a.pose_readout ? 6 : 5;  // the optional readout is stored only when present
+    if (a.components.size() != roles) {
+      throw Error("CompoundModel::save: manifold '" + a.name + "' lacks its component records");
+    }
+    for (std::size_t r = 0; r < roles; ++r) {
       if (objects[r] == nullptr) {
         throw Error("CompoundModel::save: manifold '" + a.name + "' has no " + kRoles[r]);
       }
@@ -121,6 +138,7 @@ void CompoundModel::save(StateArchive& ar) const {
       objects[r]->save(inner);
       const std::string q = p + "." + kRoles[r];
       put_nested(ar, q, inner, a.components[r].version);
+      if (r == 5) ar.put(p + ".readout_latent", static_cast<std::int64_t>(a.readout_latent));
       for (const auto& [k, v] : a.components[r].parameters) ar.put(q + ":param." + k, v);
     }
   }
@@ -136,6 +154,10 @@ CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& 
   model.pose_dim = ar.get_int("pose_dim");
   model.sensor_dim = ar.get_int("sensor_dim");
   model.standing_pose = get_vector(ar, "standing_pose", model.pose_dim);
+  if (ar.has("activity_density:plugin")) {
+    model.activity_density = restore<Regressor>(ar, "activity_density", "(all)", "activity_density", registry,
+                                                model.activity_density_record, overrides);
+  }
   const std::int64_t count = ar.get_int("manifolds");
   if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));
   for (std::int64_t i = 0; i < count; ++i) {
@@ -158,6 +180,12 @@ CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& 
         restore<Regressor>(ar, p + ".sensor_regressor", a.name, kRoles[2], registry, a.components[2], overrides);
     a.prior = restore<Prior>(ar, p + ".prior", a.name, kRoles[3], registry, a.components[3], overrides);
     a.dynamics = restore<Dynamics>(ar, p + ".dynamics", a.name, kRoles[4], registry, a.components[4], overrides);
+    if (ar.has(p + ".pose_readout:plugin")) {  // optional; absent in models trained without one
+      a.components.resize(6);
+      a.readout_latent = ar.get_int(p + ".readout_latent") != 0;
+      a.pose_readout =
+          restore<Regressor>(ar, p + ".pose_readout", a.name, kRoles[5], registry, a.components[5], overrides);
+    }
     model.manifolds.push_back(std::move(a));
   }
   return model;

@@ -70,8 +70,9 @@ void collect_bandwidths(const Plugin& plugin, const std::string& role,
 
 template <class T>
 std::shared_ptr<T> make_component(const TrainContext& ctx, Role role, const std::string& activity,
-                                  ComponentRecord& record) {
+                                  ComponentRecord& record, const std::map<std::string, std::string>& forced = {}) {
   ComponentChoice choice = component(ctx.config, role, activity);
+  for (const auto& [k, v] : forced) choice.parameters[k] = v;
   const PluginInfo& info = ctx.registry.info(choice.plugin);
   record.role = section_name(role);
   record.plugin = choice.plugin;
@@ -115,8 +116,13 @@ Rows gather(const TrainingSet& set, int activity, int frame_step) {
   return rows;
 }
 
+// The readout bandwidth shared by every activity (readout_bandwidth = pooled), as the plugin
+// parameters that fix it; empty when each activity tunes its own.
+using ForcedParameters = std::map<std::string, std::string>;
+
 ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, int activity, const std::string& name,
-                             const TrainOptions& options, ManifoldReport& rep) {
+                             const TrainOptions& options, const ForcedParameters& readout_forced,
+                             ManifoldReport& rep) {
   ActivityModel a;
   a.name = name;
   const std::string config_activity = activity >= 0 ? name : std::string();
@@ -177,6 +183,22 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
   a.sensor_regressor->fit(xs, ss);
   rep.seconds_sensor = seconds_since(t0);
 
+  if (chooses(ctx.config, Role::PoseReadout, config_activity)) {
+    t0 = Clock::now();
+    stage("pose readout");
+    a.components.resize(6);
+    a.pose_readout =
+        make_component<Regressor>(ctx, Role::PoseReadout, config_activity, a.components[5], readout_forced);
+    a.readout_latent = options.readout_latent;
+    Eigen::MatrixXd xs_s(complete.size(), (a.readout_latent ? a.latent_dim : 0) + rows.s.cols());
+    Eigen::MatrixXd ys(complete.size(), rows.y.cols());
+    if (a.readout_latent) xs_s << xs, ss;
+    else xs_s = ss;
+    for (std::size_t k = 0; k < complete.size(); ++k) ys.row(k) = rows.y.row(complete[k]);
+    a.pose_readout->fit(xs_s, ys);
+    rep.seconds_readout = seconds_since(t0);
+  }
+
   t0 = Clock::now();
   stage("prior");
   a.prior->fit(a.latent_train);
@@ -196,8 +218,63 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
   collect_bandwidths(*a.pose_regressor, "pose_regressor", rep.bandwidths);
   collect_bandwidths(*a.sensor_regressor, "sensor_regressor", rep.bandwidths);
   collect_bandwidths(*a.prior, "prior", rep.bandwidths);
+  if (a.pose_readout) collect_bandwidths(*a.pose_readout, "pose_readout", rep.bandwidths);
   if (ctx.log && ctx.progress) *ctx.log << "\r\x1b[K" << std::flush;
   return a;
+}
+
+// readout_bandwidth = pooled: tunes the [pose_readout] plugin as configured on every activity's
+// frames (s -> y, the pooled direct regression), takes its bandwidth, and fits the pooled
+// activity density s -> one-hot(activity) with that bandwidth fixed. Since every readout then
+// shares the bandwidth, sum_a q_a(s) * readout_a(s) is exactly the pooled regression, and the
+// tracker can weight the activities by its own posterior (pose_estimate = readout_bayes).
+// Returns the parameters that fix the bandwidth for the per-activity readouts.
+std::map<std::string, std::string> train_activity_density(const TrainingSet& set, const TrainContext& ctx,
+                                                          const TrainOptions& options, CompoundModel& model,
+                                                          TrainReport& rep) {
+  const auto t0 = Clock::now();
+  if (ctx.log) *ctx.log << "training the pooled readout bandwidth and activity density\n" << std::flush;
+  Rows rows = gather(set, -1, options.frame_step);
+  std::vector<Eigen::Index> complete;
+  for (Eigen::Index i = 0; i < rows.s.rows(); ++i) {
+    if (rows.s.row(i).allFinite()) complete.push_back(i);
+  }
+  Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
+  Eigen::MatrixXd onehot = Eigen::MatrixXd::Zero(complete.size(), static_cast<Eigen::Index>(set.activities.size()));
+  for (std::size_t k = 0; k < complete.size(); ++k) {
+    ss.row(k) = rows.s.row(complete[k]);
+    ys.row(k) = rows.y.row(complete[k]);
+    onehot(k, rows.activity[complete[k]]) = 1;
+  }
+  ComponentRecord tuning;
+  std::shared_ptr<Regressor> pooled = make_component<Regressor>(ctx, Role::PoseReadout, "", tuning);
+  const PluginInfo& info = ctx.registry.info(tuning.plugin);
+  for (const char* key : {"bandwidth_rule", "bandwidth"}) {
+    if (std::none_of(info.parameters.begin(), info.parameters.end(), [&](const ParameterSpec& p) { return p.name == key; })) {
+      throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
+                  "' has no parameter '" + key + "' to fix the shared bandwidth with (nadaraya_watson has)");
+    }
+  }
+  pooled->fit(ss, ys);
+  StateArchive state;
+  pooled->save(state);
+  if (!state.has("bandwidth")) {
+    throw Error("[train] readout_bandwidth = pooled: plugin '" + tuning.plugin + "' keeps no 'bandwidth' in its state");
+  }
+  const Eigen::MatrixXd h = state.get_matrix("bandwidth");
+  if (h.size() == 0 || (h.array() - h(0)).abs().maxCoeff() > 1e-12 * std::abs(h(0))) {
+    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] bandwidth came out per dimension; set "
+                "bandwidth_mode = scalar under [pose_readout] (one bandwidth is what the activities can share)");
+  }
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", h(0));
+  std::map<std::string, std::string> forced{{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
+  model.activity_density = make_component<Regressor>(ctx, Role::PoseReadout, "", model.activity_density_record, forced);
+  model.activity_density_record.role = "activity_density";
+  model.activity_density->fit(ss, onehot);
+  rep.readout_bandwidth = h(0);
+  rep.seconds_density = seconds_since(t0);
+  return forced;
 }
 
 }  // namespace
@@ -218,7 +295,15 @@ SectionSpec train_section() {
           {{"standing_activities", T::String, "",
             "activities whose clips start standing, for y0 (comma separated; empty = automatic)", {}},
            {"standing_lead_frames", T::Int, "10", "frames at the start of a clip averaged into y0", {}},
-           {"frame_step", T::Int, "1", "keep every k-th training frame for every component (1 = all)", {}}},
+           {"frame_step", T::Int, "1", "keep every k-th training frame for every component (1 = all)", {}},
+           {"readout_inputs", T::String, "latent+sensors",
+            "inputs of the optional [pose_readout]: latent+sensors = [x s], sensors = s only",
+            {"latent+sensors", "sensors"}},
+           {"readout_bandwidth", T::String, "own",
+            "own = each activity's readout tunes its bandwidth; pooled = one scalar bandwidth, tuned on all "
+            "activities' frames, for every readout, plus a pooled activity density for pose_estimate = readout_bayes "
+            "(needs readout_inputs = sensors and a plugin with bandwidth_rule = fixed, e.g. nadaraya_watson)",
+            {"own", "pooled"}}},
           "how the compound model is trained"};
 }
 
@@ -227,6 +312,12 @@ TrainOptions TrainOptions::from(const ParameterValues& v) {
   o.standing_activities = split_list(v.get_string("standing_activities"));
   o.standing_lead_frames = static_cast<int>(v.get_int("standing_lead_frames"));
   o.frame_step = static_cast<int>(v.get_int("frame_step"));
+  o.readout_latent = v.get_string("readout_inputs") == "latent+sensors";
+  o.readout_pooled = v.get_string("readout_bandwidth") == "pooled";
+  if (o.readout_pooled && o.readout_latent) {
+    throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
+                "between activities, so one bandwidth cannot serve them all)");
+  }
   if (o.standing_lead_frames < 1) throw Error("[train] standing_lead_frames: expected at least 1");
   if (o.frame_step < 1) throw Error("[train] frame_step: expected at least 1");
   return o;
@@ -286,6 +377,10 @@ CompoundModel train_compound_model(const TrainingSet& set, const TrainContext& c
   rep.standing_rejected = standing.rejected;
 
   const int count = global ? 1 : static_cast<int>(set.activities.size());
+  ForcedParameters readout_forced;
+  if (options.readout_pooled && chooses(ctx.config, Role::PoseReadout, "")) {
+    readout_forced = train_activity_density(set, ctx, options, model, rep);
+  }
   for (int m = 0; m < count; ++m) {
     const std::string name = global ? std::string("all") : set.activities[m];
     if (ctx.log) {
@@ -294,7 +389,7 @@ CompoundModel train_compound_model(const TrainingSet& set, const TrainContext& c
       if (ctx.progress) *ctx.log << "\n";
     }
     ManifoldReport mrep;
-    model.manifolds.push_back(train_manifold(set, ctx, global ? -1 : m, name, options, mrep));
+    model.manifolds.push_back(train_manifold(set, ctx, global ? -1 : m, name, options, readout_forced, mrep));
     rep.manifolds.push_back(std::move(mrep));
   }
   rep.seconds_total = seconds_since(t_start);
@@ -316,12 +411,22 @@ std::string TrainReport::full() const {
   char buf[256];
   for (const auto& m : manifolds) {
     std::snprintf(buf, sizeof buf,
-                  "%-20s %6lld frames  d_x=%lld  time: embed %.2fs pose %.2fs sensor %.2fs prior %.2fs dynamics %.2fs\n",
+                  "%-20s %6lld frames  d_x=%lld  time: embed %.2fs pose %.2fs sensor %.2fs prior %.2fs dynamics %.2fs",
                   m.name.c_str(), static_cast<long long>(m.frames), static_cast<long long>(m.latent_dim),
                   m.seconds_embed, m.seconds_pose, m.seconds_sensor, m.seconds_prior, m.seconds_dynamics);
     out << buf;
+    if (m.seconds_readout > 0) {
+      std::snprintf(buf, sizeof buf, " readout %.2fs", m.seconds_readout);
+      out << buf;
+    }
+    out << "\n";
     if (!m.embedding_report.empty()) out << "    embedding: " << m.embedding_report << "\n";
     for (const auto& [k, v] : m.bandwidths) out << "    " << k << " = " << v << "\n";
+  }
+  if (seconds_density > 0) {
+    std::snprintf(buf, sizeof buf, "pooled readout bandwidth %.4g, activity density fitted in %.2f s\n",
+                  readout_bandwidth, seconds_density);
+    out << buf;
   }
   out << brief() << "\n";
   return out.str();

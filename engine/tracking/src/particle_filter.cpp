@@ -45,6 +45,15 @@ std::vector<ParameterSpec> TrackerOptions::parameters() {
       {"top_fraction", T::Real, "0.1", "fraction of highest-weight particles that decide the estimate", {}},
       {"switch_grid", T::Int, "0",
        "switching prior per particle: 0 = exact (paper), G = tabulated on a G x G latent grid (2-D manifolds)", {}},
+      {"pose_estimate", T::String, "latent",
+       "pose output: latent = f_x->y(x_hat) (paper); readout = the chosen activity's pose_readout "
+       "f_(x,s)->y(x_hat, s_t); readout_mixture = those of every activity, weighted by its particle mass; "
+       "readout_bayes = weighted by particle mass times the pooled activity density q(s)",
+       {"latent", "readout", "readout_mixture", "readout_bayes"}},
+      {"readout_prior_blend", T::Real, "0",
+       "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled regression)", {}},
+      {"readout_min_mass", T::Real, "0.01",
+       "readout_mixture: activities holding less of the particle weight are left out (bounds the cost)", {}},
   };
 }
 
@@ -63,6 +72,9 @@ TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   o.switch_floor = v.get_real("switch_floor");
   o.top_fraction = v.get_real("top_fraction");
   o.switch_grid = static_cast<int>(v.get_int("switch_grid"));
+  o.pose_estimate = v.get_string("pose_estimate");
+  o.readout_min_mass = v.get_real("readout_min_mass");
+  o.readout_prior_blend = v.get_real("readout_prior_blend");
   o.validate();
   return o;
 }
@@ -87,6 +99,9 @@ ParameterValues TrackerOptions::to_values() const {
   m["switch_floor"] = real(switch_floor);
   m["top_fraction"] = real(top_fraction);
   m["switch_grid"] = std::to_string(switch_grid);
+  m["pose_estimate"] = pose_estimate;
+  m["readout_min_mass"] = real(readout_min_mass);
+  m["readout_prior_blend"] = real(readout_prior_blend);
   return ParameterValues(std::move(m), "[tracker]");
 }
 
@@ -114,6 +129,17 @@ void TrackerOptions::validate() const {
   if (switch_prior != "literal" && switch_prior != "peak_normalised") {
     throw Error("[tracker] switch_prior: expected literal or peak_normalised, found '" + switch_prior + "'");
   }
+  if (pose_estimate != "latent" && pose_estimate != "readout" && pose_estimate != "readout_mixture" &&
+      pose_estimate != "readout_bayes") {
+    throw Error("[tracker] pose_estimate: expected latent, readout, readout_mixture or readout_bayes, found '" +
+                pose_estimate + "'");
+  }
+  if (!(readout_prior_blend >= 0 && readout_prior_blend <= 1)) {
+    fail("readout_prior_blend", "a fraction in [0, 1]", readout_prior_blend);
+  }
+  if (!(readout_min_mass >= 0 && readout_min_mass < 1)) {
+    fail("readout_min_mass", "a fraction in [0, 1)", readout_min_mass);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -133,6 +159,26 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   dy_ = model_->pose_dim;
   ds_ = model_->sensor_dim;
 
+  use_readout_ = options_.pose_estimate != "latent";
+  readout_mixture_ = options_.pose_estimate == "readout_mixture";
+  readout_bayes_ = options_.pose_estimate == "readout_bayes";
+  if (readout_bayes_) {
+    if (!model_->activity_density || model_->activity_density->output_dim() != m_) {
+      throw Error("[tracker] pose_estimate = readout_bayes, but the model has no pooled activity density; train it "
+                  "with [train] readout_bandwidth = pooled and readout_inputs = sensors (and a [pose_readout])");
+    }
+    for (const auto& a : model_->manifolds) {
+      if (a.readout_latent) {
+        throw Error("[tracker] pose_estimate = readout_bayes needs sensors-only readouts ([train] readout_inputs = "
+                    "sensors); manifold '" + a.name + "' reads [x s]");
+      }
+    }
+  }
+  if (use_readout_ && !model_->has_pose_readout()) {
+    throw Error("[tracker] pose_estimate = readout, but the model has no pose_readout component (for every "
+                "activity); train it with a [pose_readout] section, e.g. 'plugin = nadaraya_watson', or use "
+                "pose_estimate = latent");
+  }
   const bool residual = options_.sensor_covariance == "residual";
   const double floor2 = options_.sensor_std_floor * options_.sensor_std_floor;
   terms_.resize(m_);
@@ -146,6 +192,12 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
                   std::to_string(a.pose_regressor->output_dim()) + " pose / " +
                   std::to_string(a.sensor_regressor->output_dim()) + " sensor dims, the model has " +
                   std::to_string(dy_) + " / " + std::to_string(ds_));
+    }
+    const Eigen::Index readout_in = (a.readout_latent ? a.latent_dim : 0) + ds_;
+    if (use_readout_ && (a.pose_readout->input_dim() != readout_in || a.pose_readout->output_dim() != dy_)) {
+      throw Error("ParticleFilter: manifold '" + a.name + "': pose_readout maps " +
+                  std::to_string(a.pose_readout->input_dim()) + " -> " + std::to_string(a.pose_readout->output_dim()) +
+                  " dims, expected " + std::to_string(readout_in) + " -> d_y = " + std::to_string(dy_));
     }
     Terms& t = terms_[m];
     Eigen::ArrayXd vs = (residual ? a.var_s_residual : a.var_s_data).array() * options_.sensor_covariance_scale;
@@ -188,6 +240,12 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   obs_mask_.setZero(ds_);
   previous_pose_.setZero(dy_);
   latent_est_.setZero(dx_);
+  readout_in_.setZero(1, dx_ + ds_);
+  mass_.setZero(m_);
+  mixture_x_.setZero(dx_);
+  mixture_y_.setZero(1, dy_);
+  density_in_.setZero(1, ds_);
+  density_out_.setZero(1, m_);
   for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
 }
@@ -451,9 +509,74 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   if (out.latent.size() != d) out.latent.resize(d);
   out.latent = latent_est_.head(d);
   if (out.pose.size() != dy_) out.pose.resize(dy_);
-  Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
   Eigen::Map<Eigen::MatrixXd> yq(out.pose.data(), 1, dy_);
-  a.pose_regressor->predict(xq, yq);
+  // The readout needs the whole observation; a frame with a missing sensor value falls back to
+  // f_{x→y}(x̂) (obs_mask_ is all 1 for a complete frame).
+  if (use_readout_ && obs_mask_.minCoeff() > 0) {
+    auto readout = [&](int m, const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::MatrixXd> y) {
+      const ActivityModel& am = model_->manifolds[m];
+      const Eigen::Index dm = am.readout_latent ? am.latent_dim : 0;
+      auto in = readout_in_.leftCols(dm + ds_);
+      in.leftCols(dm) = x.head(dm).transpose();
+      in.rightCols(ds_) = obs_.matrix().transpose();
+      am.pose_readout->predict(in, y);
+    };
+    if (readout_bayes_) {
+      // Posterior mean with the pooled density: activity α weighs w_α q_α(s), w_α its particle
+      // mass blended with a uniform share. Every readout shares the density's bandwidth, so
+      // readout_prior_blend = 1 reproduces the pooled sensor -> pose regression.
+      for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
+      density_in_ = obs_.matrix().transpose();
+      model_->activity_density->predict(density_in_, density_out_);
+      const double b = options_.readout_prior_blend;
+      double total = 0;
+      for (int m = 0; m < m_; ++m) {
+        mass_[m] = ((1 - b) * mass_[m] + b / m_) * std::max(0.0, density_out_(0, m));
+        total += mass_[m];
+      }
+      if (!(total > 0)) {  // no activity has both mass and density here: the chosen one alone
+        mass_.setZero();
+        mass_[best] = 1;
+        total = 1;
+      }
+      yq.setZero();
+      double kept = 0;
+      for (int m = 0; m < m_; ++m) {
+        if (mass_[m] < options_.readout_min_mass * total) continue;
+        readout(m, latent_est_, mixture_y_);
+        yq += mass_[m] * mixture_y_;
+        kept += mass_[m];
+      }
+      yq /= kept;
+    } else {
+      readout(best, latent_est_, yq);
+    }
+    if (readout_mixture_) {
+      // Posterior mean over activities: each activity's readout at the weighted mean of its
+      // particles, weighted by the share of the weight its particles hold. The chosen activity
+      // keeps the reported latent estimate.
+      double kept = 0;
+      for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
+      const double best_mass = mass_[best];
+      yq *= best_mass;
+      kept += best_mass;
+      for (int m = 0; m < m_; ++m) {
+        if (m == best || mass_[m] < options_.readout_min_mass) continue;
+        const Eigen::Index off = offset_[m], cnt = offset_[m + 1] - offset_[m];
+        const Eigen::Index dm = model_->manifolds[m].latent_dim;
+        mixture_x_.head(dm) =
+            (x_.middleRows(off, cnt).leftCols(dm).transpose() * weights_.segment(off, cnt)) / mass_[m];
+        readout(m, mixture_x_, mixture_y_);
+        yq += mass_[m] * mixture_y_;
+        kept += mass_[m];
+      }
+      if (kept > 0) yq /= kept;
+      else readout(best, latent_est_, yq);
+    }
+  } else {
+    Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
+    a.pose_regressor->predict(xq, yq);
+  }
   previous_pose_ = out.pose;
   have_previous_ = true;
 }

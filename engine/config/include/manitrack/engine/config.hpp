@@ -83,10 +83,16 @@ class Config {
 Config load_config(const std::string& path, const std::vector<std::string>& overrides);
 
 // The component roles of a tracker. Role -> plugin kind: embedder -> Embedder,
-// pose_regressor and sensor_regressor -> Regressor, prior -> Prior, dynamics -> Dynamics.
-enum class Role { Embedder, PoseRegressor, SensorRegressor, Prior, Dynamics };
+// pose_regressor, sensor_regressor and pose_readout -> Regressor, prior -> Prior,
+// dynamics -> Dynamics. pose_readout is optional (see compound_roles()).
+enum class Role { Embedder, PoseRegressor, SensorRegressor, Prior, Dynamics, PoseReadout };
+// Every role, optional ones included (what validate() and resolved_ini() know about).
 const std::vector<Role>& all_roles();
-// Section name of the role: "embedder", "pose_regressor", "sensor_regressor", "prior", "dynamics".
+// The five roles every compound tracker needs (all_roles() without pose_readout): pass them as
+// validate()'s `required_roles`.
+const std::vector<Role>& compound_roles();
+// Section name of the role: "embedder", "pose_regressor", "sensor_regressor", "prior",
+// "dynamics", "pose_readout".
 const char* section_name(Role role);
 PluginKind kind_of(Role role);
 
@@ -101,6 +107,8 @@ struct ComponentChoice {
 // Applies the precedence above. `activity` may be empty (the role section alone). Throws
 // manitrack::Error if no section chooses a plugin for the role.
 ComponentChoice component(const Config& config, Role role, const std::string& activity);
+// Whether [role] or [role.activity] chooses a plugin (for optional roles such as pose_readout).
+bool chooses(const Config& config, Role role, const std::string& activity);
 
 // An engine section ([data], [tracker], [train], ...) declared by the code that reads it.
 struct SectionSpec {
@@ -115,8 +123,8 @@ struct SectionSpec {
 // unknown or broken plugin, a plugin of the wrong kind for its role, a per-activity
 // section for an activity not in `activities` (checked only when the list is not empty),
 // a role of `required_roles` that chooses no plugin. A role section that is present must
-// choose a plugin either way. Pass all_roles() as `required_roles` for a method built
-// from all five components (the compound tracker); methods that use none or some of them
+// choose a plugin either way. Pass compound_roles() as `required_roles` for a method built
+// from the five components (the compound tracker); methods that use none or some of them
 // (baselines) pass those they use, so their configs need no unused sections.
 void validate(const Config& config, const PluginRegistry& registry, const std::vector<SectionSpec>& engine_sections,
               const std::vector<std::string>& activities = {}, const std::vector<Role>& required_roles = {});

@@ -8,6 +8,10 @@
 //   sensor_regressor  f^α_{x→s}: latent → sensor observation s
 //   prior             p^α_pose(x), a density on the latent space
 //   dynamics          the within-activity step x_{t-1} → x_t
+//   pose_readout      optional f^α_{(x,s)→y}: latent AND observation → pose, trained on
+//                     [X^α S^α] → Y^α. The 2-D manifold cannot carry every pose detail the six
+//                     sensors see; the tracker can read the pose out from its latent estimate
+//                     together with the current observation ([tracker] pose_estimate = readout).
 // and the diagonal covariances Σ^α_x (of X^α), Σ^α_s (of S^α, and of the sensor
 // regressor's training residual S^α - f^α_{x→s}(X^α)), Σ^α_y (of Y^α). The tracker chooses
 // which Σ_s it uses ([tracker] sensor_covariance), so one trained model serves both the
@@ -34,7 +38,7 @@ class PluginRegistry;
 
 // Which plugin fills one role of one activity, as the config chose it.
 struct ComponentRecord {
-  std::string role;        // "embedder", "pose_regressor", "sensor_regressor", "prior", "dynamics"
+  std::string role;        // "embedder", "pose_regressor", "sensor_regressor", "prior", "dynamics", "pose_readout"
   std::string plugin;      // plugin name
   std::string version;     // plugin version when trained
   std::map<std::string, std::string> parameters;  // resolved parameters given to the factory
@@ -50,7 +54,9 @@ struct ActivityModel {
   std::shared_ptr<Regressor> sensor_regressor;
   std::shared_ptr<Prior> prior;
   std::shared_ptr<Dynamics> dynamics;
-  std::vector<ComponentRecord> components;  // the five roles, in the order above
+  std::shared_ptr<Regressor> pose_readout;  // null unless the config chose one
+  bool readout_latent = true;               // pose_readout inputs: [x s] (true) or s alone
+  std::vector<ComponentRecord> components;  // the five roles in the order above, then pose_readout if any
 
   Eigen::VectorXd var_x;           // diagonal of Σ^α_x: variance of X^α per latent dim
   Eigen::VectorXd var_s_data;      // diagonal of Σ^α_s as in method.md: variance of S^α per column
@@ -74,8 +80,17 @@ struct CompoundModel {
   Eigen::Index pose_dim = 0;                // d_y
   Eigen::Index sensor_dim = 0;              // d_s
   Eigen::VectorXd standing_pose;            // y0, d_y entries
+  // Optional ([train] readout_bandwidth = pooled): the pooled activity density q(s), a regression
+  // from the observation to the one-hot activity over every activity's training frames, with the
+  // bandwidth every pose_readout shares. q_α(s) = Σ_{i∈α} K(s - s_i) / Σ_i K(s - s_i), so
+  // Σ_α q_α(s) readout_α(s) is the pooled sensor -> pose regression, and the tracker can weight
+  // the activities by its posterior instead (pose_estimate = readout_bayes).
+  std::shared_ptr<Regressor> activity_density;
+  ComponentRecord activity_density_record;
 
   Eigen::Index max_latent_dim() const;
+  // Whether every manifold has a pose_readout.
+  bool has_pose_readout() const;
   // Stores everything (plugins through put_nested under "manifold.<i>.<role>").
   void save(StateArchive& archive) const;
   // Restores a model saved by save(): creates each plugin through the registry and loads its

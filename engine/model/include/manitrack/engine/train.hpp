@@ -28,6 +28,12 @@ struct TrainOptions {
   // Keep every k-th training frame (all components see the thinned set). 1 = all frames (paper).
   // Raise to trade accuracy for training speed; the embedder's own `subsample` is usually better.
   int frame_step = 1;
+  // Inputs of the optional pose_readout: true = [x s] (latent and observation), false = s only
+  // (a per-activity sensor -> pose regression; the tracker then supplies only the activity).
+  bool readout_latent = true;
+  // readout_bandwidth = pooled: one bandwidth for every readout plus the pooled activity density
+  // (CompoundModel::activity_density).
+  bool readout_pooled = false;
   static TrainOptions from(const ParameterValues& values);
 };
 SectionSpec train_section();
@@ -44,12 +50,14 @@ struct ManifoldReport {
   Eigen::Index latent_dim = 0;
   std::string embedding_report;                        // the embedder's own report, if any
   std::vector<std::pair<std::string, std::string>> bandwidths;  // "pose_regressor.bandwidth" -> "0.031 0.027"
-  double seconds_embed = 0, seconds_pose = 0, seconds_sensor = 0, seconds_prior = 0, seconds_dynamics = 0;
+  double seconds_embed = 0, seconds_pose = 0, seconds_sensor = 0, seconds_prior = 0, seconds_dynamics = 0,
+         seconds_readout = 0;  // 0 = no pose_readout
 };
 struct TrainReport {
   std::vector<ManifoldReport> manifolds;
   std::vector<std::string> standing_used, standing_rejected;  // recordings behind y0
   double seconds_total = 0;
+  double readout_bandwidth = 0, seconds_density = 0;  // readout_bandwidth = pooled only
   std::string brief() const;  // one line
   std::string full() const;   // one block per manifold
 };

@@ -11,7 +11,9 @@
 //              + prior_weight      · log p_pose(x_t)
 //   4. estimate: the activity most frequent among the top_fraction·n highest-weight particles;
 //      the latent x̂ = weight-normalised mean of that activity's particles among them; the pose
-//      ŷ = f_{x→y}(x̂).
+//      ŷ = f_{x→y}(x̂) (pose_estimate = latent), or ŷ = f_{(x,s)→y}(x̂, s_t) from the model's
+//      optional pose_readout (pose_estimate = readout), which adds what the current observation
+//      says about the pose beyond the low-dimensional manifold.
 // The switching probability of a particle is p_switch(x) = min(1, g(f_{x→y}(x)) + p_k) with
 //   g = N(f_{x→y}(x); y0, c_w Σ_y) as a density             (switch_prior = literal; method.md)
 //   g = exp(-½ (f-y0)ᵀ (c_w Σ_y)⁻¹ (f-y0)), the density / its peak  (switch_prior = peak_normalised)
@@ -85,6 +87,26 @@ struct TrackerOptions {
   // the d_y-output pose regression of every particle when the smoothness term is off (the
   // tracker's largest cost). default.ini: 64.
   int switch_grid = 0;
+  // What the pose estimate is read from. "latent" = f_{x→y}(x̂), the method's estimate (paper).
+  // "readout" = the model's pose_readout regression f_{(x,s)→y}(x̂, s_t) of the chosen activity:
+  // the tracker supplies activity and latent position (temporal context, disambiguation) and the
+  // current observation supplies the detail a 2-D manifold cannot hold. Needs a model trained with
+  // a [pose_readout] component; a frame with a missing sensor value falls back to "latent".
+  // "readout_mixture" = the posterior mean over activities: Σ_α m_α f^α_{(x,s)→y}(x̂_α, s_t) / Σ m_α
+  // with m_α the share of the particle weight on activity α and x̂_α the weighted mean of its
+  // particles (the chosen activity keeps x̂); near-identical activities (wave / raise one hand)
+  // then blend instead of committing to one.
+  // "readout_bayes" = Σ_α w_α q_α(s_t) f^α_{s→y}(s_t) / Σ_α w_α q_α(s_t): the model's pooled
+  // activity density q (CompoundModel::activity_density; [train] readout_bandwidth = pooled)
+  // times the tracker's activity weight w_α = (1 - readout_prior_blend) m_α + readout_prior_blend / M.
+  // All readouts share q's bandwidth, so readout_prior_blend = 1 is exactly the pooled direct
+  // regression and 0 trusts the filter's activity posterior alone.
+  std::string pose_estimate = "latent";
+  // readout_mixture / readout_bayes: activities whose share of the weight is below this are
+  // left out (each one costs a readout evaluation per frame).
+  double readout_min_mass = 0.01;
+  // readout_bayes: blend of the particle mass with a uniform activity weight, in [0, 1].
+  double readout_prior_blend = 0;
 
   static std::vector<ParameterSpec> parameters();
   // From resolved [tracker] values (every key present; see resolve_parameters).
@@ -175,6 +197,12 @@ class ParticleFilter {
   std::vector<double> vote_weight_;
   Eigen::ArrayXd obs_, obs_mask_;        // ds: observed value (0 if missing), 1/0 mask
   Eigen::VectorXd latent_est_;
+  bool use_readout_ = false;
+  bool readout_mixture_ = false, readout_bayes_ = false;
+  Eigen::MatrixXd density_in_, density_out_;  // 1 x d_s observation, 1 x M activity density
+  Eigen::MatrixXd readout_in_;           // 1 x (d_x + d_s): [x̂ s_t]
+  Eigen::VectorXd mass_, mixture_x_;     // per manifold weight share; one manifold's x̂
+  Eigen::MatrixXd mixture_y_;            // 1 x d_y
   FilterDiagnostics diag_;
 };
 
