@@ -441,3 +441,26 @@ TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled se
                       Catch::Contains("[train] readout_bandwidth = pooled: expected readout_inputs = sensors"));
   }
 }
+
+TEST_CASE("pose_smoothing blends the output pose with the previous output and nothing else", "[model]") {
+  auto& compound = dynamic_cast<CompoundEstimator&>(*trained("compound").estimator);
+  const TrackerOptions stored = compound.options();
+  REQUIRE(stored.smoothness_weight == 0);  // so the output does not feed back into the weights
+  const Eigen::MatrixXd s = synthetic_set::test_stream(50);
+  TrackerOptions smooth = stored;
+  smooth.pose_smoothing = 0.4;
+  const auto raw = run(compound, s, 4);
+  compound.set_options(smooth);
+  const auto out = run(compound, s, 4);
+  compound.set_options(stored);
+  CHECK(out[0].pose == raw[0].pose);  // nothing to blend with at the first frame
+  double worst = 0;
+  for (std::size_t f = 1; f < out.size(); ++f) {
+    REQUIRE(out[f].activity == raw[f].activity);
+    const Eigen::VectorXd expected = 0.4 * out[f - 1].pose + 0.6 * raw[f].pose;
+    worst = std::max(worst, (out[f].pose - expected).cwiseAbs().maxCoeff());
+  }
+  CHECK(worst < 1e-12);
+  smooth.pose_smoothing = 1;
+  CHECK_THROWS_WITH(smooth.validate(), Catch::Contains("[tracker] pose_smoothing: expected a factor in [0, 1)"));
+}

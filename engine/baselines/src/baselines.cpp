@@ -52,22 +52,8 @@ StackedFrames get_frames(const StateArchive& a, std::size_t activities) {
   return f;
 }
 
-// Indices of the first occurrence of each distinct row, ascending.
-std::vector<Eigen::Index> unique_rows(const SensorIndex::RowMatrix& m) {
-  std::vector<Eigen::Index> order(static_cast<std::size_t>(m.rows()));
-  for (Eigen::Index i = 0; i < m.rows(); ++i) order[static_cast<std::size_t>(i)] = i;
-  const auto less = [&](Eigen::Index a, Eigen::Index b) {
-    for (Eigen::Index c = 0; c < m.cols(); ++c)
-      if (m(a, c) != m(b, c)) return m(a, c) < m(b, c);
-    return a < b;
-  };
-  std::sort(order.begin(), order.end(), less);
-  std::vector<Eigen::Index> keep;
-  for (std::size_t k = 0; k < order.size(); ++k)
-    if (k == 0 || !(m.row(order[k]).array() == m.row(order[k - 1]).array()).all()) keep.push_back(order[k]);
-  std::sort(keep.begin(), keep.end());
-  return keep;
-}
+// The distinct rows of the index's row-major points (engine::unique_rows works on MatrixXd).
+std::vector<Eigen::Index> unique_rows(const SensorIndex::RowMatrix& m) { return engine::unique_rows(Eigen::MatrixXd(m)); }
 
 void check_query(const std::string& method, const Eigen::Ref<const Eigen::VectorXd>& s, Eigen::Index expected) {
   if (s.size() != expected)

@@ -149,4 +149,20 @@ std::string nested_plugin_version(const StateArchive& outer, const std::string& 
   return outer.has(prefix + ":plugin_version") ? outer.get_string(prefix + ":plugin_version") : std::string();
 }
 
+std::vector<Eigen::Index> unique_rows(const Eigen::Ref<const Eigen::MatrixXd>& m) {
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(m.rows()));
+  for (Eigen::Index i = 0; i < m.rows(); ++i) order[static_cast<std::size_t>(i)] = i;
+  const auto less = [&](Eigen::Index a, Eigen::Index b) {
+    for (Eigen::Index c = 0; c < m.cols(); ++c)
+      if (m(a, c) != m(b, c)) return m(a, c) < m(b, c);
+    return a < b;
+  };
+  std::sort(order.begin(), order.end(), less);
+  std::vector<Eigen::Index> keep;
+  for (std::size_t k = 0; k < order.size(); ++k)
+    if (k == 0 || !(m.row(order[k]).array() == m.row(order[k - 1]).array()).all()) keep.push_back(order[k]);
+  std::sort(keep.begin(), keep.end());
+  return keep;
+}
+
 }  // namespace manitrack::engine

@@ -195,6 +195,16 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
     if (a.readout_latent) xs_s << xs, ss;
     else xs_s = ss;
     for (std::size_t k = 0; k < complete.size(); ++k) ys.row(k) = rows.y.row(complete[k]);
+    const std::vector<Eigen::Index> distinct = unique_rows(xs_s);  // each input once (see unique_rows)
+    if (static_cast<Eigen::Index>(distinct.size()) < xs_s.rows()) {
+      Eigen::MatrixXd xu(distinct.size(), xs_s.cols()), yu(distinct.size(), ys.cols());
+      for (std::size_t k = 0; k < distinct.size(); ++k) {
+        xu.row(k) = xs_s.row(distinct[k]);
+        yu.row(k) = ys.row(distinct[k]);
+      }
+      xs_s = std::move(xu);
+      ys = std::move(yu);
+    }
     a.pose_readout->fit(xs_s, ys);
     rep.seconds_readout = seconds_since(t0);
   }
@@ -239,6 +249,13 @@ std::map<std::string, std::string> train_activity_density(const TrainingSet& set
   for (Eigen::Index i = 0; i < rows.s.rows(); ++i) {
     if (rows.s.row(i).allFinite()) complete.push_back(i);
   }
+  {  // each sensor vector once (see unique_rows)
+    Eigen::MatrixXd all(complete.size(), rows.s.cols());
+    for (std::size_t k = 0; k < complete.size(); ++k) all.row(k) = rows.s.row(complete[k]);
+    std::vector<Eigen::Index> kept;
+    for (Eigen::Index u : unique_rows(all)) kept.push_back(complete[u]);
+    complete = std::move(kept);
+  }
   Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
   Eigen::MatrixXd onehot = Eigen::MatrixXd::Zero(complete.size(), static_cast<Eigen::Index>(set.activities.size()));
   for (std::size_t k = 0; k < complete.size(); ++k) {
@@ -271,7 +288,17 @@ std::map<std::string, std::string> train_activity_density(const TrainingSet& set
   std::map<std::string, std::string> forced{{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
   model.activity_density = make_component<Regressor>(ctx, Role::PoseReadout, "", model.activity_density_record, forced);
   model.activity_density_record.role = "activity_density";
-  model.activity_density->fit(ss, onehot);
+  if (options.density_frame_step > 1) {
+    const Eigen::Index k = options.density_frame_step, n = (ss.rows() + k - 1) / k;
+    Eigen::MatrixXd st(n, ss.cols()), ot(n, onehot.cols());
+    for (Eigen::Index i = 0; i < n; ++i) {
+      st.row(i) = ss.row(i * k);
+      ot.row(i) = onehot.row(i * k);
+    }
+    model.activity_density->fit(st, ot);
+  } else {
+    model.activity_density->fit(ss, onehot);
+  }
   rep.readout_bandwidth = h(0);
   rep.seconds_density = seconds_since(t0);
   return forced;
@@ -303,7 +330,11 @@ SectionSpec train_section() {
             "own = each activity's readout tunes its bandwidth; pooled = one scalar bandwidth, tuned on all "
             "activities' frames, for every readout, plus a pooled activity density for pose_estimate = readout_bayes "
             "(needs readout_inputs = sensors and a plugin with bandwidth_rule = fixed, e.g. nadaraya_watson)",
-            {"own", "pooled"}}},
+            {"own", "pooled"}},
+           {"density_frame_step", T::Int, "1",
+            "readout_bandwidth = pooled: the activity density keeps every k-th training frame (its cost per "
+            "tracked frame falls by k; adjacent frames at 30 fps are near copies)",
+            {}}},
           "how the compound model is trained"};
 }
 
@@ -314,6 +345,8 @@ TrainOptions TrainOptions::from(const ParameterValues& v) {
   o.frame_step = static_cast<int>(v.get_int("frame_step"));
   o.readout_latent = v.get_string("readout_inputs") == "latent+sensors";
   o.readout_pooled = v.get_string("readout_bandwidth") == "pooled";
+  o.density_frame_step = static_cast<int>(v.get_int("density_frame_step"));
+  if (o.density_frame_step < 1) throw Error("[train] density_frame_step: expected at least 1");
   if (o.readout_pooled && o.readout_latent) {
     throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
                 "between activities, so one bandwidth cannot serve them all)");

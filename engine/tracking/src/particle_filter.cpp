@@ -50,6 +50,8 @@ std::vector<ParameterSpec> TrackerOptions::parameters() {
        "f_(x,s)->y(x_hat, s_t); readout_mixture = those of every activity, weighted by its particle mass; "
        "readout_bayes = weighted by particle mass times the pooled activity density q(s)",
        {"latent", "readout", "readout_mixture", "readout_bayes"}},
+      {"pose_smoothing", T::Real, "0",
+       "output pose = b * previous output + (1 - b) * this frame's pose (causal exponential smoothing; paper: 0)", {}},
       {"readout_prior_blend", T::Real, "0",
        "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled regression)", {}},
       {"readout_min_mass", T::Real, "0.01",
@@ -75,6 +77,7 @@ TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   o.pose_estimate = v.get_string("pose_estimate");
   o.readout_min_mass = v.get_real("readout_min_mass");
   o.readout_prior_blend = v.get_real("readout_prior_blend");
+  o.pose_smoothing = v.get_real("pose_smoothing");
   o.validate();
   return o;
 }
@@ -102,6 +105,7 @@ ParameterValues TrackerOptions::to_values() const {
   m["pose_estimate"] = pose_estimate;
   m["readout_min_mass"] = real(readout_min_mass);
   m["readout_prior_blend"] = real(readout_prior_blend);
+  m["pose_smoothing"] = real(pose_smoothing);
   return ParameterValues(std::move(m), "[tracker]");
 }
 
@@ -134,6 +138,7 @@ void TrackerOptions::validate() const {
     throw Error("[tracker] pose_estimate: expected latent, readout, readout_mixture or readout_bayes, found '" +
                 pose_estimate + "'");
   }
+  if (!(pose_smoothing >= 0 && pose_smoothing < 1)) fail("pose_smoothing", "a factor in [0, 1)", pose_smoothing);
   if (!(readout_prior_blend >= 0 && readout_prior_blend <= 1)) {
     fail("readout_prior_blend", "a fraction in [0, 1]", readout_prior_blend);
   }
@@ -576,6 +581,11 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   } else {
     Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
     a.pose_regressor->predict(xq, yq);
+  }
+  // Causal smoothing of the output (pose vectors are small rotation vectors about per-joint
+  // references, so a convex blend is a valid pose); restarts after a re-initialisation.
+  if (options_.pose_smoothing > 0 && have_previous_ && !diag_.reinitialised) {
+    out.pose = options_.pose_smoothing * previous_pose_ + (1 - options_.pose_smoothing) * out.pose;
   }
   previous_pose_ = out.pose;
   have_previous_ = true;

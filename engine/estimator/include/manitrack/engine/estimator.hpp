@@ -112,4 +112,9 @@ StateArchive get_nested(const StateArchive& outer, const std::string& prefix);
 // The plugin version stored by put_nested ("" if none was given).
 std::string nested_plugin_version(const StateArchive& outer, const std::string& prefix);
 
+// Indices of the first occurrence of each distinct row of `m`, ascending. Clean virtual sensors
+// can repeat a sensor vector exactly (a held frame in the mocap), and leave-one-out bandwidth
+// selection collapses on such pairs: regressions on sensor inputs fit each vector once.
+std::vector<Eigen::Index> unique_rows(const Eigen::Ref<const Eigen::MatrixXd>& m);
+
 }  // namespace manitrack::engine

@@ -34,6 +34,8 @@ struct TrainOptions {
   // readout_bandwidth = pooled: one bandwidth for every readout plus the pooled activity density
   // (CompoundModel::activity_density).
   bool readout_pooled = false;
+  // The pooled activity density keeps every k-th of those frames (speed; 1 = all).
+  int density_frame_step = 1;
   static TrainOptions from(const ParameterValues& values);
 };
 SectionSpec train_section();

@@ -107,6 +107,9 @@ struct TrackerOptions {
   double readout_min_mass = 0.01;
   // readout_bayes: blend of the particle mass with a uniform activity weight, in [0, 1].
   double readout_prior_blend = 0;
+  // Causal exponential smoothing of the output pose: ŷ_t ← b ŷ_{t-1} + (1 - b) ŷ_t, b in [0, 1).
+  // Trades white sensor noise for lag. 0 = none (paper).
+  double pose_smoothing = 0;
 
   static std::vector<ParameterSpec> parameters();
   // From resolved [tracker] values (every key present; see resolve_parameters).
