@@ -88,6 +88,64 @@ BENCHMARK(BM_Track)
     ->Args({1600, 64})
     ->Unit(benchmark::kMicrosecond);
 
+// The cost of the pose output: BM_TrackPoseEstimate/<k>, 400 particles, switch_grid 64,
+// [tracker] pose_estimate = latent (0), readout (1), readout_mixture (2), readout_bayes (3).
+// 1-3 need a model trained with a [pose_readout] (3: with [train] readout_bandwidth = pooled).
+void BM_TrackPoseEstimate(benchmark::State& state) {
+  if (!model_path()) {
+    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
+    return;
+  }
+  static Fixture f = make({});
+  static const char* const names[] = {"latent", "readout", "readout_mixture", "readout_bayes"};
+  TrackerOptions o = f.estimator->options();
+  const TrackerOptions stored = o;
+  o.particles = 400;
+  o.switch_grid = 64;
+  o.pose_estimate = names[state.range(0)];
+  try {
+    f.estimator->set_options(o);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  state.SetLabel(o.pose_estimate);
+  run(state, f);
+  f.estimator->set_options(stored);
+}
+BENCHMARK(BM_TrackPoseEstimate)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
+
+// readout_bayes at readout_prior_blend = <arg>/100 (the more uniform, the more activities'
+// readouts are evaluated per frame) and readout_min_mass = <arg2>/1000.
+void BM_TrackReadoutBayes(benchmark::State& state) {
+  if (!model_path()) {
+    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
+    return;
+  }
+  static Fixture f = make({});
+  TrackerOptions o = f.estimator->options();
+  const TrackerOptions stored = o;
+  o.particles = 400;
+  o.switch_grid = 64;
+  o.pose_estimate = "readout_bayes";
+  o.readout_prior_blend = static_cast<double>(state.range(0)) / 100.0;
+  o.readout_min_mass = static_cast<double>(state.range(1)) / 1000.0;
+  try {
+    f.estimator->set_options(o);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  run(state, f);
+  f.estimator->set_options(stored);
+}
+BENCHMARK(BM_TrackReadoutBayes)
+    ->Args({0, 10})
+    ->Args({30, 10})
+    ->Args({30, 50})
+    ->Args({100, 10})
+    ->Unit(benchmark::kMicrosecond);
+
 void BM_TrackExact(benchmark::State& state) {
   if (!model_path()) {
     state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
