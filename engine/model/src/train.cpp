@@ -83,6 +83,32 @@ std::shared_ptr<T> make_component(const TrainContext& ctx, Role role, const std:
   return ctx.registry.create<T>(choice.plugin, record.parameters, choice.context);
 }
 
+// Rows 0, k, 2k, ... of m (m itself for k = 1).
+Eigen::MatrixXd every_kth(const Eigen::MatrixXd& m, int k) {
+  if (k <= 1) return m;
+  const Eigen::Index n = (m.rows() + k - 1) / k;
+  Eigen::MatrixXd out(n, m.cols());
+  for (Eigen::Index i = 0; i < n; ++i) out.row(i) = m.row(i * k);
+  return out;
+}
+
+// Fits `r` on the distinct rows of X (first occurrences; see unique_rows): held frames in the
+// mocap repeat a pose exactly, hence its latent coordinates and clean sensor values, and
+// leave-one-out bandwidth selection collapses on such pairs.
+void fit_distinct(Regressor& r, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y) {
+  const std::vector<Eigen::Index> distinct = unique_rows(X);
+  if (static_cast<Eigen::Index>(distinct.size()) == X.rows()) {
+    r.fit(X, Y);
+    return;
+  }
+  Eigen::MatrixXd xu(distinct.size(), X.cols()), yu(distinct.size(), Y.cols());
+  for (std::size_t k = 0; k < distinct.size(); ++k) {
+    xu.row(k) = X.row(distinct[k]);
+    yu.row(k) = Y.row(distinct[k]);
+  }
+  r.fit(xu, yu);
+}
+
 struct Rows {
   Eigen::MatrixXd y, s;
   Eigen::VectorXi activity;
@@ -161,7 +187,7 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
 
   t0 = Clock::now();
   stage("pose regression");
-  a.pose_regressor->fit(a.latent_train, rows.y);
+  fit_distinct(*a.pose_regressor, a.latent_train, rows.y);
   rep.seconds_pose = seconds_since(t0);
 
   // Sensor regression on the rows whose sensors are complete (training sensors are virtual and
@@ -180,7 +206,7 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
     xs.row(k) = a.latent_train.row(complete[k]);
     ss.row(k) = rows.s.row(complete[k]);
   }
-  a.sensor_regressor->fit(xs, ss);
+  fit_distinct(*a.sensor_regressor, xs, ss);
   rep.seconds_sensor = seconds_since(t0);
 
   if (chooses(ctx.config, Role::PoseReadout, config_activity)) {
@@ -195,17 +221,8 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
     if (a.readout_latent) xs_s << xs, ss;
     else xs_s = ss;
     for (std::size_t k = 0; k < complete.size(); ++k) ys.row(k) = rows.y.row(complete[k]);
-    const std::vector<Eigen::Index> distinct = unique_rows(xs_s);  // each input once (see unique_rows)
-    if (static_cast<Eigen::Index>(distinct.size()) < xs_s.rows()) {
-      Eigen::MatrixXd xu(distinct.size(), xs_s.cols()), yu(distinct.size(), ys.cols());
-      for (std::size_t k = 0; k < distinct.size(); ++k) {
-        xu.row(k) = xs_s.row(distinct[k]);
-        yu.row(k) = ys.row(distinct[k]);
-      }
-      xs_s = std::move(xu);
-      ys = std::move(yu);
-    }
-    a.pose_readout->fit(xs_s, ys);
+    const int k = options.readout_pooled ? options.readout_frame_step : 1;
+    fit_distinct(*a.pose_readout, every_kth(xs_s, k), every_kth(ys, k));
     rep.seconds_readout = seconds_since(t0);
   }
 
@@ -288,17 +305,7 @@ std::map<std::string, std::string> train_activity_density(const TrainingSet& set
   std::map<std::string, std::string> forced{{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
   model.activity_density = make_component<Regressor>(ctx, Role::PoseReadout, "", model.activity_density_record, forced);
   model.activity_density_record.role = "activity_density";
-  if (options.density_frame_step > 1) {
-    const Eigen::Index k = options.density_frame_step, n = (ss.rows() + k - 1) / k;
-    Eigen::MatrixXd st(n, ss.cols()), ot(n, onehot.cols());
-    for (Eigen::Index i = 0; i < n; ++i) {
-      st.row(i) = ss.row(i * k);
-      ot.row(i) = onehot.row(i * k);
-    }
-    model.activity_density->fit(st, ot);
-  } else {
-    model.activity_density->fit(ss, onehot);
-  }
+  model.activity_density->fit(every_kth(ss, options.readout_frame_step), every_kth(onehot, options.readout_frame_step));
   rep.readout_bandwidth = h(0);
   rep.seconds_density = seconds_since(t0);
   return forced;
@@ -331,9 +338,9 @@ SectionSpec train_section() {
             "activities' frames, for every readout, plus a pooled activity density for pose_estimate = readout_bayes "
             "(needs readout_inputs = sensors and a plugin with bandwidth_rule = fixed, e.g. nadaraya_watson)",
             {"own", "pooled"}},
-           {"density_frame_step", T::Int, "1",
-            "readout_bandwidth = pooled: the activity density keeps every k-th training frame (its cost per "
-            "tracked frame falls by k; adjacent frames at 30 fps are near copies)",
+           {"readout_frame_step", T::Int, "1",
+            "readout_bandwidth = pooled: the readouts and the activity density keep every k-th training frame "
+            "(their cost per tracked frame falls by k; the bandwidth is tuned on every frame)",
             {}}},
           "how the compound model is trained"};
 }
@@ -345,8 +352,8 @@ TrainOptions TrainOptions::from(const ParameterValues& v) {
   o.frame_step = static_cast<int>(v.get_int("frame_step"));
   o.readout_latent = v.get_string("readout_inputs") == "latent+sensors";
   o.readout_pooled = v.get_string("readout_bandwidth") == "pooled";
-  o.density_frame_step = static_cast<int>(v.get_int("density_frame_step"));
-  if (o.density_frame_step < 1) throw Error("[train] density_frame_step: expected at least 1");
+  o.readout_frame_step = static_cast<int>(v.get_int("readout_frame_step"));
+  if (o.readout_frame_step < 1) throw Error("[train] readout_frame_step: expected at least 1");
   if (o.readout_pooled && o.readout_latent) {
     throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
                 "between activities, so one bandwidth cannot serve them all)");

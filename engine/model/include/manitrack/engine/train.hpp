@@ -34,8 +34,9 @@ struct TrainOptions {
   // readout_bandwidth = pooled: one bandwidth for every readout plus the pooled activity density
   // (CompoundModel::activity_density).
   bool readout_pooled = false;
-  // The pooled activity density keeps every k-th of those frames (speed; 1 = all).
-  int density_frame_step = 1;
+  // readout_bandwidth = pooled: the readouts and the activity density keep every k-th of their
+  // training frames (speed; the bandwidth is still tuned on all of them). 1 = all.
+  int readout_frame_step = 1;
   static TrainOptions from(const ParameterValues& values);
 };
 SectionSpec train_section();
