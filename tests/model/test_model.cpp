@@ -433,6 +433,20 @@ TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled se
   for (std::size_t f = 0; f < est.size(); ++f) moved = std::max(moved, (trusting[f].pose - est[f].pose).norm());
   CHECK(moved > 1e-6);
 
+  SECTION("readout_frame_step thins the readouts and the density, not the bandwidth tuning") {
+    const Trained& thin = trained("compound", {"pose_readout.plugin=nadaraya_watson", "pose_readout.bandwidth_mode=scalar",
+                                               "pose_readout.evaluation=exact", "train.readout_inputs=sensors",
+                                               "train.readout_bandwidth=pooled", "train.readout_frame_step=4"});
+    const CompoundModel& m4 = dynamic_cast<const CompoundEstimator&>(*thin.estimator).model();
+    CHECK(m4.activity_density_record.parameters.at("bandwidth") == h);  // tuned on every frame
+    auto rows_of = [](const Regressor& r) {
+      StateArchive a;
+      r.save(a);
+      return a.get_matrix("X").rows();
+    };
+    CHECK(rows_of(*m4.activity_density) == (rows_of(*model.activity_density) + 3) / 4);
+    CHECK(rows_of(*m4.manifolds[0].pose_readout) == (rows_of(*model.manifolds[0].pose_readout) + 3) / 4);
+  }
   SECTION("the pooled density needs sensors-only readouts") {
     Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
     config.set_override("pose_readout.plugin=nadaraya_watson");
