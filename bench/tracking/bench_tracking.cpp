@@ -55,6 +55,13 @@ Fixture make(const CompoundModel::ParameterOverrides& overrides) {
   return f;
 }
 
+// Skips the benchmark with a message when no model file is named.
+bool have_model(benchmark::State& state) {
+  if (model_path()) return true;
+  state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
+  return false;
+}
+
 void run(benchmark::State& state, Fixture& f) {
   FrameEstimate est;
   f.estimator->reset(1);
@@ -69,10 +76,7 @@ void run(benchmark::State& state, Fixture& f) {
 }
 
 void BM_Track(benchmark::State& state) {
-  if (!model_path()) {
-    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
-    return;
-  }
+  if (!have_model(state)) return;
   static Fixture f = make({});
   TrackerOptions o = f.estimator->options();
   o.particles = static_cast<int>(state.range(0));
@@ -92,10 +96,7 @@ BENCHMARK(BM_Track)
 // [tracker] pose_estimate = latent (0), readout (1), readout_mixture (2), readout_bayes (3).
 // 1-3 need a model trained with a [pose_readout] (3: with [train] readout_bandwidth = pooled).
 void BM_TrackPoseEstimate(benchmark::State& state) {
-  if (!model_path()) {
-    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
-    return;
-  }
+  if (!have_model(state)) return;
   static Fixture f = make({});
   static const char* const names[] = {"latent", "readout", "readout_mixture", "readout_bayes"};
   TrackerOptions o = f.estimator->options();
@@ -118,10 +119,7 @@ BENCHMARK(BM_TrackPoseEstimate)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond)
 // readout_bayes at readout_prior_blend = <arg>/100 (the more uniform, the more activities'
 // readouts are evaluated per frame) and readout_min_mass = <arg2>/1000.
 void BM_TrackReadoutBayes(benchmark::State& state) {
-  if (!model_path()) {
-    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
-    return;
-  }
+  if (!have_model(state)) return;
   static Fixture f = make({});
   TrackerOptions o = f.estimator->options();
   const TrackerOptions stored = o;
@@ -147,10 +145,7 @@ BENCHMARK(BM_TrackReadoutBayes)
     ->Unit(benchmark::kMicrosecond);
 
 void BM_TrackExact(benchmark::State& state) {
-  if (!model_path()) {
-    state.SkipWithError("set MANITRACK_BENCH_MODEL to a model file written by manitrack-train");
-    return;
-  }
+  if (!have_model(state)) return;
   static Fixture f = make({{"pose_regressor", {{"evaluation", "exact"}}},
                            {"sensor_regressor", {{"evaluation", "exact"}}},
                            {"prior", {{"evaluation", "exact"}}}});
