@@ -478,3 +478,17 @@ TEST_CASE("pose_smoothing blends the output pose with the previous output and no
   smooth.pose_smoothing = 1;
   CHECK_THROWS_WITH(smooth.validate(), Catch::Contains("[tracker] pose_smoothing: expected a factor in [0, 1)"));
 }
+
+TEST_CASE("readout_bayes keeps the heaviest activity whatever readout_min_mass is", "[model]") {
+  const Trained& t = trained("compound", {"pose_readout.plugin=nadaraya_watson", "pose_readout.bandwidth_mode=scalar",
+                                          "pose_readout.evaluation=exact", "train.readout_inputs=sensors",
+                                          "train.readout_bandwidth=pooled"});
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  TrackerOptions o = compound.options();
+  o.pose_estimate = "readout_bayes";
+  o.readout_prior_blend = 1;   // uniform weights: each activity holds well under the threshold
+  o.readout_min_mass = 0.99;
+  compound.set_options(o);
+  const auto est = run(compound, synthetic_set::test_stream(30), 1);
+  for (const auto& e : est) REQUIRE(e.pose.allFinite());
+}

@@ -546,8 +546,10 @@ void ParticleFilter::estimate(FrameEstimate& out) {
       }
       yq.setZero();
       double kept = 0;
+      // The heaviest activity always stays in, whatever readout_min_mass is.
+      const int heaviest = static_cast<int>(std::max_element(mass_.data(), mass_.data() + m_) - mass_.data());
       for (int m = 0; m < m_; ++m) {
-        if (mass_[m] < options_.readout_min_mass * total) continue;
+        if (m != heaviest && mass_[m] < options_.readout_min_mass * total) continue;
         readout(m, latent_est_, mixture_y_);
         yq += mass_[m] * mixture_y_;
         kept += mass_[m];
