@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "manitrack/baselines/baselines.hpp"
+#include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
 
@@ -112,4 +113,27 @@ TEST_CASE("direct_regression fits on repeated sensor vectors (clean sensors hold
   // The same repetition seen through a dropout pattern (only the first coordinate).
   dr->step(Eigen::Vector2d(0.5, std::nan("")), est);
   CHECK(est.pose[0] == Approx(std::sin(0.5)).margin(0.05));
+}
+
+TEST_CASE("direct_regression declares its [direct_regression] section for validation", "[baselines]") {
+  baselines::register_baseline_methods();
+  const engine::MethodEntry& method = engine::find_method("direct_regression");
+  REQUIRE(method.sections);
+  auto sections_for = [&](const engine::Config& config) {
+    std::vector<engine::SectionSpec> sections;
+    method.sections(config, registry(), sections);
+    return sections;
+  };
+  CHECK(sections_for(engine::Config::from_string("", "empty.ini")).empty());  // only when present
+
+  const engine::Config good =
+      engine::Config::from_string("[direct_regression]\nloo_exclude_window = 10\nactivity = nearest\n", "dr.ini");
+  const auto sections = sections_for(good);
+  REQUIRE(sections.size() == 1);
+  CHECK_NOTHROW(engine::validate(good, registry(), sections));
+
+  const engine::Config typo = engine::Config::from_string("[direct_regression]\nloo_exclude_windw = 10\n", "dr.ini");
+  CHECK_THROWS_WITH(engine::validate(typo, registry(), sections_for(typo)),
+                    Catch::Contains("dr.ini:2: unknown key 'loo_exclude_windw' in [direct_regression]; did you mean "
+                                    "'loo_exclude_window'?"));
 }

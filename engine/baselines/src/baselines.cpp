@@ -324,6 +324,22 @@ std::unique_ptr<DirectRegression> DirectRegression::load(const StateArchive& arc
 
 // ---------------------------------------------------------------- method table
 
+// [direct_regression]: the baseline's own keys plus those of the regressor plugin it names.
+static void direct_regression_section(const engine::Config& config, const engine::PluginRegistry& registry,
+                                      std::vector<engine::SectionSpec>& sections) {
+  if (!config.has_section("direct_regression")) return;
+  engine::SectionSpec spec{"direct_regression",
+                           {{"regressor", ParameterType::String, "nadaraya_watson", "regressor plugin sensors -> pose", {}},
+                            {"activity", ParameterType::String, "nearest", "how the activity is chosen", {"nearest"}}},
+                           "the direct-regression baseline"};
+  const auto chosen = config.get("direct_regression", "regressor");
+  const std::string plugin = chosen ? chosen->value : std::string("nadaraya_watson");
+  if (registry.has(plugin)) {
+    for (const auto& p : registry.info(plugin).parameters) spec.parameters.push_back(p);
+  }
+  sections.push_back(std::move(spec));
+}
+
 void register_baseline_methods() {
   engine::register_method(engine::MethodEntry{
       NearestNeighbour::kName,
@@ -343,7 +359,8 @@ void register_baseline_methods() {
       },
       [](const StateArchive& archive, const engine::PluginRegistry& registry) -> std::unique_ptr<engine::Estimator> {
         return DirectRegression::load(archive, registry);
-      }});
+      },
+      direct_regression_section});
 }
 
 }  // namespace manitrack::baselines

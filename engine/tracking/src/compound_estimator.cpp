@@ -29,17 +29,9 @@ std::vector<SectionSpec> engine_sections() {
 
 std::vector<SectionSpec> config_sections(const Config& config, const PluginRegistry& registry) {
   std::vector<SectionSpec> sections = engine_sections();
-  if (config.has_section("direct_regression")) {
-    SectionSpec spec{"direct_regression",
-                     {{"regressor", ParameterType::String, "nadaraya_watson", "regressor plugin sensors -> pose", {}},
-                      {"activity", ParameterType::String, "nearest", "how the activity is chosen", {"nearest"}}},
-                     "the direct-regression baseline"};
-    const auto chosen = config.get("direct_regression", "regressor");
-    const std::string plugin = chosen ? chosen->value : std::string("nadaraya_watson");
-    if (registry.has(plugin)) {
-      for (const auto& p : registry.info(plugin).parameters) spec.parameters.push_back(p);
-    }
-    sections.push_back(std::move(spec));
+  for (const std::string& name : method_names()) {
+    const MethodEntry& method = find_method(name);
+    if (method.sections) method.sections(config, registry, sections);
   }
   return sections;
 }

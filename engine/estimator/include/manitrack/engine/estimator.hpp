@@ -32,6 +32,7 @@ namespace manitrack::engine {
 
 class Config;          // engine/config (INI file + overrides)
 class PluginRegistry;  // engine/registry (plugin discovery and creation)
+struct SectionSpec;    // engine/config (a declared engine section)
 
 // The estimate for one frame.
 struct FrameEstimate {
@@ -94,6 +95,10 @@ struct MethodEntry {
   std::string doc;   // one line
   std::function<std::unique_ptr<Estimator>(const TrainingSet&, const TrainContext&)> train;
   std::function<std::unique_ptr<Estimator>(const StateArchive&, const PluginRegistry&)> load;
+  // Optional: appends the sections of its own that this method reads (e.g. [direct_regression])
+  // when the config has them, so that validation knows their keys. Given the config being
+  // validated, since a section's keys may depend on the plugin it names.
+  std::function<void(const Config&, const PluginRegistry&, std::vector<SectionSpec>&)> sections;
 };
 
 // Adds (or replaces, so that calling a registration function twice is harmless) a method.
