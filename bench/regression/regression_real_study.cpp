@@ -28,10 +28,7 @@ namespace {
 
 template <class Plugin>
 Plugin make(const std::map<std::string, std::string>& overrides) {
-  std::map<std::string, std::string> values;
-  for (const auto& s : Plugin::parameters()) values[s.name] = s.default_value;
-  for (const auto& [k, v] : overrides) values[k] = v;
-  return Plugin(manitrack::resolve_parameters(Plugin::parameters(), values, "[real study]"));
+  return Plugin(manitrack::resolve_parameters(Plugin::parameters(), overrides, "[real study]"));
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {

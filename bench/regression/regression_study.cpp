@@ -28,10 +28,7 @@ using manitrack::plugins::RbfRegression;
 namespace {
 
 NadarayaWatson make_nw(const std::map<std::string, std::string>& overrides) {
-  std::map<std::string, std::string> values;
-  for (const auto& s : NadarayaWatson::parameters()) values[s.name] = s.default_value;
-  for (const auto& [k, v] : overrides) values[k] = v;
-  return NadarayaWatson(manitrack::resolve_parameters(NadarayaWatson::parameters(), values, "[study]"));
+  return NadarayaWatson(manitrack::resolve_parameters(NadarayaWatson::parameters(), overrides, "[study]"));
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {

@@ -75,14 +75,32 @@ void run(benchmark::State& state, Fixture& f) {
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
+// The model as stored, loaded once for every benchmark that does not override its plugins.
+Fixture& stock() {
+  static Fixture f = make({});
+  return f;
+}
+
+// Runs `f` with tracker options `o` (an option the model cannot serve skips the benchmark with
+// its message), then restores the options it had.
+void run_with(benchmark::State& state, Fixture& f, const TrackerOptions& o) {
+  const TrackerOptions stored = f.estimator->options();
+  try {
+    f.estimator->set_options(o);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  run(state, f);
+  f.estimator->set_options(stored);
+}
+
 void BM_Track(benchmark::State& state) {
   if (!have_model(state)) return;
-  static Fixture f = make({});
-  TrackerOptions o = f.estimator->options();
+  TrackerOptions o = stock().estimator->options();
   o.particles = static_cast<int>(state.range(0));
   o.switch_grid = static_cast<int>(state.range(1));
-  f.estimator->set_options(o);
-  run(state, f);
+  run_with(state, stock(), o);
 }
 // Args: particles, [tracker] switch_grid (0 = exact switching prior per particle).
 BENCHMARK(BM_Track)
@@ -97,22 +115,13 @@ BENCHMARK(BM_Track)
 // 1-3 need a model trained with a [pose_readout] (3: with [train] readout_bandwidth = pooled).
 void BM_TrackPoseEstimate(benchmark::State& state) {
   if (!have_model(state)) return;
-  static Fixture f = make({});
   static const char* const names[] = {"latent", "readout", "readout_mixture", "readout_bayes"};
-  TrackerOptions o = f.estimator->options();
-  const TrackerOptions stored = o;
+  TrackerOptions o = stock().estimator->options();
   o.particles = 400;
   o.switch_grid = 64;
   o.pose_estimate = names[state.range(0)];
-  try {
-    f.estimator->set_options(o);
-  } catch (const std::exception& e) {
-    state.SkipWithError(e.what());
-    return;
-  }
   state.SetLabel(o.pose_estimate);
-  run(state, f);
-  f.estimator->set_options(stored);
+  run_with(state, stock(), o);
 }
 BENCHMARK(BM_TrackPoseEstimate)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
 
@@ -120,22 +129,13 @@ BENCHMARK(BM_TrackPoseEstimate)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond)
 // readouts are evaluated per frame) and readout_min_mass = <arg2>/1000.
 void BM_TrackReadoutBayes(benchmark::State& state) {
   if (!have_model(state)) return;
-  static Fixture f = make({});
-  TrackerOptions o = f.estimator->options();
-  const TrackerOptions stored = o;
+  TrackerOptions o = stock().estimator->options();
   o.particles = 400;
   o.switch_grid = 64;
   o.pose_estimate = "readout_bayes";
   o.readout_prior_blend = static_cast<double>(state.range(0)) / 100.0;
   o.readout_min_mass = static_cast<double>(state.range(1)) / 1000.0;
-  try {
-    f.estimator->set_options(o);
-  } catch (const std::exception& e) {
-    state.SkipWithError(e.what());
-    return;
-  }
-  run(state, f);
-  f.estimator->set_options(stored);
+  run_with(state, stock(), o);
 }
 BENCHMARK(BM_TrackReadoutBayes)
     ->Args({0, 10})
@@ -151,8 +151,7 @@ void BM_TrackExact(benchmark::State& state) {
                            {"prior", {{"evaluation", "exact"}}}});
   TrackerOptions o = f.estimator->options();
   o.particles = 400;
-  f.estimator->set_options(o);
-  run(state, f);
+  run_with(state, f, o);
 }
 BENCHMARK(BM_TrackExact)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
 

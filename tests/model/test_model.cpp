@@ -380,12 +380,22 @@ TEST_CASE("pose_estimate = readout needs a model with a pose readout", "[model]"
   CHECK_THROWS_WITH(o.validate(), Catch::Contains("[tracker] pose_estimate: expected latent, readout, readout_mixture or readout_bayes"));
 }
 
+namespace {
+// Overrides for a model with sensors-only readouts sharing one pooled bandwidth, exact kernel
+// sums (so the decompositions below hold to rounding), plus `more`.
+std::vector<std::string> pooled_readout(const std::vector<std::string>& more = {}) {
+  std::vector<std::string> o{"pose_readout.plugin=nadaraya_watson", "pose_readout.bandwidth_mode=scalar",
+                             "pose_readout.evaluation=exact", "train.readout_inputs=sensors",
+                             "train.readout_bandwidth=pooled"};
+  o.insert(o.end(), more.begin(), more.end());
+  return o;
+}
+}  // namespace
+
 TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled sensor -> pose regression", "[model]") {
   // Exact kernel sums on both sides, so the decomposition sum_a q_a(s) readout_a(s) can be checked
   // to rounding.
-  const Trained& t = trained("compound", {"pose_readout.plugin=nadaraya_watson", "pose_readout.bandwidth_mode=scalar",
-                                          "pose_readout.evaluation=exact", "train.readout_inputs=sensors",
-                                          "train.readout_bandwidth=pooled"});
+  const Trained& t = trained("compound", pooled_readout());
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
   const CompoundModel& model = compound.model();
   REQUIRE(model.activity_density);
@@ -434,9 +444,7 @@ TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled se
   CHECK(moved > 1e-6);
 
   SECTION("readout_frame_step thins the readouts and the density, not the bandwidth tuning") {
-    const Trained& thin = trained("compound", {"pose_readout.plugin=nadaraya_watson", "pose_readout.bandwidth_mode=scalar",
-                                               "pose_readout.evaluation=exact", "train.readout_inputs=sensors",
-                                               "train.readout_bandwidth=pooled", "train.readout_frame_step=4"});
+    const Trained& thin = trained("compound", pooled_readout({"train.readout_frame_step=4"}));
     const CompoundModel& m4 = dynamic_cast<const CompoundEstimator&>(*thin.estimator).model();
     CHECK(m4.activity_density_record.parameters.at("bandwidth") == h);  // tuned on every frame
     auto rows_of = [](const Regressor& r) {
@@ -480,9 +488,7 @@ TEST_CASE("pose_smoothing blends the output pose with the previous output and no
 }
 
 TEST_CASE("readout_bayes keeps the heaviest activity whatever readout_min_mass is", "[model]") {
-  const Trained& t = trained("compound", {"pose_readout.plugin=nadaraya_watson", "pose_readout.bandwidth_mode=scalar",
-                                          "pose_readout.evaluation=exact", "train.readout_inputs=sensors",
-                                          "train.readout_bandwidth=pooled"});
+  const Trained& t = trained("compound", pooled_readout());
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
   TrackerOptions o = compound.options();
   o.pose_estimate = "readout_bayes";

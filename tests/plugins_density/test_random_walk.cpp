@@ -103,17 +103,3 @@ TEST_CASE("random_walk rejects bad parameters and bad data with clear errors") {
   Eigen::MatrixXd wrong = Eigen::MatrixXd::Zero(3, 3);
   CHECK_THROWS_WITH(walk.propagate(rng, wrong), Catch::Contains("dimension 2"));
 }
-
-TEST_CASE("the density plugin modules export the two plugin C symbols") {
-  for (const char* name : {"gaussian_kde", "random_walk"}) {
-    const std::string so = std::string(MANITRACK_BINARY_DIR) + "/plugins/lib" + name + ".so";
-    const auto out = test_support::temp_path(std::string(name) + "_nm.txt");
-    REQUIRE(std::system(("nm -D --defined-only " + so + " > " + out.string()).c_str()) == 0);
-    std::ifstream f(out);
-    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    std::remove(out.c_str());
-    INFO(name);
-    CHECK(text.find(" T manitrack_plugin_abi_version") != std::string::npos);
-    CHECK(text.find(" T manitrack_plugin_descriptor") != std::string::npos);
-  }
-}

@@ -263,17 +263,3 @@ TEST_CASE("laplacian_eigenmaps rejects bad parameters and bad fit data with clea
   LaplacianEigenmaps excl(params<LaplacianEigenmaps>({{"k", "2"}, {"temporal_exclusion", "11"}}));
   CHECK_THROWS_WITH(excl.fit_transform(noisy_curve(12, 3, 0.1, 1), {0}), Catch::Contains("temporal_exclusion"));
 }
-
-TEST_CASE("the embedding plugin modules export the two plugin C symbols") {
-  for (const char* name : {"laplacian_eigenmaps", "pca"}) {
-    const std::string so = std::string(MANITRACK_BINARY_DIR) + "/plugins/lib" + name + ".so";
-    const auto out = test_support::temp_path(std::string(name) + "_nm.txt");
-    REQUIRE(std::system(("nm -D --defined-only " + so + " > " + out.string()).c_str()) == 0);
-    std::ifstream f(out);
-    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    std::remove(out.c_str());
-    INFO(name);
-    CHECK(text.find(" T manitrack_plugin_abi_version") != std::string::npos);
-    CHECK(text.find(" T manitrack_plugin_descriptor") != std::string::npos);
-  }
-}

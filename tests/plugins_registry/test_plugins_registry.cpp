@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <string>
 
@@ -66,6 +67,26 @@ TEST_CASE("every shipped plugin is found in the build tree with its kind and val
       CHECK(manitrack::check_value(p, p.default_value).empty());
       CHECK(!p.doc.empty());
     }
+  }
+}
+
+// The registry only needs the two C symbols; this checks they are exported as defined text
+// symbols (not just resolvable) from every shipped module, as the SDK's register.hpp promises.
+TEST_CASE("every shipped plugin module exports the two plugin C symbols") {
+  PluginRegistry registry(build_tree_only());
+  for (const char* name : {"laplacian_eigenmaps", "pca", "nadaraya_watson", "rbf_regression", "gaussian_kde",
+                           "random_walk"}) {
+    INFO(name);
+    REQUIRE(registry.has(name));
+    const std::string command = "nm -D --defined-only '" + registry.info(name).file + "'";
+    FILE* pipe = popen(command.c_str(), "r");
+    REQUIRE(pipe != nullptr);
+    std::string text;
+    char buf[4096];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) text.append(buf, n);
+    REQUIRE(pclose(pipe) == 0);
+    CHECK(text.find(" T manitrack_plugin_abi_version") != std::string::npos);
+    CHECK(text.find(" T manitrack_plugin_descriptor") != std::string::npos);
   }
 }
 

@@ -138,7 +138,6 @@ void CompoundModel::save(StateArchive& ar) const {
       objects[r]->save(inner);
       const std::string q = p + "." + kRoles[r];
       put_nested(ar, q, inner, a.components[r].version);
-      if (r == 5) ar.put(p + ".readout_latent", static_cast<std::int64_t>(a.readout_latent));
       for (const auto& [k, v] : a.components[r].parameters) ar.put(q + ":param." + k, v);
     }
   }
@@ -182,7 +181,6 @@ CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& 
     a.dynamics = restore<Dynamics>(ar, p + ".dynamics", a.name, kRoles[4], registry, a.components[4], overrides);
     if (ar.has(p + ".pose_readout:plugin")) {  // optional; absent in models trained without one
       a.components.resize(6);
-      a.readout_latent = ar.get_int(p + ".readout_latent") != 0;
       a.pose_readout =
           restore<Regressor>(ar, p + ".pose_readout", a.name, kRoles[5], registry, a.components[5], overrides);
     }

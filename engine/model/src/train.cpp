@@ -109,6 +109,15 @@ void fit_distinct(Regressor& r, const Eigen::MatrixXd& X, const Eigen::MatrixXd&
   r.fit(xu, yu);
 }
 
+// Rows of s without a missing value.
+std::vector<Eigen::Index> complete_rows(const Eigen::MatrixXd& s) {
+  std::vector<Eigen::Index> complete;
+  for (Eigen::Index i = 0; i < s.rows(); ++i) {
+    if (s.row(i).allFinite()) complete.push_back(i);
+  }
+  return complete;
+}
+
 struct Rows {
   Eigen::MatrixXd y, s;
   Eigen::VectorXi activity;
@@ -194,10 +203,7 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
   // complete unless the recording has dropouts).
   t0 = Clock::now();
   stage("sensor regression");
-  std::vector<Eigen::Index> complete;
-  for (Eigen::Index i = 0; i < rows.s.rows(); ++i) {
-    if (rows.s.row(i).allFinite()) complete.push_back(i);
-  }
+  const std::vector<Eigen::Index> complete = complete_rows(rows.s);
   if (complete.size() < 2) {
     throw Error("activity '" + name + "': fewer than 2 training frames have a complete sensor observation");
   }
@@ -215,10 +221,9 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
     a.components.resize(6);
     a.pose_readout =
         make_component<Regressor>(ctx, Role::PoseReadout, config_activity, a.components[5], readout_forced);
-    a.readout_latent = options.readout_latent;
-    Eigen::MatrixXd xs_s(complete.size(), (a.readout_latent ? a.latent_dim : 0) + rows.s.cols());
+    Eigen::MatrixXd xs_s(complete.size(), (options.readout_latent ? a.latent_dim : 0) + rows.s.cols());
     Eigen::MatrixXd ys(complete.size(), rows.y.cols());
-    if (a.readout_latent) xs_s << xs, ss;
+    if (options.readout_latent) xs_s << xs, ss;
     else xs_s = ss;
     for (std::size_t k = 0; k < complete.size(); ++k) ys.row(k) = rows.y.row(complete[k]);
     const int k = options.readout_pooled ? options.readout_frame_step : 1;
@@ -262,17 +267,7 @@ std::map<std::string, std::string> train_activity_density(const TrainingSet& set
   const auto t0 = Clock::now();
   if (ctx.log) *ctx.log << "training the pooled readout bandwidth and activity density\n" << std::flush;
   Rows rows = gather(set, -1, options.frame_step);
-  std::vector<Eigen::Index> complete;
-  for (Eigen::Index i = 0; i < rows.s.rows(); ++i) {
-    if (rows.s.row(i).allFinite()) complete.push_back(i);
-  }
-  {  // each sensor vector once (see unique_rows)
-    Eigen::MatrixXd all(complete.size(), rows.s.cols());
-    for (std::size_t k = 0; k < complete.size(); ++k) all.row(k) = rows.s.row(complete[k]);
-    std::vector<Eigen::Index> kept;
-    for (Eigen::Index u : unique_rows(all)) kept.push_back(complete[u]);
-    complete = std::move(kept);
-  }
+  const std::vector<Eigen::Index> complete = complete_rows(rows.s);
   Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
   Eigen::MatrixXd onehot = Eigen::MatrixXd::Zero(complete.size(), static_cast<Eigen::Index>(set.activities.size()));
   for (std::size_t k = 0; k < complete.size(); ++k) {
@@ -289,7 +284,7 @@ std::map<std::string, std::string> train_activity_density(const TrainingSet& set
                   "' has no parameter '" + key + "' to fix the shared bandwidth with (nadaraya_watson has)");
     }
   }
-  pooled->fit(ss, ys);
+  fit_distinct(*pooled, ss, ys);
   StateArchive state;
   pooled->save(state);
   if (!state.has("bandwidth")) {
@@ -305,7 +300,8 @@ std::map<std::string, std::string> train_activity_density(const TrainingSet& set
   std::map<std::string, std::string> forced{{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
   model.activity_density = make_component<Regressor>(ctx, Role::PoseReadout, "", model.activity_density_record, forced);
   model.activity_density_record.role = "activity_density";
-  model.activity_density->fit(every_kth(ss, options.readout_frame_step), every_kth(onehot, options.readout_frame_step));
+  fit_distinct(*model.activity_density, every_kth(ss, options.readout_frame_step),
+               every_kth(onehot, options.readout_frame_step));
   rep.readout_bandwidth = h(0);
   rep.seconds_density = seconds_since(t0);
   return forced;

@@ -164,25 +164,27 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   dy_ = model_->pose_dim;
   ds_ = model_->sensor_dim;
 
-  use_readout_ = options_.pose_estimate != "latent";
-  readout_mixture_ = options_.pose_estimate == "readout_mixture";
-  readout_bayes_ = options_.pose_estimate == "readout_bayes";
-  if (readout_bayes_) {
+  pose_output_ = options_.pose_estimate == "readout"           ? PoseOutput::Readout
+                 : options_.pose_estimate == "readout_mixture" ? PoseOutput::Mixture
+                 : options_.pose_estimate == "readout_bayes"   ? PoseOutput::Bayes
+                                                               : PoseOutput::Latent;
+  const bool use_readout = pose_output_ != PoseOutput::Latent;
+  if (use_readout && !model_->has_pose_readout()) {
+    throw Error("[tracker] pose_estimate = " + options_.pose_estimate + ", but the model has no pose_readout "
+                "component (for every activity); train it with a [pose_readout] section, e.g. 'plugin = "
+                "nadaraya_watson', or use pose_estimate = latent");
+  }
+  if (pose_output_ == PoseOutput::Bayes) {
     if (!model_->activity_density || model_->activity_density->output_dim() != m_) {
       throw Error("[tracker] pose_estimate = readout_bayes, but the model has no pooled activity density; train it "
                   "with [train] readout_bandwidth = pooled and readout_inputs = sensors (and a [pose_readout])");
     }
     for (const auto& a : model_->manifolds) {
-      if (a.readout_latent) {
+      if (a.readout_latent_dim(model_->sensor_dim) != 0) {
         throw Error("[tracker] pose_estimate = readout_bayes needs sensors-only readouts ([train] readout_inputs = "
                     "sensors); manifold '" + a.name + "' reads [x s]");
       }
     }
-  }
-  if (use_readout_ && !model_->has_pose_readout()) {
-    throw Error("[tracker] pose_estimate = readout, but the model has no pose_readout component (for every "
-                "activity); train it with a [pose_readout] section, e.g. 'plugin = nadaraya_watson', or use "
-                "pose_estimate = latent");
   }
   const bool residual = options_.sensor_covariance == "residual";
   const double floor2 = options_.sensor_std_floor * options_.sensor_std_floor;
@@ -198,11 +200,14 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
                   std::to_string(a.sensor_regressor->output_dim()) + " sensor dims, the model has " +
                   std::to_string(dy_) + " / " + std::to_string(ds_));
     }
-    const Eigen::Index readout_in = (a.readout_latent ? a.latent_dim : 0) + ds_;
-    if (use_readout_ && (a.pose_readout->input_dim() != readout_in || a.pose_readout->output_dim() != dy_)) {
-      throw Error("ParticleFilter: manifold '" + a.name + "': pose_readout maps " +
-                  std::to_string(a.pose_readout->input_dim()) + " -> " + std::to_string(a.pose_readout->output_dim()) +
-                  " dims, expected " + std::to_string(readout_in) + " -> d_y = " + std::to_string(dy_));
+    if (use_readout) {
+      const Eigen::Index latent_in = a.readout_latent_dim(ds_);
+      if ((latent_in != 0 && latent_in != a.latent_dim) || a.pose_readout->output_dim() != dy_) {
+        throw Error("ParticleFilter: manifold '" + a.name + "': pose_readout maps " +
+                    std::to_string(a.pose_readout->input_dim()) + " -> " +
+                    std::to_string(a.pose_readout->output_dim()) + " dims, expected d_s = " + std::to_string(ds_) +
+                    " or d_x + d_s = " + std::to_string(a.latent_dim + ds_) + " -> d_y = " + std::to_string(dy_));
+      }
     }
     Terms& t = terms_[m];
     Eigen::ArrayXd vs = (residual ? a.var_s_residual : a.var_s_data).array() * options_.sensor_covariance_scale;
@@ -461,6 +466,60 @@ void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use
 
 double ParticleFilter::max_log_weight() const { return logw_.maxCoeff(); }
 
+void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
+  auto readout = [&](int m, const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::MatrixXd> y) {
+    const ActivityModel& am = model_->manifolds[m];
+    const Eigen::Index dm = am.readout_latent_dim(ds_);
+    auto in = readout_in_.leftCols(dm + ds_);
+    in.leftCols(dm) = x.head(dm).transpose();
+    in.rightCols(ds_) = obs_.matrix().transpose();
+    am.pose_readout->predict(in, y);
+  };
+  if (pose_output_ == PoseOutput::Readout) {
+    readout(best, latent_est_, yq);
+    return;
+  }
+  // Share of the (normalised) weight on each activity.
+  for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
+  if (pose_output_ == PoseOutput::Bayes) {
+    // Posterior mean with the pooled density: activity α weighs w_α q_α(s), w_α its particle
+    // mass blended with a uniform share. Every readout shares the density's bandwidth, so
+    // readout_prior_blend = 1 reproduces the pooled sensor -> pose regression.
+    density_in_ = obs_.matrix().transpose();
+    model_->activity_density->predict(density_in_, density_out_);
+    const double b = options_.readout_prior_blend;
+    for (int m = 0; m < m_; ++m) mass_[m] = ((1 - b) * mass_[m] + b / m_) * std::max(0.0, density_out_(0, m));
+    if (!(mass_.sum() > 0)) {  // no activity has both mass and density here: the chosen one alone
+      mass_.setZero();
+      mass_[best] = 1;
+    }
+  }
+  // Σ_α mass_α readout_α / Σ mass_α over the activities that hold at least readout_min_mass of
+  // the total, and always the anchor: the heaviest (Bayes) or the chosen activity (mixture, whose
+  // readout is taken at the reported x̂; the others at the weighted mean of their particles).
+  const int anchor = pose_output_ == PoseOutput::Bayes
+                         ? static_cast<int>(std::max_element(mass_.data(), mass_.data() + m_) - mass_.data())
+                         : best;
+  const double floor = options_.readout_min_mass * mass_.sum();
+  yq.setZero();
+  double kept = 0;
+  for (int m = 0; m < m_; ++m) {
+    if (m != anchor && mass_[m] < floor) continue;
+    if (pose_output_ == PoseOutput::Mixture && m != best) {
+      const Eigen::Index off = offset_[m], cnt = offset_[m + 1] - offset_[m];
+      const Eigen::Index dm = model_->manifolds[m].latent_dim;
+      mixture_x_.head(dm) = (x_.middleRows(off, cnt).leftCols(dm).transpose() * weights_.segment(off, cnt)) / mass_[m];
+      readout(m, mixture_x_, mixture_y_);
+    } else {
+      readout(m, latent_est_, mixture_y_);
+    }
+    yq += mass_[m] * mixture_y_;
+    kept += mass_[m];
+  }
+  if (kept > 0) yq /= kept;
+  else readout(best, latent_est_, yq);  // the anchor holds no weight (underflow)
+}
+
 void ParticleFilter::estimate(FrameEstimate& out) {
   const double top = max_log_weight();
   weights_ = (logw_.array() - top).exp().matrix();
@@ -517,69 +576,8 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   Eigen::Map<Eigen::MatrixXd> yq(out.pose.data(), 1, dy_);
   // The readout needs the whole observation; a frame with a missing sensor value falls back to
   // f_{x→y}(x̂) (obs_mask_ is all 1 for a complete frame).
-  if (use_readout_ && obs_mask_.minCoeff() > 0) {
-    auto readout = [&](int m, const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::MatrixXd> y) {
-      const ActivityModel& am = model_->manifolds[m];
-      const Eigen::Index dm = am.readout_latent ? am.latent_dim : 0;
-      auto in = readout_in_.leftCols(dm + ds_);
-      in.leftCols(dm) = x.head(dm).transpose();
-      in.rightCols(ds_) = obs_.matrix().transpose();
-      am.pose_readout->predict(in, y);
-    };
-    if (readout_bayes_) {
-      // Posterior mean with the pooled density: activity α weighs w_α q_α(s), w_α its particle
-      // mass blended with a uniform share. Every readout shares the density's bandwidth, so
-      // readout_prior_blend = 1 reproduces the pooled sensor -> pose regression.
-      for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
-      density_in_ = obs_.matrix().transpose();
-      model_->activity_density->predict(density_in_, density_out_);
-      const double b = options_.readout_prior_blend;
-      double total = 0;
-      for (int m = 0; m < m_; ++m) {
-        mass_[m] = ((1 - b) * mass_[m] + b / m_) * std::max(0.0, density_out_(0, m));
-        total += mass_[m];
-      }
-      if (!(total > 0)) {  // no activity has both mass and density here: the chosen one alone
-        mass_.setZero();
-        mass_[best] = 1;
-        total = 1;
-      }
-      yq.setZero();
-      double kept = 0;
-      // The heaviest activity always stays in, whatever readout_min_mass is.
-      const int heaviest = static_cast<int>(std::max_element(mass_.data(), mass_.data() + m_) - mass_.data());
-      for (int m = 0; m < m_; ++m) {
-        if (m != heaviest && mass_[m] < options_.readout_min_mass * total) continue;
-        readout(m, latent_est_, mixture_y_);
-        yq += mass_[m] * mixture_y_;
-        kept += mass_[m];
-      }
-      yq /= kept;
-    } else {
-      readout(best, latent_est_, yq);
-    }
-    if (readout_mixture_) {
-      // Posterior mean over activities: each activity's readout at the weighted mean of its
-      // particles, weighted by the share of the weight its particles hold. The chosen activity
-      // keeps the reported latent estimate.
-      double kept = 0;
-      for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
-      const double best_mass = mass_[best];
-      yq *= best_mass;
-      kept += best_mass;
-      for (int m = 0; m < m_; ++m) {
-        if (m == best || mass_[m] < options_.readout_min_mass) continue;
-        const Eigen::Index off = offset_[m], cnt = offset_[m + 1] - offset_[m];
-        const Eigen::Index dm = model_->manifolds[m].latent_dim;
-        mixture_x_.head(dm) =
-            (x_.middleRows(off, cnt).leftCols(dm).transpose() * weights_.segment(off, cnt)) / mass_[m];
-        readout(m, mixture_x_, mixture_y_);
-        yq += mass_[m] * mixture_y_;
-        kept += mass_[m];
-      }
-      if (kept > 0) yq /= kept;
-      else readout(best, latent_est_, yq);
-    }
+  if (pose_output_ != PoseOutput::Latent && obs_mask_.minCoeff() > 0) {
+    read_out_pose(best, yq);
   } else {
     Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
     a.pose_regressor->predict(xq, yq);

@@ -55,7 +55,11 @@ struct ActivityModel {
   std::shared_ptr<Prior> prior;
   std::shared_ptr<Dynamics> dynamics;
   std::shared_ptr<Regressor> pose_readout;  // null unless the config chose one
-  bool readout_latent = true;               // pose_readout inputs: [x s] (true) or s alone
+  // Latent columns the pose_readout reads before the d_s observation columns: latent_dim for
+  // [x s] inputs, 0 for s alone (derived from the fitted readout's input dimension).
+  Eigen::Index readout_latent_dim(Eigen::Index sensor_dim) const {
+    return pose_readout ? pose_readout->input_dim() - sensor_dim : 0;
+  }
   std::vector<ComponentRecord> components;  // the five roles in the order above, then pose_readout if any
 
   Eigen::VectorXd var_x;           // diagonal of Σ^α_x: variance of X^α per latent dim

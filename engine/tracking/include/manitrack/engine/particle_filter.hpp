@@ -200,8 +200,10 @@ class ParticleFilter {
   std::vector<double> vote_weight_;
   Eigen::ArrayXd obs_, obs_mask_;        // ds: observed value (0 if missing), 1/0 mask
   Eigen::VectorXd latent_est_;
-  bool use_readout_ = false;
-  bool readout_mixture_ = false, readout_bayes_ = false;
+  enum class PoseOutput { Latent, Readout, Mixture, Bayes };  // [tracker] pose_estimate
+  PoseOutput pose_output_ = PoseOutput::Latent;
+  // The pose from the readouts (pose_estimate != latent) of a complete observation obs_.
+  void read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> pose);
   Eigen::MatrixXd density_in_, density_out_;  // 1 x d_s observation, 1 x M activity density
   Eigen::MatrixXd readout_in_;           // 1 x (d_x + d_s): [x̂ s_t]
   Eigen::VectorXd mass_, mixture_x_;     // per manifold weight share; one manifold's x̂
