@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include <Eigen/Eigenvalues>
 #include <nanoflann.hpp>
 #include <nlopt.hpp>
 
@@ -25,6 +26,11 @@ using RowMatrix = NadarayaWatson::RowMatrix;
 // (block x N doubles) stays a few MB for N in the tens of thousands.
 constexpr Eigen::Index kExactBlock = 32;
 constexpr Eigen::Index kMinRows = 3;
+// Rows per kd-tree leaf. With 12-D inputs and a 4h radius the search visits many leaves;
+// larger leaves (contiguous rows, see Index) cost fewer node visits than they add distances.
+constexpr std::size_t kLeafSize = 32;
+// Largest group label fit_grouped() accepts (labels index a dense weight vector).
+constexpr int kMaxGroups = 1 << 20;
 // evaluation = auto uses the grid only when it resolves h with at least this many nodes.
 constexpr double kAutoMinNodesPerBandwidth = 1.0;
 
@@ -48,19 +54,27 @@ void require_finite(const MatrixRef& M, const char* name) {
              std::to_string(i) + ", column " + std::to_string(j));
 }
 
+template <class T>
+using RowMatrixOf = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 // nanoflann dataset adaptor over the rows of a row-major matrix.
+template <class T>
 struct RowsAdaptor {
-  const RowMatrix& points;
+  const RowMatrixOf<T>& points;
   std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points.rows()); }
-  double kdtree_get_pt(std::size_t i, std::size_t d) const {
+  T kdtree_get_pt(std::size_t i, std::size_t d) const {
     return points(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d));
   }
   template <class Box>
   bool kdtree_get_bbox(Box&) const { return false; }
 };
 
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, RowsAdaptor>,
-                                                   RowsAdaptor, -1, std::uint32_t>;
+// T = double for the LOO sums (bandwidth selection), float for predictions: half the memory
+// per row, which the 12-D sensor readouts' searches are bound by; the kernel sums themselves
+// accumulate in double (a float distance moves a weight by ~1e-6 of itself).
+template <class T>
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<T, RowsAdaptor<T>, T>,
+                                                   RowsAdaptor<T>, -1, std::uint32_t>;
 
 // Training rows [first, last] left out of a kernel sum: row j alone for classic LOO,
 // rows j-w..j+w for the windowed LOO (time series: adjacent frames are near copies).
@@ -79,41 +93,94 @@ Skip skip_window(Eigen::Index row, std::int64_t window, Eigen::Index n) {
 // nanoflann result set that accumulates the kernel sums directly during the radius
 // search (no neighbour list, no sort): den += w, num += w z_i with
 // w = exp(-(|u|^2 - shift)/2) (shift = 0 near the data; the nearest distance far away).
+template <class T>
 struct KernelAccumulator {
-  double radius2;
-  const double* Z;       // row-major targets
+  T radius2;
+  const T* Z;            // row-major targets
   Eigen::Index d_out;
   Skip skip;             // training rows left out (LOO)
   double* num;           // d_out
+  const int* group = nullptr;         // predict_grouped: group of each row ...
+  const double* group_weight = nullptr;  // ... and the weight of each group
   double shift = 0.0;
   double den = 0.0;
   std::size_t count = 0;
 
   std::size_t size() const { return count; }
   bool full() const { return true; }
-  double worstDist() const { return radius2; }
-  bool addPoint(double dist2, std::uint32_t i) {
+  T worstDist() const { return radius2; }
+  bool addPoint(T dist2, std::uint32_t i) {
     if (dist2 >= radius2 || skip.contains(i)) return true;
-    const double w = std::exp(-0.5 * (dist2 - shift));
+    double w = std::exp(-0.5 * (static_cast<double>(dist2) - shift));
+    if (group) w *= group_weight[group[i]];
     den += w;
-    const double* z = Z + static_cast<Eigen::Index>(i) * d_out;
+    const T* z = Z + static_cast<Eigen::Index>(i) * d_out;
     for (Eigen::Index c = 0; c < d_out; ++c) num[c] += w * z[c];
     ++count;
     return true;
   }
 };
 
-}  // namespace
-
-// kd-tree over the training inputs divided by h (so the kernel is isotropic there).
-struct NadarayaWatson::Index {
+// kd-tree over the training inputs divided by h (so the kernel is isotropic there), in
+// training order: the LOO sums' skip windows are row ranges.
+struct LooIndex {
   RowMatrix scaled;
-  RowsAdaptor adaptor;
-  KdTree tree;
-  Index(const RowMatrix& X, const Eigen::VectorXd& h)
+  RowsAdaptor<double> adaptor;
+  KdTree<double> tree;
+  LooIndex(const RowMatrix& X, const Eigen::VectorXd& h)
       : scaled(X * h.cwiseInverse().asDiagonal()),
         adaptor{scaled},
-        tree(static_cast<int>(X.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+        tree(static_cast<int>(X.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize)) {}
+};
+
+}  // namespace
+
+// The prediction index: X / h in float (see KdTree), with its rows, targets and groups stored
+// in the tree's leaf order, so a leaf's rows are contiguous in memory (the sums do not depend
+// on the order). For d >= 3 inputs X / h is first rotated onto its principal axes about its
+// mean: distances are unchanged, and the tree's first splits fall along the directions of
+// largest spread, so a search visits fewer leaves (12-D sensor inputs spread over a few
+// dominant directions).
+struct NadarayaWatson::Index {
+  using FloatRows = RowMatrixOf<float>;
+  Eigen::RowVectorXd center;  // d >= 3: mean of X / h ...
+  Eigen::MatrixXd rotation;   // ... and its principal axes (d x d; else empty); set by rotated(),
+                              // so declared (constructed) before `scaled`
+  FloatRows scaled;           // rotated X / h, leaf order
+  FloatRows targets;          // Z, same order
+  std::vector<int> groups;    // grouped fit: the groups, same order (else empty)
+  RowsAdaptor<float> adaptor;
+  KdTree<float> tree;
+  Index(const RowMatrix& X, const Eigen::VectorXd& h, const RowMatrix& Z, const std::vector<int>& g)
+      : scaled(rotated(X * h.cwiseInverse().asDiagonal(), center, rotation)),
+        adaptor{scaled},
+        tree(static_cast<int>(X.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize)) {
+    const std::vector<std::uint32_t> order(tree.vAcc.begin(), tree.vAcc.end());
+    FloatRows s(scaled.rows(), scaled.cols());
+    targets.resize(Z.rows(), Z.cols());
+    if (!g.empty()) groups.resize(g.size());
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      const auto i = static_cast<Eigen::Index>(order[k]), r = static_cast<Eigen::Index>(k);
+      s.row(r) = scaled.row(i);
+      targets.row(r) = Z.row(i).cast<float>();
+      if (!g.empty()) groups[k] = g[order[k]];
+    }
+    scaled.swap(s);
+    tree.buildIndex();  // same leaves, now over contiguous rows
+  }
+  static FloatRows rotated(const RowMatrix& u, Eigen::RowVectorXd& center, Eigen::MatrixXd& rotation) {
+    if (u.cols() < 3) return u.cast<float>();
+    center = u.colwise().mean();
+    const RowMatrix centred = u.rowwise() - center;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(centred.transpose() * centred);
+    rotation = eig.eigenvectors().rowwise().reverse();  // largest spread first
+    return (centred * rotation).cast<float>();
+  }
+  // A query x / h in the tree's coordinates.
+  void query(const Eigen::VectorXd& u, Eigen::VectorXf& out) const {
+    if (rotation.size()) out = (rotation.transpose() * (u - center.transpose())).cast<float>();
+    else out = u.cast<float>();
+  }
 };
 
 // Numerator (columns 1..d_out) and denominator (column 0) of f on a regular grid.
@@ -241,25 +308,27 @@ namespace {
 // d^2 < d_min^2 + r^2: the same relative cut-off (a weight below exp(-r^2/2) of the
 // largest), so far from the data the result is the exact sum's (nearest-dominated)
 // value even where the data pile up in near-duplicate clusters.
-void truncated_row(const KdTree& tree, const RowMatrix& Z, double radius2, const double* u,
-                   Skip skip, double* out) {
+// group/group_weight (both or neither): predict_grouped's weights.
+template <class T>
+void truncated_row(const KdTree<T>& tree, const RowMatrixOf<T>& Z, double radius2, const T* u,
+                   Skip skip, double* out, const int* group = nullptr, const double* group_weight = nullptr) {
   const Eigen::Index d_out = Z.cols();
   std::fill(out, out + d_out, 0.0);
   const nanoflann::SearchParams unsorted(32, 0.0f, false);
-  KernelAccumulator acc{radius2, Z.data(), d_out, skip, out};
+  KernelAccumulator<T> acc{static_cast<T>(radius2), Z.data(), d_out, skip, out, group, group_weight};
   tree.findNeighbors(acc, u, unsorted);
   if (acc.count == 0) {
     // Among the size()+1 nearest rows at least one is not left out.
     const std::size_t k = static_cast<std::size_t>(skip.size()) + 1;
     std::vector<std::uint32_t> idx(k);
-    std::vector<double> dist2(k);
+    std::vector<T> dist2(k);
     const std::size_t found = tree.knnSearch(u, k, idx.data(), dist2.data());
-    double dmin2 = std::numeric_limits<double>::infinity();
+    T dmin2 = std::numeric_limits<T>::infinity();
     for (std::size_t j = 0; j < found; ++j)
       if (!skip.contains(idx[j])) dmin2 = std::min(dmin2, dist2[j]);
     // nextafter: the nearest row itself must pass the strict `dist2 < radius2` test.
-    KernelAccumulator far{std::nextafter(dmin2 + radius2, std::numeric_limits<double>::infinity()), Z.data(),
-                          d_out, skip, out};
+    KernelAccumulator<T> far{std::nextafter(static_cast<T>(dmin2 + radius2), std::numeric_limits<T>::infinity()),
+                             Z.data(), d_out, skip, out, group, group_weight};
     far.shift = dmin2;
     tree.findNeighbors(far, u, unsorted);
     acc = far;
@@ -270,9 +339,11 @@ void truncated_row(const KdTree& tree, const RowMatrix& Z, double radius2, const
 
 // Dense kernel sums for the scaled queries U (m x d) against the scaled training inputs
 // (given transposed, d x N, so each dimension is contiguous). skip (if given) lists, per
-// query, the training rows left out of its sum. Writes m x d_out into out.
+// query, the training rows left out of its sum; row_weight (if given, N) multiplies each
+// training row's kernel (predict_grouped). Writes m x d_out into out.
 void exact_rows(const RowMatrix& XsT, const RowMatrix& Z, const RowMatrix& U,
-                const std::vector<Skip>* skip, Eigen::Ref<Eigen::MatrixXd> out) {
+                const std::vector<Skip>* skip, Eigen::Ref<Eigen::MatrixXd> out,
+                const Eigen::RowVectorXd* row_weight = nullptr) {
   const Eigen::Index n = XsT.cols(), d = XsT.rows(), m = U.rows();
   RowMatrix D2(std::min(kExactBlock, m), n);
   for (Eigen::Index b0 = 0; b0 < m; b0 += kExactBlock) {
@@ -289,6 +360,7 @@ void exact_rows(const RowMatrix& XsT, const RowMatrix& Z, const RowMatrix& U,
       // far from the data, and the ratio is unchanged.
       const double dmin = row.minCoeff();
       row = (-0.5 * (row - dmin)).exp();
+      if (row_weight) row *= row_weight->array();
     }
     auto W = D2.topRows(b);
     const Eigen::VectorXd den = W.rowwise().sum();
@@ -308,7 +380,7 @@ double NadarayaWatson::loo_error(const Eigen::VectorXd& h, const std::vector<Eig
   const std::int64_t window = options_.loo_exclude_window;
   double total = 0.0;
   if (truncated) {
-    const Index index(X_, h);
+    const LooIndex index(X_, h);
     const double radius2 = options_.truncation_radius * options_.truncation_radius;
     Eigen::VectorXd pred(d_out);
     for (const Eigen::Index j : rows) {
@@ -447,7 +519,20 @@ Eigen::VectorXd NadarayaWatson::select_bandwidth() {
   return to_h(theta);
 }
 
-void NadarayaWatson::fit(const MatrixRef& X, const MatrixRef& Z) {
+void NadarayaWatson::fit(const MatrixRef& X, const MatrixRef& Z) { fit_impl(X, Z, {}); }
+
+void NadarayaWatson::fit_grouped(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups) {
+  if (static_cast<Eigen::Index>(groups.size()) != X.rows())
+    fail("fit_grouped: " + std::to_string(groups.size()) + " group labels for " + std::to_string(X.rows()) +
+         " rows; each row needs one");
+  for (std::size_t i = 0; i < groups.size(); ++i)
+    if (groups[i] < 0 || groups[i] >= kMaxGroups)
+      fail("fit_grouped: group label of row " + std::to_string(i) + " is " + std::to_string(groups[i]) +
+           ", expected 0 <= label < " + std::to_string(kMaxGroups));
+  fit_impl(X, Z, groups);
+}
+
+void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups) {
   const auto t0 = std::chrono::steady_clock::now();
   if (X.rows() != Z.rows())
     fail("fit: X has " + std::to_string(X.rows()) + " rows but Z has " + std::to_string(Z.rows()) +
@@ -496,6 +581,7 @@ void NadarayaWatson::fit(const MatrixRef& X, const MatrixRef& Z) {
   grid_.reset();
   X_ = X;
   Z_ = Z;
+  set_groups(groups);
   h_.resize(0);
   try {
     const Eigen::VectorXd h = select_bandwidth();
@@ -505,6 +591,7 @@ void NadarayaWatson::fit(const MatrixRef& X, const MatrixRef& Z) {
   } catch (...) {
     X_.resize(0, 0);
     Z_.resize(0, 0);
+    set_groups({});
     throw;
   }
   summary_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -518,7 +605,7 @@ void NadarayaWatson::build_accelerators() {
   grid_.reset();
   const Evaluation mode = evaluation_for(X_.cols());
   if (mode == Evaluation::Exact) return;
-  index_ = std::make_unique<Index>(X_, h_);
+  index_ = std::make_unique<Index>(X_, h_, Z_, groups_);
   if (mode != Evaluation::Grid) return;
 
   const int dim = static_cast<int>(X_.cols());
@@ -628,11 +715,59 @@ void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Ei
   const Eigen::Index d = X_.cols(), d_out = Z_.cols();
   const double radius2 = options_.truncation_radius * options_.truncation_radius;
   Eigen::VectorXd u(d), f(d_out);
+  Eigen::VectorXf v(d);
   const Eigen::Index m = rows.empty() ? Xq.rows() : static_cast<Eigen::Index>(rows.size());
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::Index q = rows.empty() ? j : rows[static_cast<std::size_t>(j)];
     u = Xq.row(q).transpose().cwiseQuotient(h_);
-    truncated_row(index_->tree, Z_, radius2, u.data(), Skip{}, f.data());
+    index_->query(u, v);
+    truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data());
+    out.row(q) = f.transpose();
+  }
+}
+
+void NadarayaWatson::set_groups(const std::vector<int>& groups) {
+  groups_ = groups;
+  group_count_ = groups.empty() ? 0 : *std::max_element(groups.begin(), groups.end()) + 1;
+}
+
+void NadarayaWatson::predict_grouped(const MatrixRef& Xq, const VectorRef& group_weights,
+                                     Eigen::Ref<Eigen::MatrixXd> out) const {
+  require_fitted("predict_grouped");
+  if (group_count_ == 0) fail("predict_grouped: the model was fitted without groups; use fit_grouped()");
+  if (group_weights.size() != group_count_)
+    fail("predict_grouped: " + std::to_string(group_weights.size()) + " group weights, the model has " +
+         std::to_string(group_count_) + " groups");
+  for (Eigen::Index g = 0; g < group_weights.size(); ++g)
+    if (!(group_weights[g] > 0) || !std::isfinite(group_weights[g]))
+      fail("predict_grouped: group weight " + std::to_string(g) + " is " + fmt(group_weights[g]) +
+           ", expected finite and > 0");
+  if (Xq.cols() != X_.cols())
+    fail("predict_grouped: queries have " + std::to_string(Xq.cols()) + " columns, the model was fitted on " +
+         std::to_string(X_.cols()));
+  if (out.rows() != Xq.rows() || out.cols() != Z_.cols())
+    fail("predict_grouped: output is " + std::to_string(out.rows()) + " x " + std::to_string(out.cols()) +
+         ", expected " + std::to_string(Xq.rows()) + " x " + std::to_string(Z_.cols()));
+  require_finite(Xq, "predict_grouped: queries");
+  if (Xq.rows() == 0) return;
+  if (!index_) {  // evaluation = exact
+    Eigen::RowVectorXd row_weight(X_.rows());
+    for (Eigen::Index i = 0; i < X_.rows(); ++i) row_weight[i] = group_weights[groups_[static_cast<std::size_t>(i)]];
+    const RowMatrix XsT = (X_ * h_.cwiseInverse().asDiagonal()).transpose();
+    const RowMatrix U = Xq * h_.cwiseInverse().asDiagonal();
+    exact_rows(XsT, Z_, U, nullptr, out, &row_weight);
+    return;
+  }
+  // truncated, and grid mode too: the grid holds the unweighted sums only.
+  const double radius2 = options_.truncation_radius * options_.truncation_radius;
+  const Eigen::VectorXd c = group_weights;
+  Eigen::VectorXd u(X_.cols()), f(Z_.cols());
+  Eigen::VectorXf v(X_.cols());
+  for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
+    u = Xq.row(q).transpose().cwiseQuotient(h_);
+    index_->query(u, v);
+    truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data(),
+                  index_->groups.empty() ? nullptr : index_->groups.data(), c.data());
     out.row(q) = f.transpose();
   }
 }
@@ -672,6 +807,11 @@ void NadarayaWatson::save(StateArchive& archive) const {
   if (summary_.tuned_bandwidth.size() == h_.size())
     archive.put("tuned_bandwidth", Eigen::MatrixXd(summary_.tuned_bandwidth));
   archive.put("loo_error", summary_.loo_error);
+  if (!groups_.empty()) {
+    Eigen::MatrixXd g(static_cast<Eigen::Index>(groups_.size()), 1);
+    for (std::size_t i = 0; i < groups_.size(); ++i) g(static_cast<Eigen::Index>(i), 0) = groups_[i];
+    archive.put("groups", g);
+  }
 }
 
 void NadarayaWatson::load(const StateArchive& archive) {
@@ -688,8 +828,22 @@ void NadarayaWatson::load(const StateArchive& archive) {
   if (options_.evaluation == Evaluation::Grid && X.cols() > 3)
     fail("load: evaluation = grid supports input dimension <= 3, the archive has " +
          std::to_string(X.cols()) + "; use evaluation = truncated");
+  std::vector<int> groups;
+  if (archive.has("groups")) {  // written by fit_grouped() (plugin 1.1)
+    const Eigen::MatrixXd& g = archive.get_matrix("groups");
+    if (g.rows() != X.rows() || g.cols() != 1)
+      fail("load: 'groups' must be a " + std::to_string(X.rows()) + " x 1 column (one label per row)");
+    groups.resize(static_cast<std::size_t>(g.rows()));
+    for (Eigen::Index i = 0; i < g.rows(); ++i) {
+      if (!(g(i, 0) >= 0 && g(i, 0) < kMaxGroups) || g(i, 0) != std::floor(g(i, 0)))
+        fail("load: group label of row " + std::to_string(i) + " is " + fmt(g(i, 0)) + ", expected an integer in [0, " +
+             std::to_string(kMaxGroups) + ")");
+      groups[static_cast<std::size_t>(i)] = static_cast<int>(g(i, 0));
+    }
+  }
   X_ = X;
   Z_ = Z;
+  set_groups(groups);
   h_ = h.col(0);
   summary_ = FitSummary{};
   summary_.rule = archive.has("bandwidth_rule") ? archive.get_string("bandwidth_rule") : "";

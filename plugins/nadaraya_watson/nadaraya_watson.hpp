@@ -34,7 +34,8 @@
 //  * exact:     dense sums over all N training rows (blocked; weights shifted by the
 //               smallest distance per query so nothing underflows, which also gives
 //               the correct far-field limit: the nearest rows dominate).
-//  * truncated: only rows within radius r*h of the query (kd-tree on x/h). The
+//  * truncated: only rows within radius r*h of the query (kd-tree on x/h, in float
+//               coordinates rotated onto the principal axes; see Index in the .cpp). The
 //               dropped weight per row is below exp(-r^2/2) of the nearest one. A
 //               query with no row inside the radius uses weights shifted by its
 //               nearest distance d_min and the rows with d^2 < d_min^2 + r^2 (the same
@@ -45,7 +46,10 @@
 //               cell with a corner that no training row reaches use `truncated`.
 //               Memory: nodes * (outputs + 1) * 4 bytes (float storage).
 //
-// Fitted state (save/load): X, Z and h. The kd-tree and the grid are rebuilt
+// Group-weighted prediction (fit_grouped / predict_grouped, see the SDK's Regressor): the
+// kernel of row i is multiplied by c_g(i); the far-field rule and the truncation are the same.
+//
+// Fitted state (save/load): X, Z and h (and the groups of a grouped fit). The kd-tree and the grid are rebuilt
 // deterministically on load, so predictions after load are bit-identical. The
 // evaluation options belong to the instance, not to the fitted state: an archive fitted
 // with one evaluation mode may be loaded into an instance that uses another.
@@ -112,6 +116,13 @@ class NadarayaWatson final : public Regressor {
 
   void fit(const MatrixRef& X, const MatrixRef& Z) override;
   void predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const override;
+  // Grouped fit: the bandwidth is selected exactly as by fit() (groups play no part in it);
+  // predict_grouped() weighs each row's kernel by its group's weight, with the evaluation in
+  // use (grid mode answers grouped queries with the truncated sums).
+  void fit_grouped(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups) override;
+  void predict_grouped(const MatrixRef& Xq, const VectorRef& group_weights,
+                       Eigen::Ref<Eigen::MatrixXd> out) const override;
+  Eigen::Index group_count() const override { return group_count_; }
   using Regressor::predict;
   Eigen::Index input_dim() const override { return X_.cols(); }
   Eigen::Index output_dim() const override { return Z_.cols(); }
@@ -142,6 +153,8 @@ class NadarayaWatson final : public Regressor {
   // The evaluation mode in use for inputs of this dimension (resolves `auto`).
   Evaluation evaluation_for(Eigen::Index input_dim) const;
   void require_fitted(const char* what) const;
+  void fit_impl(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups);
+  void set_groups(const std::vector<int>& groups);
   void build_accelerators();
   void predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
   void predict_truncated(const MatrixRef& Xq, const std::vector<Eigen::Index>& rows,
@@ -153,6 +166,8 @@ class NadarayaWatson final : public Regressor {
   RowMatrix X_;        // N x d, training inputs (rows contiguous)
   RowMatrix Z_;        // N x d_out, training targets
   Eigen::VectorXd h_;  // d, kernel std per input dimension
+  std::vector<int> groups_;      // fit_grouped: group of each training row (else empty)
+  Eigen::Index group_count_ = 0;  // max label + 1
   std::unique_ptr<Index> index_;
   std::unique_ptr<Grid> grid_;
   FitSummary summary_;

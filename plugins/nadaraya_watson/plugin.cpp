@@ -3,5 +3,5 @@
 #include "manitrack/sdk/register.hpp"
 #include "nadaraya_watson.hpp"
 
-MANITRACK_REGISTER_PLUGIN(manitrack::plugins::NadarayaWatson, Regressor, "nadaraya_watson", "1.0.0",
+MANITRACK_REGISTER_PLUGIN(manitrack::plugins::NadarayaWatson, Regressor, "nadaraya_watson", "1.1.0",
                           "Gaussian-kernel Nadaraya-Watson regression, NLopt-tuned LOO bandwidth")

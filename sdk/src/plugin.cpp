@@ -36,6 +36,15 @@ Eigen::MatrixXd Regressor::predict(const MatrixRef& Xq) const {
   return out;
 }
 
+void Regressor::fit_grouped(const MatrixRef& /*X*/, const MatrixRef& /*Z*/, const std::vector<int>& /*groups*/) {
+  throw Error("this regressor does not support grouped fits (fit_grouped); nadaraya_watson does");
+}
+
+void Regressor::predict_grouped(const MatrixRef& /*Xq*/, const VectorRef& /*group_weights*/,
+                                Eigen::Ref<Eigen::MatrixXd> /*out*/) const {
+  throw Error("this regressor does not support group-weighted predictions (predict_grouped); nadaraya_watson does");
+}
+
 Eigen::VectorXd Prior::log_density(const MatrixRef& Xq) const {
   if (Xq.cols() != dim()) {
     throw Error("Prior::log_density: query points have " + std::to_string(Xq.cols()) +

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 #include <set>
 
 #include "manitrack/sdk/error.hpp"
@@ -138,7 +139,9 @@ TEST_CASE("nadaraya_watson far from a near-duplicate cluster matches the exact s
       CHECK(ref(0, 0) == Approx(49.5).epsilon(0.01));  // the cluster's mean, not its first rows
       CHECK(ref(1, 0) == Approx(1000.0));
     }
-    CHECK(std::abs(pred(0, 0) - ref(0, 0)) < 1e-6 * 49.5);
+    // Predictions search float coordinates (half the memory): 50 h from a cluster 1e-6 h wide,
+    // that moves each row's weight by ~1e-4 of itself, the mean by ~1e-6 of its value.
+    CHECK(std::abs(pred(0, 0) - ref(0, 0)) < (std::string(eval) == "exact" ? 1e-9 : 1e-5) * 49.5);
     CHECK(std::abs(pred(1, 0) - ref(1, 0)) < 1e-9 * 1000.0);
   }
 }
@@ -358,4 +361,122 @@ TEST_CASE("nadaraya_watson handles 12-D inputs (the direct sensors -> pose basel
   INFO("held-out RMSE " << rmse << " vs target sd " << sd);
   CHECK(rmse < 0.5 * sd);
   CHECK(nw.fit_summary().evaluations <= 120);
+}
+
+TEST_CASE("nadaraya_watson grouped prediction equals the weighted kernel sum over the groups") {
+  // Three groups of a 4-D problem with a fixed bandwidth. The reference is the formula itself,
+  // sum_i c_g(i) k_i z_i / sum_i c_g(i) k_i, summed row by row here; and the decomposition the
+  // tracker relies on: sum_g c_g N_g / sum_g c_g D_g with N_g, D_g each group's own sums.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Index n = 600;
+  Eigen::MatrixXd X(n, 4), Z(n, 3);
+  std::vector<int> groups(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int g = static_cast<int>(i % 3);
+    groups[static_cast<std::size_t>(i)] = g;
+    for (Eigen::Index k = 0; k < 4; ++k) X(i, k) = normal(rng) + 0.5 * g;
+    Z.row(i) << std::sin(X(i, 0)) + g, X(i, 1) * X(i, 2), std::cos(X(i, 3)) - g;
+  }
+  const Eigen::VectorXd h = Eigen::VectorXd::Constant(4, 0.6);
+  Eigen::MatrixXd Q(40, 4);
+  for (Eigen::Index i = 0; i < Q.rows(); ++i)
+    for (Eigen::Index k = 0; k < 4; ++k) Q(i, k) = 0.8 * normal(rng) + 0.4;
+  Q.row(0).setConstant(7.0);  // far from every row: the far-field rule
+  Eigen::VectorXd c(3);
+  c << 0.7, 0.05, 2.0;
+  auto reference = [&](const Eigen::RowVectorXd& q) {
+    // Shifted by the nearest distance, as the exact evaluation is, so the far query is defined.
+    Eigen::VectorXd d2(n);
+    for (Eigen::Index i = 0; i < n; ++i) d2[i] = ((X.row(i) - q).transpose().cwiseQuotient(h)).squaredNorm();
+    const double dmin = d2.minCoeff();
+    Eigen::RowVectorXd num = Eigen::RowVectorXd::Zero(3);
+    double den = 0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double w = c[groups[static_cast<std::size_t>(i)]] * std::exp(-0.5 * (d2[i] - dmin));
+      num += w * Z.row(i);
+      den += w;
+    }
+    return Eigen::RowVectorXd(num / den);
+  };
+  for (const char* eval : {"exact", "truncated"}) {
+    INFO(eval);
+    NadarayaWatson nw =
+        make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.6"}, {"evaluation", eval}, {"truncation_radius", "6"}});
+    nw.fit_grouped(X, Z, groups);
+    CHECK(nw.group_count() == 3);
+    Eigen::MatrixXd out(Q.rows(), 3);
+    nw.predict_grouped(Q, c, out);
+    double worst = 0;
+    for (Eigen::Index i = 0; i < Q.rows(); ++i) worst = std::max(worst, (out.row(i) - reference(Q.row(i))).cwiseAbs().maxCoeff());
+    INFO("largest difference to the formula " << worst);
+    CHECK(worst < 1e-5);  // truncation at 6h drops < exp(-18) of the nearest row's weight per row
+
+    // Equal weights: the ungrouped prediction.
+    Eigen::MatrixXd equal(Q.rows(), 3);
+    nw.predict_grouped(Q, Eigen::VectorXd::Constant(3, 4.0), equal);
+    CHECK((equal - nw.predict(Q)).cwiseAbs().maxCoeff() < 1e-12);
+
+    // A dominant weight approaches that group's own regression (exact sums: truncated, a
+    // query with no row of the group inside the radius is answered by the other groups).
+    if (std::string(eval) != "exact") continue;
+    Eigen::VectorXd one(3);
+    one << 1e-9, 1.0, 1e-9;
+    Eigen::MatrixXd mostly(Q.rows(), 3);
+    nw.predict_grouped(Q.bottomRows(39), one, mostly.bottomRows(39));
+    std::vector<Eigen::Index> rows1;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (groups[static_cast<std::size_t>(i)] == 1) rows1.push_back(i);
+    Eigen::MatrixXd X1(rows1.size(), 4), Z1(rows1.size(), 3);
+    for (std::size_t k = 0; k < rows1.size(); ++k) {
+      X1.row(static_cast<Eigen::Index>(k)) = X.row(rows1[k]);
+      Z1.row(static_cast<Eigen::Index>(k)) = Z.row(rows1[k]);
+    }
+    NadarayaWatson own = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.6"}, {"evaluation", eval}});
+    own.fit(X1, Z1);
+    CHECK((mostly.bottomRows(39) - own.predict(Q.bottomRows(39))).cwiseAbs().maxCoeff() < 1e-5);
+  }
+}
+
+TEST_CASE("nadaraya_watson grouped fit: save/load, bad labels and bad weights are clear errors") {
+  const auto data = mt::noisy_curve(120, 2, 0.03, 6);
+  std::vector<int> groups(120);
+  for (std::size_t i = 0; i < groups.size(); ++i) groups[i] = static_cast<int>(i / 40);
+  NadarayaWatson nw = make_nw({{"loo_max_points", "60"}});
+  NadarayaWatson plain = make_nw({{"loo_max_points", "60"}});
+  nw.fit_grouped(data.X, data.Z, groups);
+  plain.fit(data.X, data.Z);
+  CHECK(plain.group_count() == 0);
+  CHECK(nw.bandwidth() == plain.bandwidth());  // the groups play no part in the bandwidth
+  StateArchive archive;
+  nw.save(archive);
+  NadarayaWatson loaded = make_nw();
+  loaded.load(archive);
+  CHECK(loaded.group_count() == 3);
+  Eigen::VectorXd c(3);
+  c << 1.0, 0.2, 3.0;
+  const Eigen::MatrixXd Q = data.X.topRows(10).array() + 0.01;
+  Eigen::MatrixXd a(10, 2), b(10, 2);
+  nw.predict_grouped(Q, c, a);
+  loaded.predict_grouped(Q, c, b);
+  CHECK((a.array() == b.array()).all());
+
+  CHECK_THROWS_WITH(plain.predict_grouped(Q, c, a), Catch::Contains("fitted without groups"));
+  CHECK_THROWS_WITH(nw.predict_grouped(Q, Eigen::VectorXd::Ones(2), a), Catch::Contains("2 group weights, the model has 3"));
+  Eigen::VectorXd zero = c;
+  zero[1] = 0;
+  CHECK_THROWS_WITH(nw.predict_grouped(Q, zero, a), Catch::Contains("group weight 1 is 0"));
+  zero[1] = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_WITH(nw.predict_grouped(Q, zero, a), Catch::Contains("expected finite and > 0"));
+  std::vector<int> bad = groups;
+  bad[17] = -1;
+  CHECK_THROWS_WITH(nw.fit_grouped(data.X, data.Z, bad), Catch::Contains("row 17 is -1"));
+  bad.pop_back();
+  CHECK_THROWS_WITH(nw.fit_grouped(data.X, data.Z, bad), Catch::Contains("119 group labels for 120 rows"));
+  StateArchive corrupt = archive;
+  corrupt.put("groups", Eigen::MatrixXd::Constant(120, 1, 0.5));
+  CHECK_THROWS_WITH(loaded.load(corrupt), Catch::Contains("group label of row 0 is 0.5"));
+  // A later plain fit forgets the groups.
+  nw.fit(data.X, data.Z);
+  CHECK(nw.group_count() == 0);
 }

@@ -81,6 +81,22 @@ class MANITRACK_SDK_API Regressor : public Plugin {
 
   // Convenience: allocates the result.
   Eigen::MatrixXd predict(const MatrixRef& Xq) const;
+
+  // Optional: group-weighted regression, for kernel smoothers. Why: the tracker pools the
+  // training frames of every activity into one regression and weighs each activity by its
+  // current posterior, f(x; c) = sum_i c_g(i) k(x, x_i) z_i / sum_i c_g(i) k(x, x_i), which
+  // is one pass over the neighbours instead of one regression per activity.
+  //  * fit_grouped(): as fit(), and row i belongs to group groups[i] (0 <= groups[i]); the
+  //    group count is max + 1.
+  //  * predict_grouped(): f at each row of Xq with group weights c (group_count() values,
+  //    finite and > 0). Equal weights give predict().
+  // A regressor without the capability keeps these defaults: group_count() is 0 and the
+  // two calls throw manitrack::Error.
+  virtual void fit_grouped(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups);
+  virtual void predict_grouped(const MatrixRef& Xq, const VectorRef& group_weights,
+                               Eigen::Ref<Eigen::MatrixXd> out) const;
+  // Groups of the last fit_grouped() (0 after fit(), or without the capability).
+  virtual Eigen::Index group_count() const { return 0; }
 };
 
 // A density over the latent space, e.g. a Gaussian kernel density estimate.

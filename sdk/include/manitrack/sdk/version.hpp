@@ -4,9 +4,10 @@
 // Bump MANITRACK_SDK_ABI_VERSION whenever a change to any SDK header changes the
 // layout or vtable of a type that crosses the plugin boundary. The engine refuses a
 // plugin whose `manitrack_plugin_abi_version()` differs, without calling anything else.
-#define MANITRACK_SDK_ABI_VERSION 1
+// 2: Regressor::fit_grouped / predict_grouped / group_count.
+#define MANITRACK_SDK_ABI_VERSION 2
 
 #define MANITRACK_SDK_VERSION_MAJOR 0
-#define MANITRACK_SDK_VERSION_MINOR 1
+#define MANITRACK_SDK_VERSION_MINOR 2
 #define MANITRACK_SDK_VERSION_PATCH 0
-#define MANITRACK_SDK_VERSION_STRING "0.1.0"
+#define MANITRACK_SDK_VERSION_STRING "0.2.0"
