@@ -125,8 +125,8 @@ void BM_TrackPoseEstimate(benchmark::State& state) {
 }
 BENCHMARK(BM_TrackPoseEstimate)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
 
-// readout_bayes at readout_prior_blend = <arg>/100 (the more uniform, the more activities'
-// readouts are evaluated per frame) and readout_min_mass = <arg2>/1000.
+// readout_bayes at readout_prior_blend = <arg>/100 (one grouped kernel sum over every
+// activity's frames whatever the blend; the weights change, the neighbours do not).
 void BM_TrackReadoutBayes(benchmark::State& state) {
   if (!have_model(state)) return;
   TrackerOptions o = stock().estimator->options();
@@ -134,15 +134,43 @@ void BM_TrackReadoutBayes(benchmark::State& state) {
   o.switch_grid = 64;
   o.pose_estimate = "readout_bayes";
   o.readout_prior_blend = static_cast<double>(state.range(0)) / 100.0;
-  o.readout_min_mass = static_cast<double>(state.range(1)) / 1000.0;
   run_with(state, stock(), o);
 }
-BENCHMARK(BM_TrackReadoutBayes)
-    ->Args({0, 10})
-    ->Args({30, 10})
-    ->Args({30, 50})
-    ->Args({100, 10})
-    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TrackReadoutBayes)->Arg(0)->Arg(60)->Arg(100)->Unit(benchmark::kMicrosecond);
+
+// The default tracker with the pooled readout's kernels cut at <arg>/10 h instead of the
+// stored truncation_radius (speed side of the accuracy trade measured with tracker-ablation).
+void BM_TrackPooledRadius(benchmark::State& state) {
+  if (!have_model(state)) return;
+  const std::string r = std::to_string(static_cast<double>(state.range(0)) / 10.0);
+  Fixture f = make({{"pooled_readout", {{"truncation_radius", r}}}});
+  TrackerOptions o = f.estimator->options();
+  o.particles = 400;
+  o.switch_grid = 64;
+  run_with(state, f, o);
+}
+BENCHMARK(BM_TrackPooledRadius)->Arg(30)->Arg(35)->Arg(40)->Unit(benchmark::kMicrosecond);
+
+// The pooled readout alone (one predict_grouped per frame, equal group weights).
+void BM_PooledReadout(benchmark::State& state) {
+  if (!have_model(state)) return;
+  Fixture& f = stock();
+  const Regressor* pooled = f.estimator->model().pooled_readout.get();
+  if (!pooled) {
+    state.SkipWithError("the model has no pooled readout ([train] readout_bandwidth = pooled)");
+    return;
+  }
+  const Eigen::VectorXd c = Eigen::VectorXd::Ones(pooled->group_count());
+  Eigen::MatrixXd y(1, pooled->output_dim());
+  Eigen::Index t = 0;
+  for (auto _ : state) {
+    pooled->predict_grouped(f.stream.row(t), c, y);
+    benchmark::DoNotOptimize(y.data());
+    if (++t == f.stream.rows()) t = 0;
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_PooledReadout)->Unit(benchmark::kMicrosecond);
 
 void BM_TrackExact(benchmark::State& state) {
   if (!have_model(state)) return;

@@ -398,9 +398,10 @@ TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled se
   const Trained& t = trained("compound", pooled_readout());
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
   const CompoundModel& model = compound.model();
-  REQUIRE(model.activity_density);
-  CHECK(model.activity_density->output_dim() == 2);
-  const std::string h = model.activity_density_record.parameters.at("bandwidth");
+  REQUIRE(model.pooled_readout);
+  CHECK(model.pooled_readout->group_count() == 2);  // grouped by activity
+  CHECK(model.pooled_readout->output_dim() == 6);
+  const std::string h = model.pooled_readout_record.parameters.at("bandwidth");
   for (const auto& m : model.manifolds) {
     CHECK(m.components[5].parameters.at("bandwidth_rule") == "fixed");
     CHECK(m.components[5].parameters.at("bandwidth") == h);  // one bandwidth for every readout
@@ -443,19 +444,19 @@ TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled se
   for (std::size_t f = 0; f < est.size(); ++f) moved = std::max(moved, (trusting[f].pose - est[f].pose).norm());
   CHECK(moved > 1e-6);
 
-  SECTION("readout_frame_step thins the readouts and the density, not the bandwidth tuning") {
+  SECTION("readout_frame_step thins the readouts and the pooled readout, not the bandwidth tuning") {
     const Trained& thin = trained("compound", pooled_readout({"train.readout_frame_step=4"}));
     const CompoundModel& m4 = dynamic_cast<const CompoundEstimator&>(*thin.estimator).model();
-    CHECK(m4.activity_density_record.parameters.at("bandwidth") == h);  // tuned on every frame
+    CHECK(m4.pooled_readout_record.parameters.at("bandwidth") == h);  // tuned on every frame
     auto rows_of = [](const Regressor& r) {
       StateArchive a;
       r.save(a);
       return a.get_matrix("X").rows();
     };
-    CHECK(rows_of(*m4.activity_density) == (rows_of(*model.activity_density) + 3) / 4);
+    CHECK(rows_of(*m4.pooled_readout) == (rows_of(*model.pooled_readout) + 3) / 4);
     CHECK(rows_of(*m4.manifolds[0].pose_readout) == (rows_of(*model.manifolds[0].pose_readout) + 3) / 4);
   }
-  SECTION("the pooled density needs sensors-only readouts") {
+  SECTION("the pooled readout needs sensors-only readouts") {
     Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
     config.set_override("pose_readout.plugin=nadaraya_watson");
     config.set_override("train.readout_bandwidth=pooled");
@@ -487,14 +488,22 @@ TEST_CASE("pose_smoothing blends the output pose with the previous output and no
   CHECK_THROWS_WITH(smooth.validate(), Catch::Contains("[tracker] pose_smoothing: expected a factor in [0, 1)"));
 }
 
-TEST_CASE("readout_bayes keeps the heaviest activity whatever readout_min_mass is", "[model]") {
+TEST_CASE("readout_bayes sums over every activity in one pass: readout_min_mass plays no part", "[model]") {
   const Trained& t = trained("compound", pooled_readout());
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
   TrackerOptions o = compound.options();
   o.pose_estimate = "readout_bayes";
-  o.readout_prior_blend = 1;   // uniform weights: each activity holds well under the threshold
-  o.readout_min_mass = 0.99;
+  o.readout_prior_blend = 0;  // the filter's mass alone: activities without particles weigh ~0
+  o.readout_min_mass = 0;
   compound.set_options(o);
-  const auto est = run(compound, synthetic_set::test_stream(30), 1);
-  for (const auto& e : est) REQUIRE(e.pose.allFinite());
+  const Eigen::MatrixXd s = synthetic_set::test_stream(60);
+  const auto all = run(compound, s, 1);
+  o.readout_min_mass = 0.99;  // would leave out every activity but the heaviest in readout_mixture
+  compound.set_options(o);
+  const auto thresholded = run(compound, s, 1);
+  REQUIRE(all.size() == thresholded.size());
+  for (std::size_t f = 0; f < all.size(); ++f) {
+    REQUIRE(all[f].pose.allFinite());
+    REQUIRE(all[f].pose == thresholded[f].pose);
+  }
 }

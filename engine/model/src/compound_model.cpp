@@ -105,11 +105,11 @@ void CompoundModel::save(StateArchive& ar) const {
   ar.put("sensor_dim", static_cast<std::int64_t>(sensor_dim));
   ar.put("standing_pose", as_column(standing_pose));
   ar.put("manifolds", static_cast<std::int64_t>(manifolds.size()));
-  if (activity_density) {
+  if (pooled_readout) {
     StateArchive inner;
-    activity_density->save(inner);
-    put_nested(ar, "activity_density", inner, activity_density_record.version);
-    for (const auto& [k, v] : activity_density_record.parameters) ar.put("activity_density:param." + k, v);
+    pooled_readout->save(inner);
+    put_nested(ar, "pooled_readout", inner, pooled_readout_record.version);
+    for (const auto& [k, v] : pooled_readout_record.parameters) ar.put("pooled_readout:param." + k, v);
   }
   for (std::size_t i = 0; i < manifolds.size(); ++i) {
     const ActivityModel& a = manifolds[i];
@@ -153,9 +153,11 @@ CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& 
   model.pose_dim = ar.get_int("pose_dim");
   model.sensor_dim = ar.get_int("sensor_dim");
   model.standing_pose = get_vector(ar, "standing_pose", model.pose_dim);
-  if (ar.has("activity_density:plugin")) {
-    model.activity_density = restore<Regressor>(ar, "activity_density", "(all)", "activity_density", registry,
-                                                model.activity_density_record, overrides);
+  // (Files written before the pooled readout held an "activity_density" instead; it is
+  // ignored: pose_estimate = readout_bayes then asks for a retrained model.)
+  if (ar.has("pooled_readout:plugin")) {
+    model.pooled_readout = restore<Regressor>(ar, "pooled_readout", "(all)", "pooled_readout", registry,
+                                              model.pooled_readout_record, overrides);
   }
   const std::int64_t count = ar.get_int("manifolds");
   if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));

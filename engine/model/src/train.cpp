@@ -257,23 +257,23 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
 
 // readout_bandwidth = pooled: tunes the [pose_readout] plugin as configured on every activity's
 // frames (s -> y, the pooled direct regression), takes its bandwidth, and fits the pooled
-// activity density s -> one-hot(activity) with that bandwidth fixed. Since every readout then
-// shares the bandwidth, sum_a q_a(s) * readout_a(s) is exactly the pooled regression, and the
-// tracker can weight the activities by its own posterior (pose_estimate = readout_bayes).
-// Returns the parameters that fix the bandwidth for the per-activity readouts.
-std::map<std::string, std::string> train_activity_density(const TrainingSet& set, const TrainContext& ctx,
-                                                          const TrainOptions& options, CompoundModel& model,
-                                                          TrainReport& rep) {
+// readout with that bandwidth fixed and the frames grouped by manifold (fit_grouped). Since
+// every readout then shares the bandwidth, the tracker can weight the activities by its own
+// posterior in one kernel sum (pose_estimate = readout_bayes). Returns the parameters that fix
+// the bandwidth for the per-activity readouts.
+std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, const TrainContext& ctx,
+                                                        const TrainOptions& options, bool global,
+                                                        CompoundModel& model, TrainReport& rep) {
   const auto t0 = Clock::now();
-  if (ctx.log) *ctx.log << "training the pooled readout bandwidth and activity density\n" << std::flush;
+  if (ctx.log) *ctx.log << "training the pooled readout and its bandwidth\n" << std::flush;
   Rows rows = gather(set, -1, options.frame_step);
   const std::vector<Eigen::Index> complete = complete_rows(rows.s);
   Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
-  Eigen::MatrixXd onehot = Eigen::MatrixXd::Zero(complete.size(), static_cast<Eigen::Index>(set.activities.size()));
+  Eigen::MatrixXd group(complete.size(), 1);  // the manifold each frame belongs to
   for (std::size_t k = 0; k < complete.size(); ++k) {
     ss.row(k) = rows.s.row(complete[k]);
     ys.row(k) = rows.y.row(complete[k]);
-    onehot(k, rows.activity[complete[k]]) = 1;
+    group(k, 0) = global ? 0 : rows.activity[complete[k]];
   }
   ComponentRecord tuning;
   std::shared_ptr<Regressor> pooled = make_component<Regressor>(ctx, Role::PoseReadout, "", tuning);
@@ -298,12 +298,29 @@ std::map<std::string, std::string> train_activity_density(const TrainingSet& set
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", h(0));
   std::map<std::string, std::string> forced{{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
-  model.activity_density = make_component<Regressor>(ctx, Role::PoseReadout, "", model.activity_density_record, forced);
-  model.activity_density_record.role = "activity_density";
-  fit_distinct(*model.activity_density, every_kth(ss, options.readout_frame_step),
-               every_kth(onehot, options.readout_frame_step));
+  model.pooled_readout = make_component<Regressor>(ctx, Role::PoseReadout, "", model.pooled_readout_record, forced);
+  model.pooled_readout_record.role = "pooled_readout";
+  // Distinct (s, manifold) rows, as each manifold's own readout fits its distinct rows.
+  const int k = options.readout_frame_step;
+  Eigen::MatrixXd sg(ss.rows(), ss.cols() + 1);
+  sg << ss, group;
+  const Eigen::MatrixXd sk = every_kth(sg, k), yk = every_kth(ys, k);
+  const std::vector<Eigen::Index> distinct = unique_rows(sk);
+  Eigen::MatrixXd su(distinct.size(), ss.cols()), yu(distinct.size(), ys.cols());
+  std::vector<int> groups(distinct.size());
+  for (std::size_t r = 0; r < distinct.size(); ++r) {
+    su.row(r) = sk.row(distinct[r]).head(ss.cols());
+    yu.row(r) = yk.row(distinct[r]);
+    groups[r] = static_cast<int>(sk(distinct[r], ss.cols()));
+  }
+  try {
+    model.pooled_readout->fit_grouped(su, yu, groups);
+  } catch (const std::exception& e) {
+    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
+                "' failed to fit the grouped pooled readout: " + e.what());
+  }
   rep.readout_bandwidth = h(0);
-  rep.seconds_density = seconds_since(t0);
+  rep.seconds_pooled_readout = seconds_since(t0);
   return forced;
 }
 
@@ -415,7 +432,7 @@ CompoundModel train_compound_model(const TrainingSet& set, const TrainContext& c
   const int count = global ? 1 : static_cast<int>(set.activities.size());
   ForcedParameters readout_forced;
   if (options.readout_pooled && chooses(ctx.config, Role::PoseReadout, "")) {
-    readout_forced = train_activity_density(set, ctx, options, model, rep);
+    readout_forced = train_pooled_readout(set, ctx, options, global, model, rep);
   }
   for (int m = 0; m < count; ++m) {
     const std::string name = global ? std::string("all") : set.activities[m];
@@ -459,9 +476,9 @@ std::string TrainReport::full() const {
     if (!m.embedding_report.empty()) out << "    embedding: " << m.embedding_report << "\n";
     for (const auto& [k, v] : m.bandwidths) out << "    " << k << " = " << v << "\n";
   }
-  if (seconds_density > 0) {
-    std::snprintf(buf, sizeof buf, "pooled readout bandwidth %.4g, activity density fitted in %.2f s\n",
-                  readout_bandwidth, seconds_density);
+  if (seconds_pooled_readout > 0) {
+    std::snprintf(buf, sizeof buf, "pooled readout bandwidth %.4g, tuned and fitted in %.2f s\n",
+                  readout_bandwidth, seconds_pooled_readout);
     out << buf;
   }
   out << brief() << "\n";

@@ -175,9 +175,12 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
                 "nadaraya_watson', or use pose_estimate = latent");
   }
   if (pose_output_ == PoseOutput::Bayes) {
-    if (!model_->activity_density || model_->activity_density->output_dim() != m_) {
-      throw Error("[tracker] pose_estimate = readout_bayes, but the model has no pooled activity density; train it "
-                  "with [train] readout_bandwidth = pooled and readout_inputs = sensors (and a [pose_readout])");
+    const Regressor* pooled = model_->pooled_readout.get();
+    if (!pooled || pooled->group_count() != m_ || pooled->input_dim() != ds_ || pooled->output_dim() != dy_) {
+      throw Error("[tracker] pose_estimate = readout_bayes, but the model has no pooled readout (grouped by its " +
+                  std::to_string(m_) + " manifolds, sensors -> pose); train it with [train] readout_bandwidth = "
+                  "pooled and readout_inputs = sensors (and a [pose_readout]); model files written before "
+                  "manitrack 0.2 must be retrained");
     }
     for (const auto& a : model_->manifolds) {
       if (a.readout_latent_dim(model_->sensor_dim) != 0) {
@@ -254,8 +257,8 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   mass_.setZero(m_);
   mixture_x_.setZero(dx_);
   mixture_y_.setZero(1, dy_);
-  density_in_.setZero(1, ds_);
-  density_out_.setZero(1, m_);
+  readout_obs_.setZero(1, ds_);
+  group_weight_.setZero(m_);
   for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
 }
@@ -482,30 +485,27 @@ void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
   // Share of the (normalised) weight on each activity.
   for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
   if (pose_output_ == PoseOutput::Bayes) {
-    // Posterior mean with the pooled density: activity α weighs w_α q_α(s), w_α its particle
-    // mass blended with a uniform share. Every readout shares the density's bandwidth, so
-    // readout_prior_blend = 1 reproduces the pooled sensor -> pose regression.
-    density_in_ = obs_.matrix().transpose();
-    model_->activity_density->predict(density_in_, density_out_);
+    // Posterior mean with the pooled density, in one kernel sum over every activity's frames:
+    // activity α's frames weigh w_α, its particle mass blended with a uniform share (b = 1 is
+    // the pooled sensor -> pose regression). The floor keeps every weight > 0 (an activity
+    // without particles, b = 0) as predict_grouped requires; it matters only where no other
+    // activity has training frames near s.
     const double b = options_.readout_prior_blend;
-    for (int m = 0; m < m_; ++m) mass_[m] = ((1 - b) * mass_[m] + b / m_) * std::max(0.0, density_out_(0, m));
-    if (!(mass_.sum() > 0)) {  // no activity has both mass and density here: the chosen one alone
-      mass_.setZero();
-      mass_[best] = 1;
-    }
+    group_weight_ = (1 - b) * mass_.array() + b / m_;
+    group_weight_ = group_weight_.cwiseMax(1e-12 * group_weight_.maxCoeff());
+    readout_obs_ = obs_.matrix().transpose();
+    model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, yq);
+    return;
   }
-  // Σ_α mass_α readout_α / Σ mass_α over the activities that hold at least readout_min_mass of
-  // the total, and always the anchor: the heaviest (Bayes) or the chosen activity (mixture, whose
-  // readout is taken at the reported x̂; the others at the weighted mean of their particles).
-  const int anchor = pose_output_ == PoseOutput::Bayes
-                         ? static_cast<int>(std::max_element(mass_.data(), mass_.data() + m_) - mass_.data())
-                         : best;
+  // readout_mixture: Σ_α mass_α readout_α / Σ mass_α over the activities that hold at least
+  // readout_min_mass of the total, and always the chosen activity (whose readout is taken at
+  // the reported x̂; the others at the weighted mean of their particles).
   const double floor = options_.readout_min_mass * mass_.sum();
   yq.setZero();
   double kept = 0;
   for (int m = 0; m < m_; ++m) {
-    if (m != anchor && mass_[m] < floor) continue;
-    if (pose_output_ == PoseOutput::Mixture && m != best) {
+    if (m != best && mass_[m] < floor) continue;
+    if (m != best) {
       const Eigen::Index off = offset_[m], cnt = offset_[m + 1] - offset_[m];
       const Eigen::Index dm = model_->manifolds[m].latent_dim;
       mixture_x_.head(dm) = (x_.middleRows(off, cnt).leftCols(dm).transpose() * weights_.segment(off, cnt)) / mass_[m];
@@ -517,7 +517,7 @@ void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
     kept += mass_[m];
   }
   if (kept > 0) yq /= kept;
-  else readout(best, latent_est_, yq);  // the anchor holds no weight (underflow)
+  else readout(best, latent_est_, yq);  // the chosen activity holds no weight (underflow)
 }
 
 void ParticleFilter::estimate(FrameEstimate& out) {

@@ -84,13 +84,15 @@ struct CompoundModel {
   Eigen::Index pose_dim = 0;                // d_y
   Eigen::Index sensor_dim = 0;              // d_s
   Eigen::VectorXd standing_pose;            // y0, d_y entries
-  // Optional ([train] readout_bandwidth = pooled): the pooled activity density q(s), a regression
-  // from the observation to the one-hot activity over every activity's training frames, with the
-  // bandwidth every pose_readout shares. q_α(s) = Σ_{i∈α} K(s - s_i) / Σ_i K(s - s_i), so
-  // Σ_α q_α(s) readout_α(s) is the pooled sensor -> pose regression, and the tracker can weight
-  // the activities by its posterior instead (pose_estimate = readout_bayes).
-  std::shared_ptr<Regressor> activity_density;
-  ComponentRecord activity_density_record;
+  // Optional ([train] readout_bandwidth = pooled): the pooled readout, one grouped regression
+  // (Regressor::fit_grouped) from the observation to the pose over every activity's training
+  // frames, grouped by activity, with the bandwidth every pose_readout shares. With group
+  // weights c_α, predict_grouped gives Σ_i c_α(i) K(s - s_i) y_i / Σ_i c_α(i) K(s - s_i)
+  // = Σ_α c_α q_α(s) readout_α(s) / Σ_α c_α q_α(s), q_α(s) = Σ_{i∈α} K_i / Σ_i K_i the pooled
+  // activity density: the tracker weights the activities by its posterior in one pass
+  // (pose_estimate = readout_bayes); equal weights give the pooled sensor -> pose regression.
+  std::shared_ptr<Regressor> pooled_readout;
+  ComponentRecord pooled_readout_record;
 
   Eigen::Index max_latent_dim() const;
   // Whether every manifold has a pose_readout.

@@ -31,10 +31,10 @@ struct TrainOptions {
   // Inputs of the optional pose_readout: true = [x s] (latent and observation), false = s only
   // (a per-activity sensor -> pose regression; the tracker then supplies only the activity).
   bool readout_latent = true;
-  // readout_bandwidth = pooled: one bandwidth for every readout plus the pooled activity density
-  // (CompoundModel::activity_density).
+  // readout_bandwidth = pooled: one bandwidth for every readout plus the grouped pooled readout
+  // (CompoundModel::pooled_readout).
   bool readout_pooled = false;
-  // readout_bandwidth = pooled: the readouts and the activity density keep every k-th of their
+  // readout_bandwidth = pooled: the readouts and the pooled readout keep every k-th of their
   // training frames (speed; the bandwidth is still tuned on all of them). 1 = all.
   int readout_frame_step = 1;
   static TrainOptions from(const ParameterValues& values);
@@ -60,7 +60,7 @@ struct TrainReport {
   std::vector<ManifoldReport> manifolds;
   std::vector<std::string> standing_used, standing_rejected;  // recordings behind y0
   double seconds_total = 0;
-  double readout_bandwidth = 0, seconds_density = 0;  // readout_bandwidth = pooled only
+  double readout_bandwidth = 0, seconds_pooled_readout = 0;  // readout_bandwidth = pooled only
   std::string brief() const;  // one line
   std::string full() const;   // one block per manifold
 };

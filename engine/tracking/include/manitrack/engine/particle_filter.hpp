@@ -96,14 +96,16 @@ struct TrackerOptions {
   // with m_α the share of the particle weight on activity α and x̂_α the weighted mean of its
   // particles (the chosen activity keeps x̂); near-identical activities (wave / raise one hand)
   // then blend instead of committing to one.
-  // "readout_bayes" = Σ_α w_α q_α(s_t) f^α_{s→y}(s_t) / Σ_α w_α q_α(s_t): the model's pooled
-  // activity density q (CompoundModel::activity_density; [train] readout_bandwidth = pooled)
-  // times the tracker's activity weight w_α = (1 - readout_prior_blend) m_α + readout_prior_blend / M.
-  // All readouts share q's bandwidth, so readout_prior_blend = 1 is exactly the pooled direct
-  // regression and 0 trusts the filter's activity posterior alone.
+  // "readout_bayes" = Σ_α w_α q_α(s_t) f^α_{s→y}(s_t) / Σ_α w_α q_α(s_t), q_α(s) the pooled
+  // activity density (activity α's share of the kernel mass at s) and w_α the tracker's activity
+  // weight (1 - readout_prior_blend) m_α + readout_prior_blend / M. Computed in one pass as
+  // Σ_i w_α(i) K(s_t - s_i) y_i / Σ_i w_α(i) K(s_t - s_i) over every activity's frames by the
+  // model's grouped pooled readout (CompoundModel::pooled_readout; [train] readout_bandwidth =
+  // pooled): readout_prior_blend = 1 is exactly the pooled direct regression and 0 trusts the
+  // filter's activity posterior alone.
   std::string pose_estimate = "latent";
-  // readout_mixture / readout_bayes: activities whose share of the weight is below this are
-  // left out (each one costs a readout evaluation per frame).
+  // readout_mixture: activities whose share of the weight is below this are left out (each
+  // one costs a readout evaluation per frame; readout_bayes sums over all in one pass).
   double readout_min_mass = 0.01;
   // readout_bayes: blend of the particle mass with a uniform activity weight, in [0, 1].
   double readout_prior_blend = 0;
@@ -204,7 +206,8 @@ class ParticleFilter {
   PoseOutput pose_output_ = PoseOutput::Latent;
   // The pose from the readouts (pose_estimate != latent) of a complete observation obs_.
   void read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> pose);
-  Eigen::MatrixXd density_in_, density_out_;  // 1 x d_s observation, 1 x M activity density
+  Eigen::MatrixXd readout_obs_;   // 1 x d_s observation (readout_bayes)
+  Eigen::VectorXd group_weight_;  // readout_bayes: weight of each manifold's frames
   Eigen::MatrixXd readout_in_;           // 1 x (d_x + d_s): [x̂ s_t]
   Eigen::VectorXd mass_, mixture_x_;     // per manifold weight share; one manifold's x̂
   Eigen::MatrixXd mixture_y_;            // 1 x d_y
