@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <boost/random/normal_distribution.hpp>
+
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -80,7 +82,10 @@ void RandomWalk::propagate(Rng& rng, Eigen::Ref<Eigen::MatrixXd> particles) cons
   if (particles.cols() != stddev_.size())
     throw Error(where() + ": propagate expects particles of dimension " + std::to_string(stddev_.size()) +
                 ", found " + std::to_string(particles.cols()));
-  std::normal_distribution<double> gauss(0.0, 1.0);
+  // Boost.Random's ziggurat normal: a table lookup and one draw for most samples, against
+  // the polar method's two draws, a log and a sqrt per pair (std::normal_distribution in
+  // libstdc++); this loop runs for every particle of every frame.
+  boost::random::normal_distribution<double> gauss(0.0, 1.0);
   const Eigen::Index d = stddev_.size();
   for (Eigen::Index r = 0; r < particles.rows(); ++r)
     for (Eigen::Index c = 0; c < d; ++c) particles(r, c) += stddev_[c] * gauss(rng);
