@@ -682,15 +682,20 @@ void NadarayaWatson::build_accelerators() {
 // ---------------------------------------------------------------------------------
 // Predict
 
-void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
-  require_fitted("predict");
+void NadarayaWatson::check_queries(const char* what, const MatrixRef& Xq, const Eigen::Ref<Eigen::MatrixXd>& out) const {
+  const std::string w(what);
   if (Xq.cols() != X_.cols())
-    fail("predict: queries have " + std::to_string(Xq.cols()) + " columns, the model was fitted on " +
+    fail(w + ": queries have " + std::to_string(Xq.cols()) + " columns, the model was fitted on " +
          std::to_string(X_.cols()));
   if (out.rows() != Xq.rows() || out.cols() != Z_.cols())
-    fail("predict: output is " + std::to_string(out.rows()) + " x " + std::to_string(out.cols()) +
-         ", expected " + std::to_string(Xq.rows()) + " x " + std::to_string(Z_.cols()));
-  require_finite(Xq, "predict: queries");
+    fail(w + ": output is " + std::to_string(out.rows()) + " x " + std::to_string(out.cols()) + ", expected " +
+         std::to_string(Xq.rows()) + " x " + std::to_string(Z_.cols()));
+  require_finite(Xq, (w + ": queries").c_str());
+}
+
+void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
+  require_fitted("predict");
+  check_queries("predict", Xq, out);
   if (Xq.rows() == 0) return;
   switch (evaluation_for(X_.cols())) {
     case Evaluation::Auto:  // resolved by evaluation_for
@@ -742,13 +747,7 @@ void NadarayaWatson::predict_grouped(const MatrixRef& Xq, const VectorRef& group
     if (!(group_weights[g] > 0) || !std::isfinite(group_weights[g]))
       fail("predict_grouped: group weight " + std::to_string(g) + " is " + fmt(group_weights[g]) +
            ", expected finite and > 0");
-  if (Xq.cols() != X_.cols())
-    fail("predict_grouped: queries have " + std::to_string(Xq.cols()) + " columns, the model was fitted on " +
-         std::to_string(X_.cols()));
-  if (out.rows() != Xq.rows() || out.cols() != Z_.cols())
-    fail("predict_grouped: output is " + std::to_string(out.rows()) + " x " + std::to_string(out.cols()) +
-         ", expected " + std::to_string(Xq.rows()) + " x " + std::to_string(Z_.cols()));
-  require_finite(Xq, "predict_grouped: queries");
+  check_queries("predict_grouped", Xq, out);
   if (Xq.rows() == 0) return;
   if (!index_) {  // evaluation = exact
     Eigen::RowVectorXd row_weight(X_.rows());
@@ -760,14 +759,13 @@ void NadarayaWatson::predict_grouped(const MatrixRef& Xq, const VectorRef& group
   }
   // truncated, and grid mode too: the grid holds the unweighted sums only.
   const double radius2 = options_.truncation_radius * options_.truncation_radius;
-  const Eigen::VectorXd c = group_weights;
   Eigen::VectorXd u(X_.cols()), f(Z_.cols());
   Eigen::VectorXf v(X_.cols());
   for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
     u = Xq.row(q).transpose().cwiseQuotient(h_);
     index_->query(u, v);
     truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data(),
-                  index_->groups.empty() ? nullptr : index_->groups.data(), c.data());
+                  index_->groups.data(), group_weights.data());
     out.row(q) = f.transpose();
   }
 }

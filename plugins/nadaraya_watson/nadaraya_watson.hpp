@@ -153,6 +153,8 @@ class NadarayaWatson final : public Regressor {
   // The evaluation mode in use for inputs of this dimension (resolves `auto`).
   Evaluation evaluation_for(Eigen::Index input_dim) const;
   void require_fitted(const char* what) const;
+  // Dimensions of queries and output, finite queries; errors name `what`.
+  void check_queries(const char* what, const MatrixRef& Xq, const Eigen::Ref<Eigen::MatrixXd>& out) const;
   void fit_impl(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups);
   void set_groups(const std::vector<int>& groups);
   void build_accelerators();
