@@ -507,3 +507,16 @@ TEST_CASE("readout_bayes sums over every activity in one pass: readout_min_mass 
     REQUIRE(all[f].pose == thresholded[f].pose);
   }
 }
+
+TEST_CASE("readout_bayes on a model without a pooled readout says how to train one", "[model]") {
+  // Per-activity readouts with their own bandwidths: no grouped pooled readout in the model.
+  const Trained& t = trained("compound", {"pose_readout.plugin=nadaraya_watson", "train.readout_inputs=sensors"});
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  REQUIRE_FALSE(compound.model().pooled_readout);
+  TrackerOptions o = compound.options();
+  o.pose_estimate = "readout_bayes";
+  CHECK_THROWS_WITH(compound.set_options(o), Catch::Contains("has no pooled readout") &&
+                                                 Catch::Contains("[train] readout_bandwidth = pooled"));
+  o.pose_estimate = "readout";  // the per-activity readouts serve this one
+  CHECK_NOTHROW(compound.set_options(o));
+}
