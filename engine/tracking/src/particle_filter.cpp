@@ -504,7 +504,7 @@ void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
   yq.setZero();
   double kept = 0;
   for (int m = 0; m < m_; ++m) {
-    if (m != best && mass_[m] < floor) continue;
+    if (m != best && (mass_[m] < floor || !(mass_[m] > 0))) continue;  // readout_min_mass 0: no 0/0
     if (m != best) {
       const Eigen::Index off = offset_[m], cnt = offset_[m + 1] - offset_[m];
       const Eigen::Index dm = model_->manifolds[m].latent_dim;
