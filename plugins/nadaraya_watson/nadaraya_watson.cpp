@@ -716,7 +716,7 @@ void NadarayaWatson::predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::Matrix
 
 // `rows` empty: every query row; else only those rows of Xq (the grid's fallbacks).
 void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Eigen::Index>& rows,
-                                       Eigen::Ref<Eigen::MatrixXd> out) const {
+                                       Eigen::Ref<Eigen::MatrixXd> out, const double* group_weight) const {
   const Eigen::Index d = X_.cols(), d_out = Z_.cols();
   const double radius2 = options_.truncation_radius * options_.truncation_radius;
   Eigen::VectorXd u(d), f(d_out);
@@ -726,7 +726,8 @@ void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Ei
     const Eigen::Index q = rows.empty() ? j : rows[static_cast<std::size_t>(j)];
     u = Xq.row(q).transpose().cwiseQuotient(h_);
     index_->query(u, v);
-    truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data());
+    truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data(),
+                  group_weight ? index_->groups.data() : nullptr, group_weight);
     out.row(q) = f.transpose();
   }
 }
@@ -757,17 +758,7 @@ void NadarayaWatson::predict_grouped(const MatrixRef& Xq, const VectorRef& group
     exact_rows(XsT, Z_, U, nullptr, out, &row_weight);
     return;
   }
-  // truncated, and grid mode too: the grid holds the unweighted sums only.
-  const double radius2 = options_.truncation_radius * options_.truncation_radius;
-  Eigen::VectorXd u(X_.cols()), f(Z_.cols());
-  Eigen::VectorXf v(X_.cols());
-  for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
-    u = Xq.row(q).transpose().cwiseQuotient(h_);
-    index_->query(u, v);
-    truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data(),
-                  index_->groups.data(), group_weights.data());
-    out.row(q) = f.transpose();
-  }
+  predict_truncated(Xq, {}, out, group_weights.data());  // grid mode too: the grid holds unweighted sums
 }
 
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {

@@ -159,8 +159,9 @@ class NadarayaWatson final : public Regressor {
   void set_groups(const std::vector<int>& groups);
   void build_accelerators();
   void predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
+  // group_weight (predict_grouped): one weight per group, else null.
   void predict_truncated(const MatrixRef& Xq, const std::vector<Eigen::Index>& rows,
-                         Eigen::Ref<Eigen::MatrixXd> out) const;
+                         Eigen::Ref<Eigen::MatrixXd> out, const double* group_weight = nullptr) const;
   void predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
   Eigen::VectorXd select_bandwidth();
 

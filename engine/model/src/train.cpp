@@ -94,19 +94,25 @@ Eigen::MatrixXd every_kth(const Eigen::MatrixXd& m, int k) {
 
 // Fits `r` on the distinct rows of X (first occurrences; see unique_rows): held frames in the
 // mocap repeat a pose exactly, hence its latent coordinates and clean sensor values, and
-// leave-one-out bandwidth selection collapses on such pairs.
-void fit_distinct(Regressor& r, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y) {
-  const std::vector<Eigen::Index> distinct = unique_rows(X);
-  if (static_cast<Eigen::Index>(distinct.size()) == X.rows()) {
-    r.fit(X, Y);
-    return;
+// leave-one-out bandwidth selection collapses on such pairs. With `groups` (one per row) the
+// fit is grouped (Regressor::fit_grouped) and a row is a duplicate only within its group.
+void fit_distinct(Regressor& r, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y,
+                  const std::vector<int>* groups = nullptr) {
+  Eigen::MatrixXd key = X;
+  if (groups) {
+    key.conservativeResize(Eigen::NoChange, X.cols() + 1);
+    for (Eigen::Index i = 0; i < X.rows(); ++i) key(i, X.cols()) = (*groups)[static_cast<std::size_t>(i)];
   }
+  const std::vector<Eigen::Index> distinct = unique_rows(key);
   Eigen::MatrixXd xu(distinct.size(), X.cols()), yu(distinct.size(), Y.cols());
+  std::vector<int> gu(groups ? distinct.size() : 0);
   for (std::size_t k = 0; k < distinct.size(); ++k) {
     xu.row(k) = X.row(distinct[k]);
     yu.row(k) = Y.row(distinct[k]);
+    if (groups) gu[k] = (*groups)[static_cast<std::size_t>(distinct[k])];
   }
-  r.fit(xu, yu);
+  if (groups) r.fit_grouped(xu, yu, gu);
+  else r.fit(xu, yu);
 }
 
 // Rows of s without a missing value.
@@ -269,11 +275,9 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   Rows rows = gather(set, -1, options.frame_step);
   const std::vector<Eigen::Index> complete = complete_rows(rows.s);
   Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
-  Eigen::MatrixXd group(complete.size(), 1);  // the manifold each frame belongs to
   for (std::size_t k = 0; k < complete.size(); ++k) {
     ss.row(k) = rows.s.row(complete[k]);
     ys.row(k) = rows.y.row(complete[k]);
-    group(k, 0) = global ? 0 : rows.activity[complete[k]];
   }
   ComponentRecord tuning;
   std::shared_ptr<Regressor> pooled = make_component<Regressor>(ctx, Role::PoseReadout, "", tuning);
@@ -300,21 +304,14 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   std::map<std::string, std::string> forced{{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
   model.pooled_readout = make_component<Regressor>(ctx, Role::PoseReadout, "", model.pooled_readout_record, forced);
   model.pooled_readout_record.role = "pooled_readout";
-  // Distinct (s, manifold) rows, as each manifold's own readout fits its distinct rows.
+  // Every k-th frame, grouped by the manifold it belongs to.
   const int k = options.readout_frame_step;
-  Eigen::MatrixXd sg(ss.rows(), ss.cols() + 1);
-  sg << ss, group;
-  const Eigen::MatrixXd sk = every_kth(sg, k), yk = every_kth(ys, k);
-  const std::vector<Eigen::Index> distinct = unique_rows(sk);
-  Eigen::MatrixXd su(distinct.size(), ss.cols()), yu(distinct.size(), ys.cols());
-  std::vector<int> groups(distinct.size());
-  for (std::size_t r = 0; r < distinct.size(); ++r) {
-    su.row(r) = sk.row(distinct[r]).head(ss.cols());
-    yu.row(r) = yk.row(distinct[r]);
-    groups[r] = static_cast<int>(sk(distinct[r], ss.cols()));
+  std::vector<int> groups;
+  for (std::size_t r = 0; r < complete.size(); r += static_cast<std::size_t>(k)) {
+    groups.push_back(global ? 0 : rows.activity[complete[r]]);
   }
   try {
-    model.pooled_readout->fit_grouped(su, yu, groups);
+    fit_distinct(*model.pooled_readout, every_kth(ss, k), every_kth(ys, k), &groups);
   } catch (const std::exception& e) {
     throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
                 "' failed to fit the grouped pooled readout: " + e.what());
@@ -348,11 +345,11 @@ SectionSpec train_section() {
             {"latent+sensors", "sensors"}},
            {"readout_bandwidth", T::String, "own",
             "own = each activity's readout tunes its bandwidth; pooled = one scalar bandwidth, tuned on all "
-            "activities' frames, for every readout, plus a pooled activity density for pose_estimate = readout_bayes "
+            "activities' frames, for every readout, plus the grouped pooled readout of pose_estimate = readout_bayes "
             "(needs readout_inputs = sensors and a plugin with bandwidth_rule = fixed, e.g. nadaraya_watson)",
             {"own", "pooled"}},
            {"readout_frame_step", T::Int, "1",
-            "readout_bandwidth = pooled: the readouts and the activity density keep every k-th training frame "
+            "readout_bandwidth = pooled: the readouts and the pooled readout keep every k-th training frame "
             "(their cost per tracked frame falls by k; the bandwidth is tuned on every frame)",
             {}}},
           "how the compound model is trained"};

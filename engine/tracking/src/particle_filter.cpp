@@ -168,7 +168,9 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
                  : options_.pose_estimate == "readout_mixture" ? PoseOutput::Mixture
                  : options_.pose_estimate == "readout_bayes"   ? PoseOutput::Bayes
                                                                : PoseOutput::Latent;
-  const bool use_readout = pose_output_ != PoseOutput::Latent;
+  // readout / readout_mixture read the per-activity readouts; readout_bayes only the pooled one
+  // (whose input dimension d_s already says that it reads the observation alone).
+  const bool use_readout = pose_output_ == PoseOutput::Readout || pose_output_ == PoseOutput::Mixture;
   if (use_readout && !model_->has_pose_readout()) {
     throw Error("[tracker] pose_estimate = " + options_.pose_estimate + ", but the model has no pose_readout "
                 "component (for every activity); train it with a [pose_readout] section, e.g. 'plugin = "
@@ -181,12 +183,6 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
                   std::to_string(m_) + " manifolds, sensors -> pose); train it with [train] readout_bandwidth = "
                   "pooled and readout_inputs = sensors (and a [pose_readout]); model files written before "
                   "manitrack 0.2 must be retrained");
-    }
-    for (const auto& a : model_->manifolds) {
-      if (a.readout_latent_dim(model_->sensor_dim) != 0) {
-        throw Error("[tracker] pose_estimate = readout_bayes needs sensors-only readouts ([train] readout_inputs = "
-                    "sensors); manifold '" + a.name + "' reads [x s]");
-      }
     }
   }
   const bool residual = options_.sensor_covariance == "residual";
