@@ -1,6 +1,6 @@
 # manitrack_estimator: the Estimator interface (one trained method) and the method table
 # shared by the compound model, the baselines, the model file and the evaluator.
-add_library(manitrack_estimator STATIC src/estimator.cpp)
+add_library(manitrack_estimator STATIC src/estimator.cpp src/activity_hmm.cpp)
 add_library(manitrack::estimator ALIAS manitrack_estimator)
 target_include_directories(manitrack_estimator PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -13,7 +15,11 @@ using namespace manitrack::data;
 using Catch::Matchers::Contains;
 
 TEST_CASE("Splits and folds are listed by name", "[data][dataset]") {
-  CHECK(list_splits().size() == 4);
+  CHECK(list_splits().size() == 5);
+  const auto inner = list_folds("bandai-10/inner");
+  CHECK(inner.size() == 30);  // K != J in 1..6
+  CHECK(std::find(inner.begin(), inner.end(), "bandai-10/inner-6.5") != inner.end());
+  CHECK(std::find(inner.begin(), inner.end(), "bandai-10/inner-6.6") == inner.end());
   const auto take = list_folds("bandai-10/take");
   REQUIRE(take.size() == 6);
   CHECK(take.front() == "bandai-10/take-1");
@@ -61,6 +67,26 @@ TEST_CASE("Data root: $MANITRACK_DATA wins and a missing one names both places",
   setenv("MANITRACK_DATA", "/nonexistent/manitrack-data", 1);
   CHECK_THROWS_WITH(data_root(), Contains("/nonexistent/manitrack-data"));
   if (old) setenv("MANITRACK_DATA", saved.c_str(), 1); else unsetenv("MANITRACK_DATA");
+}
+
+TEST_CASE("bandai-10/inner-6.5: take 6 left out, take 5 tested, takes 1-4 trained", "[data][dataset][real]") {
+  const std::string root = test_data::real_data_root();
+  if (root.empty()) {
+    WARN("real data not found: skipped");
+    return;
+  }
+  FoldOptions o;
+  o.root = root;
+  o.frame_step = 3;  // quick
+  const Fold f = load_fold("bandai-10/inner-6.5", o);
+  CHECK(f.train.size() == 280);
+  for (const Recording& r : f.train) {
+    CHECK(r.take != "006");
+    CHECK(r.take != "005");
+  }
+  REQUIRE(f.test.size() == 7);
+  for (const TestSequence& t : f.test)
+    for (const std::string& part : t.parts) CHECK(part.find("_005") != std::string::npos);
 }
 
 TEST_CASE("bandai-10/take-6: 350 train recordings, 7 test sequences of 10 activities", "[data][dataset][real]") {

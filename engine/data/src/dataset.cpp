@@ -374,7 +374,9 @@ TestSequence concatenate(const std::vector<const Recording*>& parts, const std::
   return t;
 }
 
-std::vector<std::string> list_splits() { return {"bandai-10/take", "bandai-10/style", "bandai-d1/style", "cmu-walk/subject"}; }
+std::vector<std::string> list_splits() {
+  return {"bandai-10/take", "bandai-10/style", "bandai-10/inner", "bandai-d1/style", "cmu-walk/subject"};
+}
 
 std::vector<std::string> list_folds(const std::string& split_name) {
   std::vector<std::string> out;
@@ -382,6 +384,12 @@ std::vector<std::string> list_folds(const std::string& split_name) {
     for (int k = 1; k <= 6; ++k) out.push_back("bandai-10/take-" + std::to_string(k));
   } else if (split_name == "bandai-10/style") {
     for (const auto& s : kBandai10Styles) out.push_back("bandai-10/style-" + s);
+  } else if (split_name == "bandai-10/inner") {
+    // Inner cross-validation of the take folds: inner-K.J leaves take K out entirely (the outer
+    // test take) and tests on take J, training on the other four.
+    for (int k = 1; k <= 6; ++k)
+      for (int j = 1; j <= 6; ++j)
+        if (j != k) out.push_back("bandai-10/inner-" + std::to_string(k) + "." + std::to_string(j));
   } else if (split_name == "bandai-d1/style") {
     for (const auto& s : kBandaiD1Styles) out.push_back("bandai-d1/style-" + s);
   } else if (split_name == "cmu-walk/subject") {
@@ -436,18 +444,23 @@ Fold load_fold(const std::string& fold_name, const FoldOptions& options) {
   if (split_name.rfind("bandai-10/", 0) == 0) {
     fold.activities = kBandai10Activities;
     const std::string dir = root + "/bandai-namco/dataset-2/data/";
-    const bool by_take = split_name == "bandai-10/take";
+    const bool inner = split_name == "bandai-10/inner";
+    const bool by_take = split_name == "bandai-10/take" || inner;
+    // inner-K.J: take K is left out, take J is the test take.
+    const std::string left_out = inner ? value.substr(0, value.find('.')) : std::string();
+    const std::string test_take = inner ? value.substr(value.find('.') + 1) : value;
     std::map<std::string, std::vector<std::size_t>> test_by_group;
     for (const auto& style : kBandai10Styles) {
       for (const auto& act : kBandai10Activities) {
         for (int k = 1; k <= 6; ++k) {
+          if (inner && std::to_string(k) == left_out) continue;
           const std::string p = dir + "dataset-2_" + act + "_" + style + "_" + take_str(k) + ".bvh";
           require_file(p, fold_name);
-          const bool test = by_take ? std::to_string(k) == value : style == value;
+          const bool test = by_take ? std::to_string(k) == test_take : style == value;
           paths.push_back(p);
           is_test.push_back(test);
           if (test) {
-            const std::string g = by_take ? "take-" + value + "/" + style : "style-" + value + "/take-" + std::to_string(k);
+            const std::string g = by_take ? "take-" + test_take + "/" + style : "style-" + value + "/take-" + std::to_string(k);
             test_by_group[g].push_back(paths.size() - 1);
           }
         }

@@ -26,6 +26,17 @@ MethodTable& table() {
 
 Estimator::~Estimator() = default;
 
+void Estimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::uint64_t seed,
+                                  std::vector<FrameEstimate>& out) {
+  out.resize(static_cast<std::size_t>(sensors.rows()));
+  reset(seed);
+  Eigen::VectorXd s(sensors.cols());
+  for (Eigen::Index t = 0; t < sensors.rows(); ++t) {
+    s = sensors.row(t).transpose();  // rows of a column-major matrix are strided: copy once
+    step(s, out[static_cast<std::size_t>(t)]);
+  }
+}
+
 TrainingSet TrainingSet::from_fold(const data::Fold& fold, std::vector<std::string> sensor_columns) {
   TrainingSet set;
   set.activities = fold.activities;

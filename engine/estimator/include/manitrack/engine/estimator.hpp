@@ -76,6 +76,16 @@ class Estimator {
   // One frame. `s` has sensor_dim() entries; NaN marks a missing value, which the method
   // must leave out (not treat as 0). `out` is reused across frames to avoid allocation.
   virtual void step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) = 0;
+  // Whether step() alone can run the method. False for an offline method, one that looks at
+  // future frames (forward-backward smoothing, centred windows): it runs only through
+  // estimate_sequence(), on a whole recorded sequence, and its step() throws.
+  virtual bool causal() const { return true; }
+  // A whole recorded sequence at once (rows = frames, NaN = missing). The default resets with
+  // `seed` and calls step() on every row, so a causal method gives exactly its online estimates;
+  // an offline method overrides it and may use every frame for each estimate. `out` gets one
+  // estimate per row.
+  virtual void estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::uint64_t seed,
+                                 std::vector<FrameEstimate>& out);
   // Fitted state; the method's `load` function restores it. Use put_nested() to store
   // plugin states inside it.
   virtual void save(StateArchive& archive) const = 0;

@@ -1,0 +1,75 @@
+// Observation history: the sensor stream seen through a set of frame offsets.
+//
+// A feature of frame t is the concatenation of the sensor rows s_{t+o} for each offset o of
+// the history, in the order given: offsets "0,-4,-8" give [s_t, s_{t-4}, s_{t-8}] (causal: the
+// past only), "-6,0,6" give [s_{t-6}, s_t, s_{t+6}] (centred: needs 6 future frames, so only for
+// recorded data or with a 6-frame latency).
+//
+// Sequence edges: a frame before the first (or after the last) is replaced by the first (last)
+// frame of the sequence, i.e. the index t+o is clamped to [0, n-1]. At the start of a stream
+// "no history yet" thus reads as "the person held still", which is what the training features
+// see at the start of each training recording too (they are built per recording, clamped the
+// same way). Missing values (NaN) stay missing in every feature that reads them.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace manitrack::data {
+
+class ObservationHistory {
+ public:
+  ObservationHistory() : offsets_{0} {}  // s_t alone
+  // Offsets in the order they are concatenated; at least one, each within +-kMaxOffset, no
+  // repeats. Throws manitrack::Error saying what is wrong.
+  explicit ObservationHistory(std::vector<int> offsets);
+  // Parses "0,-4,-8" (integers separated by commas, blanks allowed). `where` prefixes the
+  // error message (e.g. "default.ini:12: [train] readout_history").
+  static ObservationHistory parse(const std::string& text, const std::string& where);
+
+  static constexpr int kMaxOffset = 300;
+
+  const std::vector<int>& offsets() const { return offsets_; }
+  std::size_t size() const { return offsets_.size(); }
+  // True when no offset is positive (online use needs no future frame).
+  bool causal() const { return future() == 0; }
+  int future() const;  // largest positive offset (0 if none): the latency of online use
+  int past() const;    // largest negative offset, as a positive number
+  bool is_current_only() const { return offsets_.size() == 1 && offsets_[0] == 0; }
+  std::string to_string() const;  // "0,-4,-8"
+
+  // Features of every row of `frames` (n x d) -> n x (d * size()), edges clamped as above.
+  Eigen::MatrixXd features(const Eigen::Ref<const Eigen::MatrixXd>& frames) const;
+  // Features of each part of a concatenation (rows [starts[p], starts[p+1])) computed on its
+  // own, so that no feature reads across a part boundary. `starts` ascending, first 0.
+  Eigen::MatrixXd features(const Eigen::Ref<const Eigen::MatrixXd>& frames,
+                           const std::vector<Eigen::Index>& starts) const;
+
+ private:
+  std::vector<int> offsets_;
+};
+
+// Causal history of a stream, one frame at a time: push(s) appends the newest frame and writes
+// its feature (the same values ObservationHistory::features gives for that row of the whole
+// stream). Only causal histories; the buffer holds past() + 1 frames.
+class HistoryBuffer {
+ public:
+  HistoryBuffer() = default;
+  // Throws manitrack::Error if `history` is not causal.
+  HistoryBuffer(ObservationHistory history, Eigen::Index frame_dim);
+  void reset() { count_ = 0; }
+  // `feature` must have frame_dim * history.size() entries.
+  void push(const Eigen::Ref<const Eigen::VectorXd>& frame, Eigen::Ref<Eigen::VectorXd> feature);
+  const ObservationHistory& history() const { return history_; }
+  Eigen::Index feature_dim() const { return d_ * static_cast<Eigen::Index>(history_.size()); }
+
+ private:
+  ObservationHistory history_;
+  Eigen::Index d_ = 0;
+  Eigen::MatrixXd ring_;  // (past + 1) x d, row (count % rows) is the next to write
+  long long count_ = 0;   // frames pushed since reset
+};
+
+}  // namespace manitrack::data

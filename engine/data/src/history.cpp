@@ -1,0 +1,103 @@
+#include "manitrack/data/history.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <sstream>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::data {
+
+ObservationHistory::ObservationHistory(std::vector<int> offsets) : offsets_(std::move(offsets)) {
+  if (offsets_.empty()) throw Error("observation history: expected at least one frame offset (0 = the current frame).");
+  for (std::size_t i = 0; i < offsets_.size(); ++i) {
+    if (std::abs(offsets_[i]) > kMaxOffset)
+      throw Error("observation history: offset " + std::to_string(offsets_[i]) + " is outside -" +
+                  std::to_string(kMaxOffset) + ".." + std::to_string(kMaxOffset) + " frames.");
+    for (std::size_t j = 0; j < i; ++j)
+      if (offsets_[j] == offsets_[i])
+        throw Error("observation history: offset " + std::to_string(offsets_[i]) + " is given twice.");
+  }
+}
+
+ObservationHistory ObservationHistory::parse(const std::string& text, const std::string& where) {
+  std::vector<int> offsets;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    const auto b = item.find_first_not_of(" \t");
+    const auto e = item.find_last_not_of(" \t");
+    const std::string v = b == std::string::npos ? std::string() : item.substr(b, e - b + 1);
+    char* end = nullptr;
+    errno = 0;
+    const long x = v.empty() ? 0 : std::strtol(v.c_str(), &end, 10);
+    if (v.empty() || *end != '\0' || errno != 0 || x < -kMaxOffset || x > kMaxOffset)
+      throw Error(where + ": expected frame offsets as integers within +-" + std::to_string(kMaxOffset) +
+                  " separated by commas (e.g. '0,-4,-8': now, 4 and 8 frames ago), found '" + text + "'.");
+    offsets.push_back(static_cast<int>(x));
+  }
+  try {
+    return ObservationHistory(std::move(offsets));
+  } catch (const Error& e) {
+    throw Error(where + ": " + e.what());
+  }
+}
+
+int ObservationHistory::future() const { return std::max(0, *std::max_element(offsets_.begin(), offsets_.end())); }
+int ObservationHistory::past() const { return std::max(0, -*std::min_element(offsets_.begin(), offsets_.end())); }
+
+std::string ObservationHistory::to_string() const {
+  std::string out;
+  for (std::size_t i = 0; i < offsets_.size(); ++i) out += (i ? "," : "") + std::to_string(offsets_[i]);
+  return out;
+}
+
+Eigen::MatrixXd ObservationHistory::features(const Eigen::Ref<const Eigen::MatrixXd>& frames) const {
+  return features(frames, {0});
+}
+
+Eigen::MatrixXd ObservationHistory::features(const Eigen::Ref<const Eigen::MatrixXd>& frames,
+                                             const std::vector<Eigen::Index>& starts) const {
+  const Eigen::Index n = frames.rows(), d = frames.cols();
+  Eigen::MatrixXd out(n, d * static_cast<Eigen::Index>(offsets_.size()));
+  if (n == 0) return out;
+  if (starts.empty() || starts.front() != 0)
+    throw Error("observation history: part starts must begin with frame 0.");
+  for (std::size_t p = 0; p < starts.size(); ++p) {
+    const Eigen::Index begin = starts[p];
+    const Eigen::Index end = p + 1 < starts.size() ? starts[p + 1] : n;
+    if (end < begin || end > n) throw Error("observation history: part starts are not ascending within the frames.");
+    for (Eigen::Index t = begin; t < end; ++t)
+      for (std::size_t k = 0; k < offsets_.size(); ++k) {
+        const Eigen::Index src = std::clamp<Eigen::Index>(t + offsets_[k], begin, end - 1);
+        out.block(t, d * static_cast<Eigen::Index>(k), 1, d) = frames.row(src);
+      }
+  }
+  return out;
+}
+
+HistoryBuffer::HistoryBuffer(ObservationHistory history, Eigen::Index frame_dim)
+    : history_(std::move(history)), d_(frame_dim) {
+  if (!history_.causal())
+    throw Error("observation history '" + history_.to_string() +
+                "' reads future frames; a stream can only be given a causal one (offsets <= 0).");
+  ring_.resize(history_.past() + 1, d_);
+}
+
+void HistoryBuffer::push(const Eigen::Ref<const Eigen::VectorXd>& frame, Eigen::Ref<Eigen::VectorXd> feature) {
+  if (frame.size() != d_ || feature.size() != feature_dim())
+    throw Error("observation history: a frame of " + std::to_string(frame.size()) + " values (expected " +
+                std::to_string(d_) + ") or a feature buffer of " + std::to_string(feature.size()) + " (expected " +
+                std::to_string(feature_dim()) + ").");
+  const Eigen::Index rows = ring_.rows();
+  ring_.row(static_cast<Eigen::Index>(count_ % rows)) = frame.transpose();
+  for (std::size_t k = 0; k < history_.size(); ++k) {
+    // Offset o reads frame count_ + o, or the first frame of the stream before it existed.
+    const long long src = std::max<long long>(0, count_ + history_.offsets()[k]);
+    feature.segment(d_ * static_cast<Eigen::Index>(k), d_) = ring_.row(static_cast<Eigen::Index>(src % rows)).transpose();
+  }
+  ++count_;
+}
+
+}  // namespace manitrack::data
