@@ -1,5 +1,5 @@
 manitrack_add_test(test_baselines
-  SOURCES test_sensor_index.cpp test_nearest_neighbour.cpp test_direct_regression.cpp
+  SOURCES test_sensor_index.cpp test_nearest_neighbour.cpp test_direct_regression.cpp test_temporal_lookup.cpp
   LIBRARIES manitrack::baselines)
 # direct_regression goes through the registry, which finds build/plugins/libnadaraya_watson.so.
 if(TARGET nadaraya_watson)

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <variant>
 
+#include "manitrack/baselines/temporal_lookup.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -361,6 +362,18 @@ void register_baseline_methods() {
         return DirectRegression::load(archive, registry);
       },
       direct_regression_section});
+  engine::register_method(engine::MethodEntry{
+      TemporalLookup::kName,
+      "kNN pose on a history of sensor frames; activity by nearest label, majority vote or an activity HMM",
+      [](const engine::TrainingSet& set, const engine::TrainContext& context) -> std::unique_ptr<engine::Estimator> {
+        return TemporalLookup::train(set, TemporalLookupOptions::from(context.config), context.log);
+      },
+      [](const StateArchive& archive, const engine::PluginRegistry&) -> std::unique_ptr<engine::Estimator> {
+        return TemporalLookup::load(archive);
+      },
+      [](const engine::Config& config, const engine::PluginRegistry&, std::vector<engine::SectionSpec>& sections) {
+        if (config.has_section("temporal_lookup")) sections.push_back(TemporalLookupOptions::section());
+      }});
 }
 
 }  // namespace manitrack::baselines

@@ -1,5 +1,6 @@
 #include "manitrack/baselines/sensor_index.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -91,6 +92,26 @@ Eigen::Index SensorIndex::nearest(const double* query, double* squared_distance)
   tree.tree->knnSearch(point, 1, &index, &distance);
   if (squared_distance) *squared_distance = distance;
   return static_cast<Eigen::Index>(index);
+}
+
+std::size_t SensorIndex::nearest_k(const double* query, std::size_t k, Eigen::Index* rows,
+                                   double* squared_distances) const {
+  std::uint64_t mask = 0;
+  for (Eigen::Index d = 0; d < points_.cols(); ++d)
+    if (!std::isnan(query[d])) mask |= std::uint64_t{1} << d;
+  k = std::min<std::size_t>(k, static_cast<std::size_t>(points_.rows()));
+  if (mask == 0 || k == 0) return 0;
+  const Tree& tree = tree_for(mask);
+  double projected[64];
+  const double* point = query;
+  if (mask != full_mask_) {
+    for (std::size_t c = 0; c < tree.columns.size(); ++c) projected[c] = query[tree.columns[c]];
+    point = projected;
+  }
+  std::vector<std::size_t> index(k);
+  const std::size_t found = tree.tree->knnSearch(point, k, index.data(), squared_distances);
+  for (std::size_t i = 0; i < found; ++i) rows[i] = static_cast<Eigen::Index>(index[i]);
+  return found;
 }
 
 Eigen::VectorXi SensorIndex::nearest(const Eigen::Ref<const RowMatrix>& queries) const {

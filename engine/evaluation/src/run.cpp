@@ -20,6 +20,27 @@ SequenceEstimates run_sequence(engine::Estimator& estimator, const data::TestSeq
   SequenceEstimates out;
   out.activity.resize(static_cast<std::size_t>(n));
   out.poses.resize(n, estimator.pose_dim());
+  if (!estimator.causal()) {  // offline: the whole sequence at once
+    std::vector<engine::FrameEstimate> all;
+    const auto start = std::chrono::steady_clock::now();
+    estimator.estimate_sequence(sensors, seed, all);
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (static_cast<Eigen::Index>(all.size()) != n)
+      throw Error("evaluation: method '" + estimator.method() + "' returned " + std::to_string(all.size()) +
+                  " estimates for the " + std::to_string(n) + " frames of '" + sequence.frames.name + "'.");
+    for (Eigen::Index t = 0; t < n; ++t) {
+      const engine::FrameEstimate& e = all[static_cast<std::size_t>(t)];
+      if (e.pose.size() != out.poses.cols())
+        throw Error("evaluation: method '" + estimator.method() + "' returned a pose of " +
+                    std::to_string(e.pose.size()) + " values at frame " + std::to_string(t) + ", expected " +
+                    std::to_string(out.poses.cols()) + ".");
+      out.activity[static_cast<std::size_t>(t)] = e.activity;
+      out.poses.row(t) = e.pose.transpose();
+      out.reinitialised += e.reinitialised ? 1 : 0;
+    }
+    if (progress) progress(n, n);
+    return out;
+  }
   estimator.reset(seed);
   engine::FrameEstimate estimate;
   Eigen::VectorXd s(sensors.cols());

@@ -39,6 +39,10 @@ class SensorIndex {
   // Index of the training row nearest to `query` (d entries, NaN = missing) and, if asked,
   // its squared distance over the present coordinates. Returns -1 when every entry is NaN.
   Eigen::Index nearest(const double* query, double* squared_distance = nullptr) const;
+  // The k nearest training rows over the present coordinates, nearest first: writes up to k
+  // row indices and squared distances and returns how many (min(k, N); 0 when every entry of
+  // `query` is NaN).
+  std::size_t nearest_k(const double* query, std::size_t k, Eigen::Index* rows, double* squared_distances) const;
   // Batch form: one index per row of `queries` (m x d).
   Eigen::VectorXi nearest(const Eigen::Ref<const RowMatrix>& queries) const;
 
