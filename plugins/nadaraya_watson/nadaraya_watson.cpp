@@ -761,6 +761,109 @@ void NadarayaWatson::predict_grouped(const MatrixRef& Xq, const VectorRef& group
   predict_truncated(Xq, {}, out, group_weights.data());  // grid mode too: the grid holds unweighted sums
 }
 
+namespace {
+
+// nanoflann result set for predict_group_sums: per-group kernel sums during the radius search,
+// weights shifted as KernelAccumulator's (w = exp(-(|u|^2 - shift)/2)).
+template <class T>
+struct GroupAccumulator {
+  T radius2;
+  const T* Z;
+  Eigen::Index d_out;
+  const int* group;
+  double* den;   // G
+  double* num;   // G x d_out, row-major
+  double shift = 0.0;
+  std::size_t count = 0;
+
+  std::size_t size() const { return count; }
+  bool full() const { return true; }
+  T worstDist() const { return radius2; }
+  bool addPoint(T dist2, std::uint32_t i) {
+    if (dist2 >= radius2) return true;
+    const double w = std::exp(-0.5 * (static_cast<double>(dist2) - shift));
+    const int g = group[i];
+    den[g] += w;
+    const T* z = Z + static_cast<Eigen::Index>(i) * d_out;
+    double* n = num + static_cast<Eigen::Index>(g) * d_out;
+    for (Eigen::Index c = 0; c < d_out; ++c) n[c] += w * z[c];
+    ++count;
+    return true;
+  }
+};
+
+}  // namespace
+
+void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> log_mass,
+                                        Eigen::Ref<Eigen::MatrixXd> means) const {
+  require_fitted("predict_group_sums");
+  if (group_count_ == 0) fail("predict_group_sums: the model was fitted without groups; use fit_grouped()");
+  const Eigen::Index m = Xq.rows(), G = group_count_, d_out = Z_.cols(), d = X_.cols();
+  if (Xq.cols() != d || log_mass.rows() != m || log_mass.cols() != G || means.rows() != m * G ||
+      means.cols() != d_out)
+    fail("predict_group_sums: queries " + std::to_string(Xq.rows()) + " x " + std::to_string(Xq.cols()) +
+         ", log_mass " + std::to_string(log_mass.rows()) + " x " + std::to_string(log_mass.cols()) + ", means " +
+         std::to_string(means.rows()) + " x " + std::to_string(means.cols()) + "; expected m x " +
+         std::to_string(d) + ", m x " + std::to_string(G) + " and (m*" + std::to_string(G) + ") x " +
+         std::to_string(d_out));
+  if (!Xq.allFinite()) fail("predict_group_sums: a query value is not finite");
+  std::vector<double> den(static_cast<std::size_t>(G)), num(static_cast<std::size_t>(G * d_out));
+  const auto finish = [&](Eigen::Index q, double shift) {
+    for (Eigen::Index g = 0; g < G; ++g) {
+      const double D = den[static_cast<std::size_t>(g)];
+      if (D > 0) {
+        log_mass(q, g) = std::log(D) - 0.5 * shift;
+        for (Eigen::Index c = 0; c < d_out; ++c) means(q * G + g, c) = num[static_cast<std::size_t>(g * d_out + c)] / D;
+      } else {
+        log_mass(q, g) = -std::numeric_limits<double>::infinity();
+        means.row(q * G + g).setConstant(std::numeric_limits<double>::quiet_NaN());
+      }
+    }
+  };
+  if (!index_) {  // evaluation = exact: every training row
+    for (Eigen::Index q = 0; q < m; ++q) {
+      const Eigen::ArrayXd d2 =
+          ((X_.rowwise() - Xq.row(q)).array().rowwise() / h_.transpose().array()).square().rowwise().sum();
+      const double shift = d2.minCoeff();
+      std::fill(den.begin(), den.end(), 0.0);
+      std::fill(num.begin(), num.end(), 0.0);
+      for (Eigen::Index i = 0; i < X_.rows(); ++i) {
+        const double w = std::exp(-0.5 * (d2[i] - shift));
+        const int g = groups_[static_cast<std::size_t>(i)];
+        den[static_cast<std::size_t>(g)] += w;
+        for (Eigen::Index c = 0; c < d_out; ++c) num[static_cast<std::size_t>(g * d_out + c)] += w * Z_(i, c);
+      }
+      finish(q, shift);
+    }
+    return;
+  }
+  const double radius2 = options_.truncation_radius * options_.truncation_radius;
+  const nanoflann::SearchParams unsorted(32, 0.0f, false);
+  Eigen::VectorXd u(d);
+  Eigen::VectorXf v(d);
+  for (Eigen::Index q = 0; q < m; ++q) {
+    u = Xq.row(q).transpose().cwiseQuotient(h_);
+    index_->query(u, v);
+    std::fill(den.begin(), den.end(), 0.0);
+    std::fill(num.begin(), num.end(), 0.0);
+    GroupAccumulator<float> acc{static_cast<float>(radius2), index_->targets.data(), d_out, index_->groups.data(),
+                                den.data(), num.data()};
+    index_->tree.findNeighbors(acc, v.data(), unsorted);
+    double shift = 0;
+    if (acc.count == 0) {  // far from the data: the same relative cut-off around the nearest row
+      std::uint32_t idx = 0;
+      float dmin2 = 0;
+      index_->tree.knnSearch(v.data(), 1, &idx, &dmin2);
+      GroupAccumulator<float> far{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
+                                  index_->targets.data(), d_out, index_->groups.data(), den.data(), num.data()};
+      far.shift = dmin2;
+      index_->tree.findNeighbors(far, v.data(), unsorted);
+      shift = dmin2;
+    }
+    finish(q, shift);
+  }
+}
+
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
   const RegularGrid& g = grid_->grid;
   const Eigen::Index d_out = Z_.cols(), d = X_.cols();

@@ -123,6 +123,10 @@ class NadarayaWatson final : public Regressor {
   void predict_grouped(const MatrixRef& Xq, const VectorRef& group_weights,
                        Eigen::Ref<Eigen::MatrixXd> out) const override;
   Eigen::Index group_count() const override { return group_count_; }
+  // Per-group kernel masses and means (SDK ABI 3), with the evaluation in use (truncated sums
+  // in truncated and grid mode: a group with no row inside the truncation radius has mass -inf).
+  void predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> log_mass,
+                          Eigen::Ref<Eigen::MatrixXd> means) const override;
   using Regressor::predict;
   Eigen::Index input_dim() const override { return X_.cols(); }
   Eigen::Index output_dim() const override { return Z_.cols(); }

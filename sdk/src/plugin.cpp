@@ -45,6 +45,11 @@ void Regressor::predict_grouped(const MatrixRef& /*Xq*/, const VectorRef& /*grou
   throw Error("this regressor does not support group-weighted predictions (predict_grouped); nadaraya_watson does");
 }
 
+void Regressor::predict_group_sums(const MatrixRef& /*Xq*/, Eigen::Ref<Eigen::MatrixXd> /*log_mass*/,
+                                   Eigen::Ref<Eigen::MatrixXd> /*means*/) const {
+  throw Error("this regressor does not support per-group kernel sums (predict_group_sums); nadaraya_watson does");
+}
+
 Eigen::VectorXd Prior::log_density(const MatrixRef& Xq) const {
   if (Xq.cols() != dim()) {
     throw Error("Prior::log_density: query points have " + std::to_string(Xq.cols()) +

@@ -480,3 +480,70 @@ TEST_CASE("nadaraya_watson grouped fit: save/load, bad labels and bad weights ar
   nw.fit(data.X, data.Z);
   CHECK(nw.group_count() == 0);
 }
+
+TEST_CASE("nadaraya_watson group sums: each group's log kernel mass and mean, recombining to predict_grouped") {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Index n = 500, G = 4;
+  Eigen::MatrixXd X(n, 3), Z(n, 2);
+  std::vector<int> groups(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int g = static_cast<int>(i % G);
+    groups[static_cast<std::size_t>(i)] = g;
+    for (Eigen::Index k = 0; k < 3; ++k) X(i, k) = normal(rng) + 0.7 * g;
+    Z.row(i) << std::sin(X(i, 0)) + g, X(i, 1) - X(i, 2);
+  }
+  const double h = 0.5;
+  Eigen::MatrixXd Q(30, 3);
+  for (Eigen::Index i = 0; i < Q.rows(); ++i)
+    for (Eigen::Index k = 0; k < 3; ++k) Q(i, k) = normal(rng) + 1.0;
+  // The formula: log sum_{i in g} exp(-|q - x_i|^2 / 2h^2) and the group's weighted mean.
+  auto reference = [&](const Eigen::RowVectorXd& q, int g, Eigen::RowVectorXd& mean) {
+    double top = -INFINITY;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (groups[static_cast<std::size_t>(i)] == g) top = std::max(top, -0.5 * (X.row(i) - q).squaredNorm() / (h * h));
+    double den = 0;
+    mean = Eigen::RowVectorXd::Zero(2);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      if (groups[static_cast<std::size_t>(i)] != g) continue;
+      const double w = std::exp(-0.5 * (X.row(i) - q).squaredNorm() / (h * h) - top);
+      den += w;
+      mean += w * Z.row(i);
+    }
+    mean /= den;
+    return top + std::log(den);
+  };
+  Eigen::VectorXd c(G);
+  c << 0.3, 1.2, 0.01, 0.5;
+  for (const char* eval : {"exact", "truncated"}) {
+    INFO(eval);
+    NadarayaWatson nw =
+        make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.5"}, {"evaluation", eval}, {"truncation_radius", "8"}});
+    nw.fit_grouped(X, Z, groups);
+    Eigen::MatrixXd log_mass(Q.rows(), G), means(Q.rows() * G, 2), grouped(Q.rows(), 2);
+    nw.predict_group_sums(Q, log_mass, means);
+    nw.predict_grouped(Q, c, grouped);
+    for (Eigen::Index q = 0; q < Q.rows(); ++q) {
+      Eigen::RowVectorXd num = Eigen::RowVectorXd::Zero(2);
+      double den = 0;
+      for (Eigen::Index g = 0; g < G; ++g) {
+        Eigen::RowVectorXd mean;
+        const double expect = reference(Q.row(q), static_cast<int>(g), mean);
+        CHECK(log_mass(q, g) == Approx(expect).margin(1e-4));
+        CHECK((means.row(q * G + g) - mean).cwiseAbs().maxCoeff() < 1e-4);
+        const double w = c[g] * std::exp(log_mass(q, g));
+        num += w * means.row(q * G + g);
+        den += w;
+      }
+      // The decomposition the tracker relies on gives predict_grouped back.
+      CHECK((num / den - grouped.row(q)).cwiseAbs().maxCoeff() < 1e-5);
+    }
+  }
+  NadarayaWatson plain = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.5"}});
+  plain.fit(X, Z);
+  Eigen::MatrixXd lm(1, 1), mm(1, 2);
+  CHECK_THROWS_WITH(plain.predict_group_sums(Q.topRows(1), lm, mm), Catch::Contains("without groups"));
+  NadarayaWatson nw = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.5"}});
+  nw.fit_grouped(X, Z, groups);
+  CHECK_THROWS_WITH(nw.predict_group_sums(Q.topRows(1), lm, mm), Catch::Contains("expected m x 3, m x 4"));
+}

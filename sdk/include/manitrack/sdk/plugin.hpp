@@ -97,6 +97,19 @@ class MANITRACK_SDK_API Regressor : public Plugin {
                                Eigen::Ref<Eigen::MatrixXd> out) const;
   // Groups of the last fit_grouped() (0 after fit(), or without the capability).
   virtual Eigen::Index group_count() const { return 0; }
+  // Optional (ABI 3): the per-group parts of predict_grouped, so that a caller can decide the
+  // group weights AFTER seeing how much kernel mass each group has at the query (the tracker's
+  // activity model uses the masses as per-activity density evidence, then weighs the groups by
+  // its posterior). For each row q of Xq (m rows) and group g (G = group_count()):
+  //   log_mass(q, g)          = log sum_{i in g} k(x_q, x_i)   (-inf when the group has none,
+  //                             e.g. beyond a truncated kernel's radius; the same additive
+  //                             constant for every group of a row may be dropped)
+  //   means.row(q * G + g)    = sum_{i in g} k(x_q, x_i) z_i / sum_{i in g} k(x_q, x_i)
+  //                             (NaN when the group has no mass).
+  // Then predict_grouped(Xq, c) = sum_g c_g exp(log_mass) mean_g / sum_g c_g exp(log_mass).
+  // log_mass is m x G and means is (m G) x output_dim(), sized by the caller. The default throws.
+  virtual void predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> log_mass,
+                                  Eigen::Ref<Eigen::MatrixXd> means) const;
 };
 
 // A density over the latent space, e.g. a Gaussian kernel density estimate.
