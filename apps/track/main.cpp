@@ -70,10 +70,10 @@ struct Latency {
 int main(int argc, char** argv) {
   std::string model_path, sensors_path, out_path;
   std::vector<std::string> sets;
-  bool stream = false, quiet = false;
+  bool stream = false, quiet = false, offline = false;
   std::uint64_t seed = 1;
   po::options_description options(
-      "Usage: manitrack-track --model MODEL --sensors CSV|- [--out FILE] [--stream] [--seed N] [--set tracker.key=value]...\n\n"
+      "Usage: manitrack-track --model MODEL --sensors CSV|- [--out FILE] [--stream | --offline] [--seed N] [--set tracker.key=value]...\n\n"
       "Tracks activity and full-body pose from a sensor CSV (docs/formats.md \"Sensor CSV\") and writes\n"
       "one CSV line per frame (docs/formats.md \"Tracker output\") to --out or stdout.\n\nOptions");
   options.add_options()
@@ -85,6 +85,8 @@ int main(int argc, char** argv) {
        "process line by line, flush each output line, report per-frame latency on stderr")
       ("seed", po::value(&seed), "random seed of the particle filter (default 1)")
       ("set", po::value(&sets)->composing(), "change a [tracker] value of the model, e.g. tracker.particles=800")
+      ("offline", po::bool_switch(&offline),
+       "recorded data: smooth over the whole file (= --set tracker.mode=offline; not with --stream)")
       ("quiet,q", po::bool_switch(&quiet), "no progress or summary on stderr");
   std::string partial;  // stream mode: an output file being written, removed on failure
   try {
@@ -102,6 +104,7 @@ int main(int argc, char** argv) {
     const ModelFile model = read_model_file(model_path);
     const PluginRegistry registry;
     std::unique_ptr<Estimator> estimator = load_estimator(model, registry);
+    if (offline) sets.push_back("tracker.mode=offline");
     apply_tracker_overrides(*estimator, sets);
     if (estimator->sensor_dim() != static_cast<Eigen::Index>(model.sensors.columns.size())) {
       throw Error("model file '" + model_path + "' is inconsistent: its estimator reads " +
@@ -143,8 +146,15 @@ int main(int argc, char** argv) {
       const Eigen::Index n = input.observations.rows();
       const auto t0 = std::chrono::steady_clock::now();
       int reinitialised = 0;
+      // Offline ([tracker] mode = offline): the whole recording at once, smoothed over time.
+      std::vector<FrameEstimate> smoothed;
+      if (!estimator->causal()) estimator->estimate_sequence(input.observations, seed, smoothed);
       for (Eigen::Index t = 0; t < n; ++t) {
-        estimator->step(input.observations.row(t).transpose(), est);
+        if (estimator->causal()) {
+          estimator->step(input.observations.row(t).transpose(), est);
+        } else {
+          est = smoothed[static_cast<std::size_t>(t)];
+        }
         reinitialised += est.reinitialised;
         const long long frame = input.index_column == "frame" ? static_cast<long long>(input.index[t]) : t;
         csv.append(output, frame, est);
@@ -169,6 +179,9 @@ int main(int argc, char** argv) {
     }
 
     // --stream: one line in, one line out, flushed.
+    if (!estimator->causal())
+      throw Error("--stream needs an online tracker, and this one runs offline ([tracker] mode = offline smooths "
+                  "over the whole recording); add --set tracker.mode=online, or track a recorded file without --stream");
     std::ifstream file;
     std::istream* in = &std::cin;
     if (sensors_path != "-") {

@@ -520,3 +520,79 @@ TEST_CASE("readout_bayes on a model without a pooled readout says how to train o
   o.pose_estimate = "readout";  // the per-activity readouts serve this one
   CHECK_NOTHROW(compound.set_options(o));
 }
+
+TEST_CASE("observation history and the activity HMM, online and offline", "[model]") {
+  const Trained& t = trained("compound", pooled_readout({"train.readout_history=0,-2"}));
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const CompoundModel& model = compound.model();
+  REQUIRE(model.pooled_readout);
+  CHECK(model.readout_history.to_string() == "0,-2");
+  CHECK(model.pooled_readout->input_dim() == 2 * model.sensor_dim);  // [s_t, s_t-2]
+  REQUIRE(model.pooled_group_rows.size() == 2);
+  CHECK(model.pooled_group_rows.sum() > 0);
+
+  std::vector<int> truth;
+  const Eigen::MatrixXd s = synthetic_set::test_stream(60, &truth);
+  const Eigen::MatrixXd y = synthetic_set::test_poses(60);
+  TrackerOptions o = compound.options();
+  o.pose_estimate = "readout_bayes";
+  o.activity_model = "hmm";
+  o.readout_prior_blend = 0.2;
+  o.pose_smoothing = 0.3;
+  compound.set_options(o);
+  CHECK(compound.causal());
+  auto score = [&](const std::vector<FrameEstimate>& est, double* pose_error) {
+    int right = 0;
+    double err = 0;
+    for (std::size_t f = 0; f < est.size(); ++f) {
+      right += est[f].activity == truth[f];
+      err += (est[f].pose.transpose() - y.row(static_cast<Eigen::Index>(f))).norm();
+      REQUIRE(est[f].pose.allFinite());
+      CHECK(est[f].confidence >= 0);
+      CHECK(est[f].confidence <= 1);
+    }
+    *pose_error = err / static_cast<double>(est.size());
+    return static_cast<double>(right) / static_cast<double>(est.size());
+  };
+  const auto online = run(compound, s, 3);
+  CHECK(run(compound, s, 3).back().pose == online.back().pose);  // deterministic for a seed
+  std::vector<FrameEstimate> batch;
+  compound.estimate_sequence(s, 3, batch);  // online mode: estimate_sequence is the step loop
+  for (std::size_t f = 0; f < batch.size(); ++f) {
+    CHECK(batch[f].activity == online[f].activity);
+    CHECK(batch[f].pose == online[f].pose);
+  }
+  double online_pose = 0, offline_pose = 0;
+  const double online_class = score(online, &online_pose);
+  CHECK(online_class > 0.8);
+
+  o.mode = "offline";
+  compound.set_options(o);
+  CHECK_FALSE(compound.causal());
+  FrameEstimate e;
+  CHECK_THROWS_WITH(compound.step(s.row(0).transpose(), e), Catch::Contains("mode = offline"));
+  std::vector<FrameEstimate> offline, again;
+  compound.estimate_sequence(s, 3, offline);
+  compound.estimate_sequence(s, 3, again);
+  REQUIRE(offline.size() == static_cast<std::size_t>(s.rows()));
+  for (std::size_t f = 0; f < offline.size(); ++f) {  // deterministic for a seed
+    CHECK(again[f].activity == offline[f].activity);
+    CHECK(again[f].pose == offline[f].pose);
+    CHECK(offline[f].latent.size() == model.manifolds[static_cast<std::size_t>(offline[f].activity)].latent_dim);
+  }
+  const double offline_class = score(offline, &offline_pose);
+  INFO("classification online " << online_class << ", offline " << offline_class << "; pose error online "
+                                << online_pose << ", offline " << offline_pose);
+  CHECK(offline_class >= online_class);  // the smoother sees the whole switch
+  CHECK(offline_pose <= online_pose * 1.02);
+
+  SECTION("the HMM needs the pooled readout; offline histories are refused for training") {
+    TrackerOptions bad = o;
+    bad.pose_estimate = "readout_mixture";
+    CHECK_THROWS_WITH(bad.validate(), Catch::Contains("activity_model = hmm: needs pose_estimate = readout_bayes"));
+    Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    for (const auto& ov : pooled_readout({"train.readout_history=-3,0,3"})) config.set_override(ov);
+    CHECK_THROWS_WITH(TrainOptions::from(section_values(config, train_section())),
+                      Catch::Contains("expected causal offsets"));
+  }
+}

@@ -141,6 +141,17 @@ TEST_CASE("manitrack-track writes one estimate per frame, in a file or streamed"
   // In a pipe the tracker prints no progress, only the one-line summary.
   CHECK(r.err.find("\r") == std::string::npos);
 
+  // --offline: the whole recording at once, one estimate per frame, deterministic for a seed;
+  // a stream cannot be smoothed over its future.
+  Result o = run(track + "--offline --sensors '" + (ws.dir / "sensors.csv").string() + "'", ws.dir);
+  INFO(o.err);
+  REQUIRE(o.status == 0);
+  CHECK(lines(o.out).size() == 121);
+  CHECK(run(track + "--offline --sensors '" + (ws.dir / "sensors.csv").string() + "'", ws.dir).out == o.out);
+  Result so = run("cat '" + (ws.dir / "sensors.csv").string() + "' | " + track + "--sensors - --stream --offline", ws.dir);
+  CHECK(so.status != 0);
+  CHECK_THAT(so.err, Catch::Contains("--stream needs an online tracker"));
+
   // Missing values ("nan", empty cells) are accepted.
   write(ws.dir / "gaps.csv", sensor_csv(synthetic_set::test_stream(10)));
   std::string gaps = slurp(ws.dir / "gaps.csv");

@@ -110,6 +110,8 @@ void CompoundModel::save(StateArchive& ar) const {
     pooled_readout->save(inner);
     put_nested(ar, "pooled_readout", inner, pooled_readout_record.version);
     for (const auto& [k, v] : pooled_readout_record.parameters) ar.put("pooled_readout:param." + k, v);
+    ar.put("pooled_readout:history", readout_history.to_string());
+    ar.put("pooled_readout:group_rows", as_column(pooled_group_rows));
   }
   for (std::size_t i = 0; i < manifolds.size(); ++i) {
     const ActivityModel& a = manifolds[i];
@@ -158,6 +160,24 @@ CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& 
   if (ar.has("pooled_readout:plugin")) {
     model.pooled_readout = restore<Regressor>(ar, "pooled_readout", "(all)", "pooled_readout", registry,
                                               model.pooled_readout_record, overrides);
+    // (Files written before the observation history read s_t alone.)
+    if (ar.has("pooled_readout:history"))
+      model.readout_history =
+          data::ObservationHistory::parse(ar.get_string("pooled_readout:history"), "model state: pooled_readout:history");
+    if (!model.readout_history.causal())
+      throw Error("model state: the pooled readout's history reads future frames; the model file is corrupt.");
+    if (model.pooled_readout->input_dim() != model.sensor_dim * static_cast<Eigen::Index>(model.readout_history.size()))
+      throw Error("model state: the pooled readout takes " + std::to_string(model.pooled_readout->input_dim()) +
+                  " inputs, its history of " + std::to_string(model.readout_history.size()) + " frames of " +
+                  std::to_string(model.sensor_dim) + " sensor values makes a different number; the model file is "
+                  "corrupt.");
+    if (ar.has("pooled_readout:group_rows")) {
+      model.pooled_group_rows = ar.get_matrix("pooled_readout:group_rows").col(0);
+      if (model.pooled_group_rows.size() != model.pooled_readout->group_count() ||
+          !(model.pooled_group_rows.array() >= 0).all())
+        throw Error("model state: pooled_readout:group_rows disagrees with the pooled readout's groups; the model "
+                    "file is corrupt.");
+    }
   }
   const std::int64_t count = ar.get_int("manifolds");
   if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));

@@ -273,6 +273,19 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   const auto t0 = Clock::now();
   if (ctx.log) *ctx.log << "training the pooled readout and its bandwidth\n" << std::flush;
   Rows rows = gather(set, -1, options.frame_step);
+  if (!options.readout_history.is_current_only()) {
+    // The history feature of every gathered row, built per recording at the full frame rate
+    // (offsets count frames of the stream) and thinned like gather().
+    Eigen::MatrixXd z(rows.s.rows(), rows.s.cols() * static_cast<Eigen::Index>(options.readout_history.size()));
+    Eigen::Index at = 0;
+    for (const data::Recording& rec : set.recordings) {
+      if (rec.poses.rows() == 0) continue;
+      const Eigen::MatrixXd f = options.readout_history.features(rec.sensors);
+      for (Eigen::Index i = 0; i < f.rows(); i += options.frame_step, ++at) z.row(at) = f.row(i);
+    }
+    rows.s = std::move(z);
+  }
+  model.readout_history = options.readout_history;
   const std::vector<Eigen::Index> complete = complete_rows(rows.s);
   Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
   for (std::size_t k = 0; k < complete.size(); ++k) {
@@ -310,6 +323,8 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   for (std::size_t r = 0; r < complete.size(); r += static_cast<std::size_t>(k)) {
     groups.push_back(global ? 0 : rows.activity[complete[r]]);
   }
+  model.pooled_group_rows = Eigen::VectorXd::Zero(global ? 1 : static_cast<Eigen::Index>(set.activities.size()));
+  for (int g : groups) model.pooled_group_rows[g] += 1;
   try {
     fit_distinct(*model.pooled_readout, every_kth(ss, k), every_kth(ys, k), &groups);
   } catch (const std::exception& e) {
@@ -351,6 +366,10 @@ SectionSpec train_section() {
            {"readout_frame_step", T::Int, "1",
             "readout_bandwidth = pooled: the readouts and the pooled readout keep every k-th training frame "
             "(their cost per tracked frame falls by k; the bandwidth is tuned on every frame)",
+            {}},
+           {"readout_history", T::String, "0",
+            "readout_bandwidth = pooled: frame offsets of the pooled readout's input, e.g. '0,-4,-8' = "
+            "[s_t, s_t-4, s_t-8] (causal offsets <= 0; '0' = the current frame alone)",
             {}}},
           "how the compound model is trained"};
 }
@@ -364,6 +383,14 @@ TrainOptions TrainOptions::from(const ParameterValues& v) {
   o.readout_pooled = v.get_string("readout_bandwidth") == "pooled";
   o.readout_frame_step = static_cast<int>(v.get_int("readout_frame_step"));
   if (o.readout_frame_step < 1) throw Error("[train] readout_frame_step: expected at least 1");
+  o.readout_history = data::ObservationHistory::parse(v.get_string("readout_history"), "[train] readout_history");
+  if (!o.readout_history.causal())
+    throw Error("[train] readout_history = " + o.readout_history.to_string() +
+                ": expected causal offsets (<= 0); the tracker reads the feature online. Offline smoothing is "
+                "[tracker] mode = offline.");
+  if (!o.readout_history.is_current_only() && !o.readout_pooled)
+    throw Error("[train] readout_history = " + o.readout_history.to_string() +
+                ": needs readout_bandwidth = pooled (the history is the pooled readout's input).");
   if (o.readout_pooled && o.readout_latent) {
     throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
                 "between activities, so one bandwidth cannot serve them all)");

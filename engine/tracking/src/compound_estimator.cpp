@@ -1,5 +1,7 @@
 #include "manitrack/engine/compound_estimator.hpp"
 
+#include "manitrack/engine/activity_hmm.hpp"
+
 #include <nanoflann.hpp>
 
 #include "manitrack/engine/train.hpp"
@@ -59,9 +61,78 @@ void CompoundEstimator::set_options(const TrackerOptions& options) {
   filter_ = std::make_unique<ParticleFilter>(model_, options);
 }
 
+bool CompoundEstimator::causal() const { return filter_->options().mode != "offline"; }
+
 void CompoundEstimator::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
+  if (!causal())
+    throw Error("[tracker] mode = offline smooths over a whole recorded sequence and cannot run frame by frame; "
+                "use mode = online for a stream");
+  step_online(s, out);
+}
+
+void CompoundEstimator::step_online(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
   filter_->step(s, out);
-  if (!index_) return;
+  if (index_) vote_global(out);
+}
+
+void CompoundEstimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::uint64_t seed,
+                                          std::vector<FrameEstimate>& out) {
+  if (causal()) {
+    Estimator::estimate_sequence(sensors, seed, out);
+    return;
+  }
+  const Eigen::Index n = sensors.rows(), dy = model_->pose_dim;
+  out.resize(static_cast<std::size_t>(n));
+  filter_->reset(seed);
+  const bool hmm = filter_->uses_hmm();
+  const int M = static_cast<int>(model_->manifolds.size());
+  std::vector<ParticleFilter::HmmFrame> frames(hmm ? static_cast<std::size_t>(n) : 0);
+  Eigen::MatrixXd evidence(hmm ? n : 0, M), raw(n, dy);
+  Eigen::VectorXd s(sensors.cols());
+  // 1. The causal filter over the whole sequence, keeping what the smoother needs.
+  for (Eigen::Index t = 0; t < n; ++t) {
+    s = sensors.row(t).transpose();
+    step_online(s, out[static_cast<std::size_t>(t)]);
+    raw.row(t) = filter_->raw_pose().transpose();
+    if (hmm) {
+      frames[static_cast<std::size_t>(t)] = filter_->hmm_frame();
+      evidence.row(t) = filter_->hmm_frame().evidence.transpose();
+    }
+  }
+  // 2. Activity: p(a_t | every frame) by forward-backward; the pose read out with it.
+  if (hmm) {
+    const Eigen::MatrixXd posterior = ActivityHmm(M, filter_->options().hmm_stay).smooth(evidence);
+    Eigen::VectorXd pose(dy);
+    for (Eigen::Index t = 0; t < n; ++t) {
+      FrameEstimate& e = out[static_cast<std::size_t>(t)];
+      const ParticleFilter::HmmFrame& f = frames[static_cast<std::size_t>(t)];
+      Eigen::Index best = 0;
+      const double p = posterior.row(t).maxCoeff(&best);
+      if (!index_) {
+        e.activity = static_cast<int>(best);
+        e.confidence = p;
+      }
+      const Eigen::Index d = model_->manifolds[static_cast<std::size_t>(best)].latent_dim;
+      e.latent = f.latents.row(best).head(d).transpose();
+      if (f.complete) {
+        filter_->combine_groups(posterior.row(t).transpose(), f, pose);
+        raw.row(t) = pose.transpose();
+      }
+    }
+  }
+  // 3. Pose smoothing both ways (a zero-phase exponential smoother), restarting where the filter
+  //    re-initialised, as the causal one does.
+  const double b = filter_->options().pose_smoothing;
+  if (b > 0) {
+    for (Eigen::Index t = 1; t < n; ++t)
+      if (!out[static_cast<std::size_t>(t)].reinitialised) raw.row(t) = b * raw.row(t - 1) + (1 - b) * raw.row(t);
+    for (Eigen::Index t = n - 2; t >= 0; --t)
+      if (!out[static_cast<std::size_t>(t + 1)].reinitialised) raw.row(t) = b * raw.row(t + 1) + (1 - b) * raw.row(t);
+  }
+  for (Eigen::Index t = 0; t < n; ++t) out[static_cast<std::size_t>(t)].pose = raw.row(t).transpose();
+}
+
+void CompoundEstimator::vote_global(FrameEstimate& out) {
   const Eigen::Index k = std::min<Eigen::Index>(kGlobalVoteNeighbours, index_->points.rows());
   const std::size_t found = index_->tree.index->knnSearch(out.latent.data(), k, index_->idx.data(), index_->dist.data());
   std::fill(votes_.begin(), votes_.end(), 0);

@@ -56,6 +56,21 @@ std::vector<ParameterSpec> TrackerOptions::parameters() {
        "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled regression)", {}},
       {"readout_min_mass", T::Real, "0.01",
        "readout_mixture: activities holding less of the particle weight are left out (bounds the cost)", {}},
+      {"activity_model", T::String, "particles",
+       "the reported activity: particles = the top particles' vote (paper); hmm = an HMM over activities whose "
+       "evidence is each activity's kernel density of the pooled readout's input (needs readout_bayes)",
+       {"particles", "hmm"}},
+      {"hmm_stay", T::Real, "0.999", "activity_model = hmm: probability that the activity stays from frame to frame",
+       {}},
+      {"hmm_evidence_weight", T::Real, "1",
+       "activity_model = hmm: exponent of the activity densities in the evidence (< 1 tempers them)", {}},
+      {"hmm_filter_weight", T::Real, "0",
+       "activity_model = hmm: exponent of the filter's particle mass per activity in the evidence (0 = not used)",
+       {}},
+      {"mode", T::String, "online",
+       "online = causal, frame by frame (streams); offline = a recorded sequence at once: activity_model = hmm "
+       "runs forward-backward and the pose smoothing runs both ways (zero lag)",
+       {"online", "offline"}},
   };
 }
 
@@ -78,6 +93,11 @@ TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   o.readout_min_mass = v.get_real("readout_min_mass");
   o.readout_prior_blend = v.get_real("readout_prior_blend");
   o.pose_smoothing = v.get_real("pose_smoothing");
+  o.activity_model = v.get_string("activity_model");
+  o.hmm_stay = v.get_real("hmm_stay");
+  o.hmm_evidence_weight = v.get_real("hmm_evidence_weight");
+  o.hmm_filter_weight = v.get_real("hmm_filter_weight");
+  o.mode = v.get_string("mode");
   o.validate();
   return o;
 }
@@ -106,6 +126,11 @@ ParameterValues TrackerOptions::to_values() const {
   m["readout_min_mass"] = real(readout_min_mass);
   m["readout_prior_blend"] = real(readout_prior_blend);
   m["pose_smoothing"] = real(pose_smoothing);
+  m["activity_model"] = activity_model;
+  m["hmm_stay"] = real(hmm_stay);
+  m["hmm_evidence_weight"] = real(hmm_evidence_weight);
+  m["hmm_filter_weight"] = real(hmm_filter_weight);
+  m["mode"] = mode;
   return ParameterValues(std::move(m), "[tracker]");
 }
 
@@ -145,6 +170,18 @@ void TrackerOptions::validate() const {
   if (!(readout_min_mass >= 0 && readout_min_mass < 1)) {
     fail("readout_min_mass", "a fraction in [0, 1)", readout_min_mass);
   }
+  if (activity_model != "particles" && activity_model != "hmm")
+    throw Error("[tracker] activity_model: expected particles or hmm, found '" + activity_model + "'");
+  if (activity_model == "hmm" && pose_estimate != "readout_bayes")
+    throw Error("[tracker] activity_model = hmm: needs pose_estimate = readout_bayes (the HMM's evidence comes from "
+                "the pooled readout's per-activity kernel sums), found pose_estimate = " + pose_estimate);
+  if (!(hmm_stay > 0 && hmm_stay < 1)) fail("hmm_stay", "a probability in (0, 1)", hmm_stay);
+  if (!(hmm_evidence_weight >= 0) || !std::isfinite(hmm_evidence_weight))
+    fail("hmm_evidence_weight", "a weight >= 0", hmm_evidence_weight);
+  if (!(hmm_filter_weight >= 0) || !std::isfinite(hmm_filter_weight))
+    fail("hmm_filter_weight", "a weight >= 0", hmm_filter_weight);
+  if (mode != "online" && mode != "offline")
+    throw Error("[tracker] mode: expected online or offline, found '" + mode + "'");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -178,12 +215,32 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   }
   if (pose_output_ == PoseOutput::Bayes) {
     const Regressor* pooled = model_->pooled_readout.get();
-    if (!pooled || pooled->group_count() != m_ || pooled->input_dim() != ds_ || pooled->output_dim() != dy_) {
+    const Eigen::Index dz = ds_ * static_cast<Eigen::Index>(model_->readout_history.size());
+    if (!pooled || pooled->group_count() != m_ || pooled->input_dim() != dz || pooled->output_dim() != dy_) {
       throw Error("[tracker] pose_estimate = readout_bayes, but the model has no pooled readout (grouped by its " +
                   std::to_string(m_) + " manifolds, sensors -> pose); train it with [train] readout_bandwidth = "
                   "pooled and readout_inputs = sensors (and a [pose_readout]); model files written before "
                   "manitrack 0.2 must be retrained");
     }
+  }
+  if (pose_output_ == PoseOutput::Bayes) {
+    history_ = data::HistoryBuffer(model_->readout_history, ds_);
+    feature_.resize(history_.feature_dim());
+  }
+  use_hmm_ = options_.activity_model == "hmm";
+  if (use_hmm_) {
+    if (model_->pooled_group_rows.size() != m_ || !(model_->pooled_group_rows.array() > 0).all())
+      throw Error("[tracker] activity_model = hmm needs the pooled readout's rows per activity, which this model "
+                  "file does not hold (written before manitrack 0.3, or an activity without readout frames); "
+                  "retrain it");
+    hmm_ = ActivityHmm(m_, options_.hmm_stay);
+    log_group_rows_ = model_->pooled_group_rows.array().log().matrix();
+    frame_.evidence.resize(m_);
+    frame_.log_mass.resize(m_);
+    frame_.means.resize(m_, dy_);
+    frame_.latents.resize(m_, std::max<Eigen::Index>(1, model_->max_latent_dim()));
+    frame_.raw_pose.resize(dy_);
+    group_log_mass_.resize(1, m_);
   }
   const bool residual = options_.sensor_covariance == "residual";
   const double floor2 = options_.sensor_std_floor * options_.sensor_std_floor;
@@ -304,6 +361,8 @@ void ParticleFilter::reset(std::uint64_t seed) {
   started_ = false;
   have_previous_ = false;
   diag_ = {};
+  history_.reset();
+  if (use_hmm_) hmm_.reset();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -489,7 +548,7 @@ void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
     const double b = options_.readout_prior_blend;
     group_weight_ = (1 - b) * mass_.array() + b / m_;
     group_weight_ = group_weight_.cwiseMax(1e-12 * group_weight_.maxCoeff());
-    readout_obs_ = obs_.matrix().transpose();
+    readout_obs_ = feature_.transpose();
     model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, yq);
     return;
   }
@@ -545,6 +604,11 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   for (int m = 1; m < m_; ++m) {
     if (votes_[m] > votes_[best] || (votes_[m] == votes_[best] && vote_weight_[m] > vote_weight_[best])) best = m;
   }
+  if (use_hmm_) {
+    decide_by_hmm(out);  // replaces the vote; sets latent_est_, out.latent and the pose inputs
+    finish_pose(out.activity, out);
+    return;
+  }
   const ActivityModel& a = model_->manifolds[best];
   const Eigen::Index d = a.latent_dim;
   latent_est_.head(d).setZero();
@@ -568,16 +632,26 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   out.confidence = static_cast<double>(votes_[best]) / static_cast<double>(k);
   if (out.latent.size() != d) out.latent.resize(d);
   out.latent = latent_est_.head(d);
+  finish_pose(best, out);
+}
+
+void ParticleFilter::finish_pose(int best, FrameEstimate& out) {
+  const ActivityModel& a = model_->manifolds[best];
+  const Eigen::Index d = a.latent_dim;
   if (out.pose.size() != dy_) out.pose.resize(dy_);
   Eigen::Map<Eigen::MatrixXd> yq(out.pose.data(), 1, dy_);
   // The readout needs the whole observation; a frame with a missing sensor value falls back to
   // f_{x→y}(x̂) (obs_mask_ is all 1 for a complete frame).
-  if (pose_output_ != PoseOutput::Latent && obs_mask_.minCoeff() > 0) {
+  if (use_hmm_ && frame_.complete) {
+    combine_groups(hmm_.belief(), frame_, out.pose);
+  } else if (pose_output_ != PoseOutput::Latent && obs_mask_.minCoeff() > 0 && !use_hmm_) {
     read_out_pose(best, yq);
   } else {
     Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
     a.pose_regressor->predict(xq, yq);
   }
+  raw_pose_ = out.pose;
+  if (use_hmm_) frame_.raw_pose = out.pose;
   // Causal smoothing of the output (pose vectors are small rotation vectors about per-joint
   // references, so a convex blend is a valid pose); restarts after a re-initialisation.
   if (options_.pose_smoothing > 0 && have_previous_ && !diag_.reinitialised) {
@@ -594,6 +668,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   }
   diag_.switched = 0;
   diag_.reinitialised = false;
+  if (pose_output_ == PoseOutput::Bayes) history_.push(s, feature_);
   if (!started_) {
     initialise();
     started_ = true;
@@ -612,6 +687,82 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   }
   out.reinitialised = diag_.reinitialised;
   estimate(out);
+}
+
+// activity_model = hmm: the activity from the HMM over activities (evidence: the pooled readout's
+// kernel mass per activity at the observation feature, optionally the particle mass), the latent
+// x̂ = the weighted mean of that activity's particles.
+void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
+  for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
+  frame_.complete = feature_.allFinite();
+  if (frame_.complete) {
+    readout_obs_ = feature_.transpose();
+    model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
+    frame_.log_mass = group_log_mass_.row(0).transpose();
+    frame_.evidence = options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_);
+  } else {
+    // A missing value: the pooled readout cannot be asked; only the filter speaks (if it may).
+    frame_.log_mass.setConstant(kNegInf);
+    frame_.evidence.setConstant(options_.hmm_filter_weight > 0 ? 0.0 : kNegInf);
+  }
+  if (options_.hmm_filter_weight > 0)
+    frame_.evidence.array() += options_.hmm_filter_weight * (mass_.array() + 1e-3).log();
+  double top = kNegInf;
+  for (int m = 0; m < m_; ++m)
+    if (std::isfinite(frame_.evidence[m])) top = std::max(top, frame_.evidence[m]);
+  if (std::isfinite(top)) {
+    // The floor: no activity is excluded for good by one frame (a truncated kernel gives -inf).
+    for (int m = 0; m < m_; ++m)
+      if (!(frame_.evidence[m] >= top - kEvidenceFloor)) frame_.evidence[m] = top - kEvidenceFloor;
+  }
+  const Eigen::VectorXd& belief = hmm_.forward(frame_.evidence);
+  Eigen::Index best = 0;
+  out.confidence = belief.maxCoeff(&best);
+  out.activity = static_cast<int>(best);
+  // Each manifold's weighted mean latent (the offline pass may choose another activity).
+  for (int m = 0; m < m_; ++m) {
+    const Eigen::Index off = offset_[m], cnt = offset_[m + 1] - offset_[m];
+    const Eigen::Index dm = model_->manifolds[m].latent_dim;
+    auto row = frame_.latents.row(m).head(dm);
+    if (cnt > 0 && mass_[m] > 0) {
+      row = (x_.middleRows(off, cnt).leftCols(dm).transpose() * weights_.segment(off, cnt)).transpose() / mass_[m];
+    } else if (cnt > 0) {
+      row = x_.middleRows(off, cnt).leftCols(dm).colwise().mean();
+    } else {  // no particle on this manifold: the centre of its training embedding
+      row = model_->manifolds[m].latent_train.leftCols(dm).colwise().mean();
+    }
+  }
+  const Eigen::Index d = model_->manifolds[best].latent_dim;
+  latent_est_.head(d) = frame_.latents.row(best).head(d).transpose();
+  if (out.latent.size() != d) out.latent.resize(d);
+  out.latent = latent_est_.head(d);
+}
+
+void ParticleFilter::combine_groups(const Eigen::Ref<const Eigen::VectorXd>& posterior, const HmmFrame& frame,
+                                    Eigen::Ref<Eigen::VectorXd> pose) const {
+  // readout_bayes with the posterior as the activity weight: Σ_α w_α K_α mean_α / Σ_α w_α K_α.
+  const double b = options_.readout_prior_blend;
+  double top = kNegInf;
+  for (int m = 0; m < m_; ++m)
+    if (std::isfinite(frame.log_mass[m])) top = std::max(top, frame.log_mass[m]);
+  pose.setZero();
+  double total = 0;
+  for (int m = 0; m < m_; ++m) {
+    if (!std::isfinite(frame.log_mass[m])) continue;
+    const double w = ((1 - b) * posterior[m] + b / m_) * std::exp(frame.log_mass[m] - top);
+    if (!(w > 0)) continue;
+    pose += w * frame.means.row(m).transpose();
+    total += w;
+  }
+  if (total > 0) {
+    pose /= total;
+  } else {  // cannot happen with a fitted pooled readout (the nearest group has mass); be safe
+    for (int m = 0; m < m_; ++m)
+      if (std::isfinite(frame.log_mass[m])) {
+        pose = frame.means.row(m).transpose();
+        return;
+      }
+  }
 }
 
 }  // namespace manitrack::engine

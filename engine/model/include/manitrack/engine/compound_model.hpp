@@ -21,6 +21,8 @@
 // tracker from f_{x→y}; the model supplies y0 (standing_pose()) and Σ^α_y.
 #pragma once
 
+#include "manitrack/data/history.hpp"
+
 #include <map>
 #include <memory>
 #include <string>
@@ -93,6 +95,11 @@ struct CompoundModel {
   // (pose_estimate = readout_bayes); equal weights give the pooled sensor -> pose regression.
   std::shared_ptr<Regressor> pooled_readout;
   ComponentRecord pooled_readout_record;
+  // The pooled readout's input: the observation history ([train] readout_history; "0" = s_t).
+  data::ObservationHistory readout_history;
+  // Training rows of each group of the pooled readout (its kernel mass / rows is the group's
+  // kernel density, the activity evidence of [tracker] activity_model = hmm).
+  Eigen::VectorXd pooled_group_rows;
 
   Eigen::Index max_latent_dim() const;
   // Whether every manifold has a pose_readout.

@@ -2,6 +2,8 @@
 // [model], [train] and [data] (the [tracker] section is declared in particle_filter.hpp).
 #pragma once
 
+#include "manitrack/data/history.hpp"
+
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -37,6 +39,10 @@ struct TrainOptions {
   // readout_bandwidth = pooled: the readouts and the pooled readout keep every k-th of their
   // training frames (speed; the bandwidth is still tuned on all of them). 1 = all.
   int readout_frame_step = 1;
+  // readout_bandwidth = pooled: the input of the pooled readout is the observation history
+  // [s_{t+o} for o in readout_history] (data/history.hpp) instead of s_t alone ("0"). Causal
+  // offsets only: the tracker builds the same feature online from the frames it has seen.
+  data::ObservationHistory readout_history;
   static TrainOptions from(const ParameterValues& values);
 };
 SectionSpec train_section();

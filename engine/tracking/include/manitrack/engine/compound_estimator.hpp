@@ -44,7 +44,13 @@ class CompoundEstimator final : public Estimator {
   Eigen::Index pose_dim() const override { return model_->pose_dim; }
   Eigen::Index latent_dim() const override { return model_->max_latent_dim(); }
   void reset(std::uint64_t seed) override;
+  // [tracker] mode = offline is not causal: step() throws, estimate_sequence() runs the filter
+  // over the sequence, then smooths the activity HMM forward-backward (activity_model = hmm) and
+  // the pose both ways (pose_smoothing), so no estimate lags the motion.
+  bool causal() const override;
   void step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) override;
+  void estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::uint64_t seed,
+                         std::vector<FrameEstimate>& out) override;
   void save(StateArchive& archive) const override;
 
   // Replaces the tracker options (e.g. manitrack-track --set tracker.k=v, ablations) without
@@ -59,6 +65,8 @@ class CompoundEstimator final : public Estimator {
 
  private:
   struct LatentIndex;
+  void step_online(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out);
+  void vote_global(FrameEstimate& out);
   std::shared_ptr<const CompoundModel> model_;
   std::unique_ptr<ParticleFilter> filter_;
   std::unique_ptr<LatentIndex> index_;  // global manifold only

@@ -34,6 +34,8 @@
 
 #include <Eigen/Core>
 
+#include "manitrack/data/history.hpp"
+#include "manitrack/engine/activity_hmm.hpp"
 #include "manitrack/engine/compound_model.hpp"
 #include "manitrack/engine/estimator.hpp"
 #include "manitrack/sdk/parameters.hpp"
@@ -112,6 +114,25 @@ struct TrackerOptions {
   // Causal exponential smoothing of the output pose: ŷ_t ← b ŷ_{t-1} + (1 - b) ŷ_t, b in [0, 1).
   // Trades white sensor noise for lag. 0 = none (paper).
   double pose_smoothing = 0;
+  // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
+  // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
+  // probability hmm_stay per frame, and its evidence at frame t is
+  //   log e_α = hmm_evidence_weight · log(K_α(z_t) / N_α) + hmm_filter_weight · log(m_α + 1e-3),
+  // K_α(z_t) the kernel mass of activity α's N_α training frames in the pooled readout at the
+  // observation feature z_t (a kernel density of the activity, with the pooled bandwidth) and m_α
+  // the filter's particle mass. Evidence below the frame's best by more than 30 (log units) is
+  // raised to that floor, so no activity is excluded for good by one frame. The pose is then
+  // readout_bayes with the HMM posterior in place of the particle mass. Needs pose_estimate =
+  // readout_bayes. default.ini: hmm.
+  std::string activity_model = "particles";
+  double hmm_stay = 0.999;
+  double hmm_evidence_weight = 1.0;
+  double hmm_filter_weight = 0.0;
+  // "online" (causal, frame by frame; the only mode for streams) or "offline": a recorded
+  // sequence at once (CompoundEstimator::estimate_sequence), with forward-backward smoothing of
+  // the activity HMM (activity_model = hmm) and the pose smoothing run forward and backward
+  // (zero lag). The filter itself is the same causal filter in both modes.
+  std::string mode = "online";
 
   static std::vector<ParameterSpec> parameters();
   // From resolved [tracker] values (every key present; see resolve_parameters).
@@ -144,6 +165,27 @@ class ParticleFilter {
   const TrackerOptions& options() const { return options_; }
   const CompoundModel& model() const { return *model_; }
   const FilterDiagnostics& diagnostics() const { return diag_; }
+
+  // activity_model = hmm, per frame: the HMM's log evidence, the pooled readout's log kernel mass
+  // and mean pose per activity, each manifold's weighted mean latent (rows; manifold m uses its
+  // first latent_dim columns) and the pose before pose_smoothing. The offline mode keeps these
+  // for every frame and combines them with the smoothed posterior (CompoundEstimator).
+  struct HmmFrame {
+    Eigen::VectorXd evidence, log_mass;  // M
+    Eigen::MatrixXd means;               // M x d_y
+    Eigen::MatrixXd latents;             // M x max d_x
+    Eigen::VectorXd raw_pose;            // d_y
+    bool complete = false;               // the observation feature had no missing value
+  };
+  bool uses_hmm() const { return use_hmm_; }
+  // The last frame's pose before pose_smoothing.
+  const Eigen::VectorXd& raw_pose() const { return raw_pose_; }
+  const HmmFrame& hmm_frame() const { return frame_; }
+  // The readout_bayes pose of a frame for activity posterior `posterior` (M entries).
+  void combine_groups(const Eigen::Ref<const Eigen::VectorXd>& posterior, const HmmFrame& frame,
+                      Eigen::Ref<Eigen::VectorXd> pose) const;
+  // Evidence more than this (log units) below the frame's best is raised to it.
+  static constexpr double kEvidenceFloor = 30.0;
   // Particle state after the last step (rows grouped by manifold; see block()).
   const Eigen::MatrixXd& particles() const { return x_; }
   const Eigen::VectorXd& log_weights() const { return logw_; }
@@ -157,6 +199,8 @@ class ParticleFilter {
   void propagate();
   void weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use_smoothness);
   void estimate(FrameEstimate& out);
+  void decide_by_hmm(FrameEstimate& out);
+  void finish_pose(int best, FrameEstimate& out);
   double max_log_weight() const;
 
   std::shared_ptr<const CompoundModel> model_;
@@ -212,6 +256,15 @@ class ParticleFilter {
   Eigen::VectorXd mass_, mixture_x_;     // per manifold weight share; one manifold's x̂
   Eigen::MatrixXd mixture_y_;            // 1 x d_y
   FilterDiagnostics diag_;
+  // Observation history of the pooled readout (readout_bayes) and the activity HMM.
+  data::HistoryBuffer history_;
+  Eigen::VectorXd feature_;
+  bool use_hmm_ = false;
+  ActivityHmm hmm_;
+  Eigen::VectorXd log_group_rows_;
+  Eigen::MatrixXd group_log_mass_;  // 1 x M
+  HmmFrame frame_;
+  Eigen::VectorXd raw_pose_;
 };
 
 }  // namespace manitrack::engine
