@@ -3,7 +3,7 @@
 #   1. train the default compound model on bandai-10 fold take-6 (takes 1-5 train),
 #   2. synthesise the fold's noisy held-out test sequences (virtual sensors + ground truth),
 #   3. track one of them with manitrack-track (per-frame CSV),
-#   4. evaluate default against the baselines on the whole fold and print the table.
+#   4. evaluate default (online and offline) against the baselines on the whole fold and print the table.
 # Outputs go to out/main/ (MANITRACK_OUT to change). Data: ../shared/data or $MANITRACK_DATA.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,9 +27,10 @@ sequence=$(find "$out/test" -name sensors.csv -printf '%h\n' | sort | head -n 1)
 echo "== 3/4 track $(basename "$sequence")"
 "$bin/manitrack-track" --model "$out/model.mtm" --sensors "$sequence/sensors.csv" --out "$out/estimate.csv"
 
-echo "== 4/4 evaluate default against the baselines on $fold (noisy)"
-"$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on \
-  --methods default,nearest_neighbour,direct_regression --out "$out/evaluation"
+echo "== 4/4 evaluate default (online and offline) against the baselines on $fold (noisy)"
+# The strongest causal baseline: kNN on [s_t, s_t-4, s_t-8] with an activity HMM (docs/evaluation.md).
+"$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on --out "$out/evaluation" \
+  --methods "default,default[tracker.mode=offline],nearest_neighbour,direct_regression,temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm]"
 
 echo
 cat "$out/evaluation/table.md"

@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/model_file.hpp"
@@ -162,15 +163,51 @@ void BM_PooledReadout(benchmark::State& state) {
   }
   const Eigen::VectorXd c = Eigen::VectorXd::Ones(pooled->group_count());
   Eigen::MatrixXd y(1, pooled->output_dim());
+  // The readout's input: the stream seen through its observation history ([s_t, s_t-4, ...]).
+  const Eigen::MatrixXd z = f.estimator->model().readout_history.features(f.stream);
   Eigen::Index t = 0;
   for (auto _ : state) {
-    pooled->predict_grouped(f.stream.row(t), c, y);
+    pooled->predict_grouped(z.row(t), c, y);
     benchmark::DoNotOptimize(y.data());
     if (++t == f.stream.rows()) t = 0;
   }
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_PooledReadout)->Unit(benchmark::kMicrosecond);
+
+// The activity decision: BM_TrackActivityModel/0 = the particles' vote, /1 = the activity HMM
+// (needs readout_bayes; its evidence comes from the same pooled kernel sum as the pose).
+void BM_TrackActivityModel(benchmark::State& state) {
+  if (!have_model(state)) return;
+  TrackerOptions o = stock().estimator->options();
+  o.pose_estimate = "readout_bayes";
+  o.activity_model = state.range(0) ? "hmm" : "particles";
+  state.SetLabel(o.activity_model);
+  run_with(state, stock(), o);
+}
+BENCHMARK(BM_TrackActivityModel)->DenseRange(0, 1)->Unit(benchmark::kMicrosecond);
+
+// [tracker] mode = offline on a recorded sequence of <arg> frames (the filter, then the
+// forward-backward activity HMM and the two-way pose smoothing); time per frame.
+void BM_TrackOffline(benchmark::State& state) {
+  if (!have_model(state)) return;
+  Fixture& f = stock();
+  const TrackerOptions stored = f.estimator->options();
+  TrackerOptions o = stored;
+  o.mode = "offline";
+  f.estimator->set_options(o);
+  const Eigen::Index n = std::min<Eigen::Index>(state.range(0), f.stream.rows());
+  std::vector<FrameEstimate> out;
+  for (auto _ : state) {
+    f.estimator->estimate_sequence(f.stream.topRows(n), 1, out);
+    benchmark::DoNotOptimize(out.back().pose.data());
+  }
+  f.estimator->set_options(stored);
+  state.SetItemsProcessed(state.iterations() * n);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * n), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_TrackOffline)->Arg(1500)->Unit(benchmark::kMillisecond);
 
 void BM_TrackExact(benchmark::State& state) {
   if (!have_model(state)) return;
