@@ -9,7 +9,8 @@ add_library(manitrack_data STATIC
   src/sensors.cpp
   src/sensor_csv.cpp
   src/dataset.cpp
-  src/ground_truth.cpp)
+  src/ground_truth.cpp
+  src/pose_bvh.cpp)
 add_library(manitrack::data ALIAS manitrack_data)
 target_include_directories(manitrack_data PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -1,5 +1,5 @@
 manitrack_add_test(test_data
-  SOURCES test_bvh.cpp test_pose.cpp test_sensors.cpp test_sensor_csv.cpp test_dataset.cpp test_synth.cpp
+  SOURCES test_bvh.cpp test_pose.cpp test_pose_bvh.cpp test_sensors.cpp test_sensor_csv.cpp test_dataset.cpp test_synth.cpp
   LIBRARIES manitrack::data)
 # test_synth runs the app.
 add_dependencies(test_data manitrack-synth)

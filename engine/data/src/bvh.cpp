@@ -1,6 +1,7 @@
 #include "manitrack/data/bvh.hpp"
 
 #include <charconv>
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -199,6 +200,9 @@ BvhFile parse_bvh(const std::string& text, const std::string& path) {
   Cursor cur(text, path);
   if (cur.at_end()) cur.fail("empty file, expected a BVH file starting with HIERARCHY");
   cur.expect("HIERARCHY");
+  // Comment lines ('#' to the end of the line) before ROOT.
+  for (cur.skip_space(); cur.p_ < cur.end_ && *cur.p_ == '#'; cur.skip_space())
+    while (cur.p_ < cur.end_ && *cur.p_ != '\n') ++cur.p_;
   cur.expect("ROOT");
   BvhJoint root;
   root.name = cur.rest_of_line();
@@ -306,6 +310,95 @@ BvhFile read_bvh(const std::string& path) {
   if (size > 0) in.read(text.data(), size);
   if (!in) throw Error(path + ": read error");
   return parse_bvh(text, path);
+}
+
+namespace {
+
+void put_number(std::string& out, double v) {
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof buf, "%.9g", v == 0.0 ? 0.0 : v);  // no "-0"
+  out.append(buf, static_cast<std::size_t>(n));
+}
+
+void put_triple(std::string& out, const Eigen::Vector3d& v) {
+  for (int k = 0; k < 3; ++k) {
+    out += ' ';
+    put_number(out, v[k]);
+  }
+}
+
+void write_joint(const BvhFile& bvh, const std::vector<std::vector<int>>& children, int j, int depth,
+                 std::string& out, std::vector<int>& order) {
+  const BvhJoint& joint = bvh.joints[static_cast<std::size_t>(j)];
+  const std::string pad(static_cast<std::size_t>(depth), '\t');
+  order.push_back(j);
+  out += pad + (joint.parent < 0 ? "ROOT " : "JOINT ") + joint.name + "\n" + pad + "{\n";
+  out += pad + "\tOFFSET";
+  put_triple(out, joint.offset);
+  out += "\n";
+  if (!joint.channels.empty()) {
+    out += pad + "\tCHANNELS " + std::to_string(joint.channels.size());
+    for (Channel c : joint.channels) out += std::string(" ") + channel_name(c);
+    out += "\n";
+  }
+  for (int c : children[static_cast<std::size_t>(j)]) write_joint(bvh, children, c, depth + 1, out, order);
+  if (joint.has_end_site) {
+    out += pad + "\tEnd Site\n" + pad + "\t{\n" + pad + "\t\tOFFSET";
+    put_triple(out, joint.end_site);
+    out += "\n" + pad + "\t}\n";
+  }
+  out += pad + "}\n";
+}
+
+}  // namespace
+
+std::string format_bvh(const BvhFile& bvh, const std::vector<std::string>& comment) {
+  const int J = static_cast<int>(bvh.joints.size());
+  if (J == 0) throw Error("format_bvh: the skeleton has no joints");
+  std::vector<std::vector<int>> children(static_cast<std::size_t>(J));
+  int channels = 0;
+  for (int j = 0; j < J; ++j) {
+    const BvhJoint& joint = bvh.joints[static_cast<std::size_t>(j)];
+    if ((j == 0) != (joint.parent < 0) || joint.parent >= j) {
+      throw Error("format_bvh: joint " + std::to_string(j) + " ('" + joint.name +
+                  "') breaks the parents-first order (one root first, every parent before its children)");
+    }
+    if (joint.name.empty() || joint.name.find_first_of("\r\n{}") != std::string::npos)
+      throw Error("format_bvh: joint " + std::to_string(j) + " has an empty name or one with a brace or line break");
+    if (j > 0) children[static_cast<std::size_t>(joint.parent)].push_back(j);
+    if (joint.first_channel + static_cast<int>(joint.channels.size()) > bvh.frames.cols())
+      throw Error("format_bvh: joint '" + joint.name + "' has channels past the last column of the frames");
+    channels += static_cast<int>(joint.channels.size());
+  }
+  if (channels != bvh.frames.cols()) {
+    throw Error("format_bvh: the joints declare " + std::to_string(channels) + " channels, the frames have " +
+                std::to_string(bvh.frames.cols()) + " columns");
+  }
+  if (!(bvh.frame_time > 0)) throw Error("format_bvh: the frame time must be positive");
+  std::string out = "HIERARCHY\n";
+  for (const std::string& line : comment) {
+    if (line.find_first_of("\r\n") != std::string::npos) throw Error("format_bvh: a comment line contains a line break");
+    out += line.empty() ? "#\n" : "# " + line + "\n";
+  }
+  std::vector<int> order;
+  write_joint(bvh, children, 0, 0, out, order);
+  out += "MOTION\nFrames: " + std::to_string(bvh.frames.rows()) + "\nFrame Time: ";
+  put_number(out, bvh.frame_time);
+  out += "\n";
+  out.reserve(out.size() + static_cast<std::size_t>(bvh.frames.size()) * 12);
+  for (Eigen::Index f = 0; f < bvh.frames.rows(); ++f) {
+    bool first = true;
+    for (int j : order) {
+      const BvhJoint& joint = bvh.joints[static_cast<std::size_t>(j)];
+      for (std::size_t c = 0; c < joint.channels.size(); ++c) {
+        if (!first) out += ' ';
+        first = false;
+        put_number(out, bvh.frames(f, joint.first_channel + static_cast<Eigen::Index>(c)));
+      }
+    }
+    out += '\n';
+  }
+  return out;
 }
 
 }  // namespace manitrack::data

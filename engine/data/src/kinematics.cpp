@@ -48,6 +48,7 @@ Motion motion_from_bvh(const BvhFile& bvh, double mm_per_unit) {
     const BvhJoint& bj = bvh.joints[j];
     skel->names.push_back(bj.name);
     skel->parents.push_back(bj.parent);
+    skel->channels.push_back(bj.channels);
     skel->offsets.row(j) = bj.offset.transpose() * mm_per_unit;
     if (bj.has_end_site) skel->end_sites.row(j) = bj.end_site.transpose() * mm_per_unit;
   }

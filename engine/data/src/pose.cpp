@@ -276,6 +276,17 @@ void BodyModel::save(StateArchive& ar, const std::string& prefix) const {
   ar.put(prefix + "skeleton.end_sites", s.end_sites);
   ar.put(prefix + "skeleton.mm_per_unit", s.mm_per_unit);
   ar.put(prefix + "reference", reference_);
+  // Optional (absent in files of older builds): the CHANNELS of the training files, one
+  // line per joint, for writing motion in the training data's layout (pose_bvh.hpp).
+  if (static_cast<int>(s.channels.size()) == s.size()) {
+    std::vector<std::string> lines;
+    for (const auto& list : s.channels) {
+      std::string line;
+      for (Channel c : list) line += (line.empty() ? "" : " ") + std::string(channel_name(c));
+      lines.push_back(line);
+    }
+    ar.put(prefix + "skeleton.channels", join(lines, '\n'));
+  }
 }
 
 BodyModel BodyModel::load(const StateArchive& ar, const std::string& prefix) {
@@ -298,6 +309,28 @@ BodyModel BodyModel::load(const StateArchive& ar, const std::string& prefix) {
     const int p = static_cast<int>(parents(j, 0));
     if (p >= j) throw Error("body model entry '" + prefix + "skeleton.parents': parent must precede child");
     s->parents.push_back(p);
+  }
+  if (ar.has(prefix + "skeleton.channels")) {
+    const std::vector<std::string> lines = split(ar.get_string(prefix + "skeleton.channels"), '\n');
+    if (static_cast<Eigen::Index>(lines.size()) != J) {
+      throw Error("body model entry '" + prefix + "skeleton.channels' has " + std::to_string(lines.size()) +
+                  " lines for " + std::to_string(J) + " joints (corrupt model file)");
+    }
+    static const Channel all[] = {Channel::Xposition, Channel::Yposition, Channel::Zposition,
+                                  Channel::Xrotation, Channel::Yrotation, Channel::Zrotation};
+    for (const std::string& line : lines) {
+      std::vector<Channel> list;
+      std::istringstream words(line);
+      std::string w;
+      while (words >> w) {
+        const Channel* c = std::find_if(std::begin(all), std::end(all), [&](Channel x) { return w == channel_name(x); });
+        if (c == std::end(all)) {
+          throw Error("body model entry '" + prefix + "skeleton.channels': unknown channel '" + w + "' (corrupt model file)");
+        }
+        list.push_back(*c);
+      }
+      s->channels.push_back(list);
+    }
   }
   BodyModel b;
   b.skeleton_ = std::move(s);

@@ -20,6 +20,30 @@ Eigen::Quaterniond euler_intrinsic_deg(const int axes[3], const double angles_de
          axis_rotation(axes[2], angles_deg[2] * kDeg);
 }
 
+void euler_intrinsic_from_quat(const Eigen::Quaterniond& q, const int axes[3], double angles_deg[3]) {
+  // R = R_i(a) R_j(b) R_k(c); s = +1 for the cyclic orders (XYZ, YZX, ZXY), -1 otherwise.
+  // Then R[i][k] = s sin b, (R[j][k], R[k][k]) = cos b (-s sin a, cos a) and
+  // (R[i][j], R[i][i]) = cos b (-s sin c, cos c).
+  const int i = axes[0], j = axes[1], k = axes[2];
+  const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
+  const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
+  constexpr double kDeg = 180.0 / M_PI;
+  const double cos_b = std::hypot(R(i, i), R(i, j));
+  double a, b, c;
+  b = std::atan2(s * R(i, k), cos_b);
+  if (cos_b > 1e-9) {
+    a = std::atan2(-s * R(j, k), R(k, k));
+    c = std::atan2(-s * R(i, j), R(i, i));
+  } else {
+    // Gimbal lock: only a + c (or a - c) is defined; with c = 0, column j of R is R_i(a) e_j.
+    c = 0.0;
+    a = std::atan2(s * R(k, j), R(j, j));
+  }
+  angles_deg[0] = a * kDeg;
+  angles_deg[1] = b * kDeg;
+  angles_deg[2] = c * kDeg;
+}
+
 Eigen::Quaterniond rotvec_exp(const Eigen::Vector3d& v) {
   const double angle = v.norm();
   if (angle < 1e-12) {

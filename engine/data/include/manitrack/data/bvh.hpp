@@ -2,7 +2,10 @@
 // time and frames, exactly as written in the file (file units, degrees).
 //
 // Accepted dialect: one ROOT; JOINT / End Site blocks; CHANNELS with any subset and
-// order of {X,Y,Z}position and {X,Y,Z}rotation; LF or CRLF line ends; tabs or spaces.
+// order of {X,Y,Z}position and {X,Y,Z}rotation; LF or CRLF line ends; tabs or spaces;
+// lines starting with '#' between HIERARCHY and ROOT are comments (format_bvh writes its
+// header comment there, where Blender's importer, which skips lines it does not know in
+// the hierarchy, ignores them too).
 // Every malformed input (truncated file, channel count that does not match the frame
 // lines, a token that is not a number, a missing keyword) throws manitrack::Error with
 // "<file>:<line>: " and what was expected. Speed: the frame block is parsed with
@@ -48,5 +51,14 @@ BvhFile read_bvh(const std::string& path);
 
 // Parses BVH text already in memory; `path` only names the source in error messages.
 BvhFile parse_bvh(const std::string& text, const std::string& path);
+
+// Writes `bvh` as BVH text (LF, tab indentation, numbers with 9 significant digits): the
+// hierarchy in joint order (children after their parent, in index order), each joint's
+// CHANNELS as listed, `comment` lines as '# ...' right after HIERARCHY, then MOTION,
+// Frames, Frame Time and one line per row of `frames` in the order the joints are written
+// (columns found through first_channel). parse_bvh(format_bvh(b)) gives back b's
+// hierarchy, channels and frames (to the 9 digits). Throws manitrack::Error when the joint
+// list is not a tree in parents-first order or `frames` does not have channel_count columns.
+std::string format_bvh(const BvhFile& bvh, const std::vector<std::string>& comment = {});
 
 }  // namespace manitrack::data

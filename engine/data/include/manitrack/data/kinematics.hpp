@@ -23,6 +23,10 @@ struct Skeleton {
   Eigen::MatrixXd offsets;           // J x 3, mm (BVH OFFSET x mm_per_unit)
   Eigen::MatrixXd end_sites;         // J x 3, mm, zero where the joint has no End Site
   double mm_per_unit = 1.0;          // the factor the file was converted with
+  // Per joint the CHANNELS of the file it was read from, in file order, so that motion can be
+  // written back in the training data's layout (write_pose_bvh). Empty when unknown (a
+  // skeleton built in code, or loaded from a model file written before this was stored).
+  std::vector<std::vector<Channel>> channels;
 
   int size() const { return static_cast<int>(names.size()); }
   int index_of(const std::string& name) const;        // -1 when absent

@@ -22,6 +22,10 @@ Eigen::Quaterniond axis_rotation(int axis, double angle_rad);
 // Intrinsic Euler rotation: R = R_{axes[0]}(a0) * R_{axes[1]}(a1) * R_{axes[2]}(a2), the
 // BVH convention where the CHANNELS line lists the axes left to right. Angles in degrees.
 Eigen::Quaterniond euler_intrinsic_deg(const int axes[3], const double angles_deg[3]);
+// Its inverse for three distinct axes (the Tait-Bryan orders BVH files use): angles in
+// degrees, the middle one in [-90, 90], the outer ones in (-180, 180]. At the gimbal lock
+// (middle angle +-90) the last angle is set to 0 and the first carries the combined turn.
+void euler_intrinsic_from_quat(const Eigen::Quaterniond& q, const int axes[3], double angles_deg[3]);
 
 // Rodrigues exp / log (rotation vector in radians). log picks the shorter of q and -q.
 Eigen::Quaterniond rotvec_exp(const Eigen::Vector3d& v);
