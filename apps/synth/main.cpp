@@ -23,6 +23,7 @@
 
 #include "manitrack/data/dataset.hpp"
 #include "manitrack/data/ground_truth.hpp"
+#include "manitrack/data/pose_bvh.hpp"
 #include "manitrack/data/sensor_csv.hpp"
 #include "manitrack/sdk/error.hpp"
 
@@ -71,6 +72,7 @@ int main(int argc, char** argv) {
     ("seed", po::value(&seed)->default_value(1), "noise seed (same seed, same output)")
     ("drift", po::value<double>()->default_value(0.0), "mounting drift, deg per sqrt(s) (0 = off; needs --noise)")
     ("observation", po::value(&observation)->default_value("pitch-roll"), "pitch-roll (2 per sensor) or gravity (3)")
+    ("truth-bvh", "also write truth.bvh: the true motion on the skeleton, as manitrack-track --bvh writes the estimate")
     ("quaternions", "also write sensors_quat.csv: sensor orientations (Z-up world quaternions)")
     ("fps", po::value(&fps)->default_value(30.0), "frame rate of the output (input is resampled)")
     ("frame-step", po::value(&frame_step)->default_value(1), "keep every k-th frame");
@@ -167,7 +169,14 @@ int main(int argc, char** argv) {
         const auto& specs = fo.sensors.empty() ? skeleton_profile(s.rec.source).sensors : fo.sensors;
         for (const auto& sp : specs) st.sensors.push_back(sp.name);
         write_sensor_csv((d / "sensors.csv").string(), st);
-        write_ground_truth(d.string(), make_ground_truth(s.rec, s.activity));
+        const GroundTruth truth = make_ground_truth(s.rec, s.activity);
+        write_ground_truth(d.string(), truth);
+        if (vm.count("truth-bvh")) {
+          if (!s.rec.body) throw manitrack::Error("sequence '" + s.name + "' has no body model to write truth.bvh with");
+          std::ofstream b((d / "truth.bvh").string(), std::ios::binary);
+          b << format_pose_bvh(*s.rec.body, truth.rotations, s.rec.fps, "ground truth of sequence " + s.name);
+          if (!b) throw manitrack::Error("cannot write '" + (d / "truth.bvh").string() + "'");
+        }
         index += s.name + "," + std::to_string(s.rec.poses.rows()) + "," + std::to_string(s.rec.fps) + "," +
                  s.rec.source + "," + s.rec.subject + ",";
         for (std::size_t k = 0; k < s.parts.size(); ++k) index += (k ? ";" : "") + s.parts[k];

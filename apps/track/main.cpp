@@ -15,12 +15,14 @@
 #include <boost/program_options.hpp>
 
 #include "manitrack/baselines/baselines.hpp"
+#include "manitrack/data/pose_bvh.hpp"
 #include "manitrack/data/sensor_csv.hpp"
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/estimate_csv.hpp"
 #include "manitrack/engine/model_file.hpp"
 #include "manitrack/engine/registry.hpp"
+#include "manitrack/report/motion_export.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace po = boost::program_options;
@@ -68,7 +70,7 @@ struct Latency {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string model_path, sensors_path, out_path;
+  std::string model_path, sensors_path, out_path, bvh_path;
   std::vector<std::string> sets;
   bool stream = false, quiet = false;
   std::uint64_t seed = 1;
@@ -81,6 +83,8 @@ int main(int argc, char** argv) {
       ("model,m", po::value(&model_path), "model file written by manitrack-train")
       ("sensors,s", po::value(&sensors_path), "sensor CSV, or - for stdin")
       ("out,o", po::value(&out_path), "output CSV (default stdout); written to a temporary file and renamed")
+      ("bvh", po::value(&bvh_path), "also write the estimated motion as BVH on the model's training skeleton "
+                                    "(docs/formats.md \"Motion output (BVH)\")")
       ("stream", po::bool_switch(&stream),
        "process line by line, flush each output line, report per-frame latency on stderr")
       ("seed", po::value(&seed), "random seed of the particle filter (default 1)")
@@ -103,6 +107,15 @@ int main(int argc, char** argv) {
     const PluginRegistry registry;
     std::unique_ptr<Estimator> estimator = load_estimator(model, registry);
     apply_tracker_overrides(*estimator, sets);
+    // --bvh: refused before tracking when the model cannot say what the skeleton is.
+    const data::BodyModel* body = bvh_path.empty() ? nullptr : &report::require_body(model, model_path);
+    const std::string bvh_what = "estimate of manitrack-track, model " + model_path + ", sensors " + sensors_path;
+    std::vector<Eigen::VectorXd> poses;  // for --bvh
+    const auto bvh_text = [&](double fps) {
+      Eigen::MatrixXd y(static_cast<Eigen::Index>(poses.size()), estimator->pose_dim());
+      for (std::size_t t = 0; t < poses.size(); ++t) y.row(static_cast<Eigen::Index>(t)) = poses[t].transpose();
+      return data::format_pose_bvh(*body, body->decode_rotations(y), fps, bvh_what);
+    };
     if (estimator->sensor_dim() != static_cast<Eigen::Index>(model.sensors.columns.size())) {
       throw Error("model file '" + model_path + "' is inconsistent: its estimator reads " +
                   std::to_string(estimator->sensor_dim()) + " sensor values, its sensor set has " +
@@ -146,6 +159,7 @@ int main(int argc, char** argv) {
       for (Eigen::Index t = 0; t < n; ++t) {
         estimator->step(input.observations.row(t).transpose(), est);
         reinitialised += est.reinitialised;
+        if (body) poses.push_back(est.pose);
         const long long frame = input.index_column == "frame" ? static_cast<long long>(input.index[t]) : t;
         csv.append(output, frame, est);
         if (tty && (t % 200 == 0 || t + 1 == n)) {
@@ -154,6 +168,11 @@ int main(int argc, char** argv) {
       }
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (tty) std::fprintf(stderr, "\n");
+      // The BVH text is made before anything is written, so that a failure leaves no output.
+      const std::string bvh =
+          body ? bvh_text(report::stream_frame_rate(input, input_name, report::model_frame_rate(model, model_path)))
+               : std::string();
+      if (body) write_file_atomically(bvh_path, bvh);
       if (out_path.empty()) {
         std::cout << output << std::flush;
       } else {
@@ -219,6 +238,7 @@ int main(int argc, char** argv) {
         throw Error(expectation + msg);
       }
       estimator->step(one.observations.row(0).transpose(), est);
+      if (body) poses.push_back(est.pose);
       row.clear();
       csv.append(row, one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames, est);
       *out << row << std::flush;
@@ -226,6 +246,7 @@ int main(int argc, char** argv) {
       latency.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
     if (frames == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
+    if (body) write_file_atomically(bvh_path, bvh_text(report::model_frame_rate(model, model_path)));
     if (!partial.empty()) {
       out_file.close();
       if (std::rename(partial.c_str(), out_path.c_str()) != 0) throw Error("cannot rename '" + partial + "' to '" + out_path + "'");

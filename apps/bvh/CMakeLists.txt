@@ -1,0 +1,8 @@
+# manitrack-bvh: build/bin/manitrack-bvh, an estimate or ground-truth CSV as BVH (docs/formats.md)
+if(NOT TARGET manitrack::report)
+  message(STATUS "apps/bvh: skipped until manitrack::report exists")
+  return()
+endif()
+add_executable(manitrack-bvh main.cpp)
+target_link_libraries(manitrack-bvh PRIVATE manitrack::report manitrack::model manitrack::data Boost::program_options)
+install(TARGETS manitrack-bvh RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,8 @@
+# manitrack-report: build/bin/manitrack-report (docs/report.md)
+if(NOT TARGET manitrack::report)
+  message(STATUS "apps/report: skipped until manitrack::report exists")
+  return()
+endif()
+add_executable(manitrack-report main.cpp)
+target_link_libraries(manitrack-report PRIVATE manitrack::report manitrack::model Boost::program_options)
+install(TARGETS manitrack-report RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

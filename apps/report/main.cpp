@@ -1,0 +1,84 @@
+// manitrack-report: one self-contained HTML file to look at a tracked sequence (docs/report.md).
+// Logic: engine/report (html_report.hpp); this file parses options, reads, writes.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+
+#include <boost/program_options.hpp>
+
+#include "manitrack/engine/model_file.hpp"
+#include "manitrack/report/html_report.hpp"
+#include "manitrack/report/motion_export.hpp"
+#include "manitrack/sdk/error.hpp"
+
+namespace po = boost::program_options;
+using namespace manitrack;
+
+int main(int argc, char** argv) {
+  std::string model_path, estimate_path, truth_dir, evaluation, out_path, title;
+  double fps = 0;
+  po::options_description options(
+      "Usage: manitrack-report --model MODEL --estimate ESTIMATE.csv [--truth DIR] [--evaluation DIR]\n"
+      "                        --out REPORT.html [--title TEXT] [--fps F]\n\n"
+      "Writes one HTML file (no network needed to view it) with 3-D playback of the estimate (and the\n"
+      "truth), the activity timeline, per-frame errors, the model's latent manifolds and, with\n"
+      "--evaluation, Table 1 and the confusion matrix (docs/report.md).\n\nOptions");
+  options.add_options()
+      ("help,h", "print this help")
+      ("model,m", po::value(&model_path), "model file the estimate was made with")
+      ("estimate,e", po::value(&estimate_path), "estimate CSV of manitrack-track")
+      ("truth,t", po::value(&truth_dir), "ground-truth folder of the sequence (activity.csv, rotations.csv, positions.csv)")
+      ("evaluation", po::value(&evaluation), "output folder of manitrack-evaluate (its report.json), or the file")
+      ("out,o", po::value(&out_path), "HTML file to write (through a temporary file, renamed when complete)")
+      ("title", po::value(&title), "heading of the page (default: the estimate's path)")
+      ("fps", po::value(&fps), "playback rate at speed 1 (default: the model's training rate, [data] fps)");
+  try {
+    po::variables_map vm;
+    po::store(po::parse_command_line(argc, argv, options), vm);
+    po::notify(vm);
+    if (vm.count("help")) {
+      std::cout << options << "\n";
+      return 0;
+    }
+    if (model_path.empty() || estimate_path.empty() || out_path.empty())
+      throw po::error("--model, --estimate and --out are required");
+    if (vm.count("fps") && !(fps > 0)) throw po::error("--fps must be positive");
+    const auto t0 = std::chrono::steady_clock::now();
+    const engine::ModelFile model = engine::read_model_file(model_path);
+    report::ReportOptions ro;
+    ro.fps = vm.count("fps") ? fps : report::model_frame_rate(model, model_path);
+    ro.title = title.empty() ? estimate_path : title;
+    ro.sources = "model " + model_path + " · estimate " + estimate_path +
+                 (truth_dir.empty() ? std::string(" · no ground truth") : " · truth " + truth_dir);
+    if (!evaluation.empty()) {
+      std::string path = evaluation;
+      if (path.size() < 5 || path.compare(path.size() - 5, 5, ".json") != 0) path += "/report.json";
+      std::ifstream in(path, std::ios::binary);
+      if (!in) throw Error(path + ": cannot open the evaluation's report.json (give manitrack-evaluate's --out folder)");
+      std::ostringstream buf;
+      buf << in.rdbuf();
+      ro.evaluation_json = buf.str();
+      const auto first = ro.evaluation_json.find_first_not_of(" \t\r\n");
+      if (first == std::string::npos || ro.evaluation_json[first] != '{')
+        throw Error(path + ": expected the JSON object manitrack-evaluate writes, found something else");
+      ro.sources += " · evaluation " + path;
+    }
+    const report::SequenceView view =
+        report::load_sequence_view(model, model_path, report::read_csv_table(estimate_path), truth_dir);
+    const std::string html = report::build_report_html(view, ro);
+    engine::write_file_atomically(out_path, html);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::fprintf(stderr, "wrote %s (%.1f MB, %zu frames) in %.2f s\n", out_path.c_str(), html.size() / 1e6,
+                 view.frame.size(), secs);
+    return 0;
+  } catch (const po::error& e) {
+    std::cerr << "manitrack-report: " << e.what() << "\n" << options << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "manitrack-report: " << e.what() << "\n";
+    return 1;
+  }
+}
