@@ -2,8 +2,9 @@
 # The main job from a fresh machine: install missing packages, build into build/, then
 #   1. train the default compound model on bandai-10 fold take-6 (takes 1-5 train),
 #   2. synthesise the fold's noisy held-out test sequences (virtual sensors + ground truth),
-#   3. track one of them with manitrack-track (per-frame CSV),
-#   4. evaluate default against the baselines on the whole fold and print the table.
+#   3. track one of them with manitrack-track (per-frame CSV and the motion as BVH),
+#   4. evaluate default against the baselines on the whole fold and print the table,
+#   5. write the HTML report of the tracked sequence (with the evaluation).
 # Outputs go to out/main/ (MANITRACK_OUT to change). Data: ../shared/data or $MANITRACK_DATA.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,19 +18,25 @@ fold="bandai-10/take-6"
 config="share/configs/default.ini"
 mkdir -p "$out"
 
-echo "== 1/4 train: $config on $fold"
+echo "== 1/5 train: $config on $fold"
 "$bin/manitrack-train" --config "$config" --split "$fold" --out "$out/model.mtm"
 
-echo "== 2/4 synthesise the held-out test sequences of $fold (noisy sensors)"
-"$bin/manitrack-synth" --fold "$fold" --noise --seed 1 --out "$out/test" --force
+echo "== 2/5 synthesise the held-out test sequences of $fold (noisy sensors)"
+"$bin/manitrack-synth" --fold "$fold" --noise --seed 1 --truth-bvh --out "$out/test" --force
 sequence=$(find "$out/test" -name sensors.csv -printf '%h\n' | sort | head -n 1)
 
-echo "== 3/4 track $(basename "$sequence")"
-"$bin/manitrack-track" --model "$out/model.mtm" --sensors "$sequence/sensors.csv" --out "$out/estimate.csv"
+echo "== 3/5 track $(basename "$sequence")"
+"$bin/manitrack-track" --model "$out/model.mtm" --sensors "$sequence/sensors.csv" --out "$out/estimate.csv" \
+  --bvh "$out/estimate.bvh"
 
-echo "== 4/4 evaluate default against the baselines on $fold (noisy)"
+echo "== 4/5 evaluate default against the baselines on $fold (noisy)"
 "$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on \
   --methods default,nearest_neighbour,direct_regression --out "$out/evaluation"
+
+echo "== 5/5 report of $(basename "$sequence")"
+"$bin/manitrack-report" --model "$out/model.mtm" --estimate "$out/estimate.csv" --truth "$sequence" \
+  --evaluation "$out/evaluation" --title "manitrack: $(basename "$sequence") ($fold, noisy sensors)" \
+  --out "$out/report.html"
 
 echo
 cat "$out/evaluation/table.md"
@@ -40,4 +47,7 @@ Outputs:
   test sequences     $out/test/   (sensors.csv + ground truth per sequence; docs/formats.md)
   tracked sequence   $out/estimate.csv   (from $sequence/sensors.csv)
   evaluation         $out/evaluation/   (table.md, activities.csv, confusion.csv, report.json)
+  report             $out/report.html   (open in any browser, no network needed)
+  motion (BVH)       $out/estimate.bvh   estimate, and $sequence/truth.bvh   truth
+                     (Blender: File > Import > Motion Capture (.bvh), Scale 0.01: the files are in cm)
 MSG

@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
     if (vm.count("fps") && !(fps > 0)) throw po::error("--fps must be positive");
     const auto t0 = std::chrono::steady_clock::now();
     const engine::ModelFile model = engine::read_model_file(model_path);
+    const double read_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     report::ReportOptions ro;
     ro.fps = vm.count("fps") ? fps : report::model_frame_rate(model, model_path);
     ro.title = title.empty() ? estimate_path : title;
@@ -71,8 +72,8 @@ int main(int argc, char** argv) {
     const std::string html = report::build_report_html(view, ro);
     engine::write_file_atomically(out_path, html);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::fprintf(stderr, "wrote %s (%.1f MB, %zu frames) in %.2f s\n", out_path.c_str(), html.size() / 1e6,
-                 view.frame.size(), secs);
+    std::fprintf(stderr, "wrote %s (%.1f MB, %zu frames) in %.2f s (%.2f s of it reading the model)\n", out_path.c_str(),
+                 html.size() / 1e6, view.frame.size(), secs, read_secs);
     return 0;
   } catch (const po::error& e) {
     std::cerr << "manitrack-report: " << e.what() << "\n" << options << "\n";

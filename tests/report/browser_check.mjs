@@ -6,7 +6,8 @@
 //   * playback of --bench frames: animation-frame intervals and drawing time per frame.
 // Keeps the screenshots and a results JSON in --artefacts. Exit 0 = every check held.
 // Usage: node browser_check.mjs --chromium /usr/bin/chromium
-//          --report report.html --artefacts DIR [--expect 12=walk]... [--bench 1500]
+//          --report report.html --artefacts DIR [--expect 12=walk]... [--bench 1500] [--truth yes]
+//          [--figures DIR]   (PNGs of the report's parts, seeking to the second --expect frame)
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -159,6 +160,21 @@ try {
   await evaluate(`document.getElementById('side-by-side').click(); manitrackReport.seek(${first}); true`);
   const full = await page('Page.captureScreenshot', { format: 'png', captureBeyondViewport: true });
   fs.writeFileSync(path.join(args.artefacts, 'report.png'), Buffer.from(full.data, 'base64'));
+
+  // --figures DIR: PNGs of the report's parts for the docs (scripts/figures.sh).
+  if (args.figures) {
+    fs.mkdirSync(args.figures, { recursive: true });
+    const at = args.expect.length > 1 ? parseInt(args.expect[1], 10) : first;
+    const parts = [['report-playback.png', '.row'], ['report-timeline.png', '#timeline-box'], ['report-errors.png', '#errors'],
+      ['manifolds.png', '.manifolds'], ['evaluation-bars.png', '#evaluation-bars'], ['confusion.png', '#confusion']];
+    for (const [name, selector] of parts) {
+      const r = await evaluate(`manitrackReport.seek(${at}); (function(){const e=document.querySelector('${selector}'); if (!e) return null; const r=e.getBoundingClientRect(); return [r.x + window.scrollX, r.y + window.scrollY, r.width, r.height];})()`);
+      if (!r) { console.log(`figure ${name}: no '${selector}' in this report, skipped`); continue; }
+      const shot = await page('Page.captureScreenshot', { format: 'png', captureBeyondViewport: true, clip: { x: r[0], y: r[1], width: r[2], height: r[3], scale: 1 } });
+      fs.writeFileSync(path.join(args.figures, name), Buffer.from(shot.data, 'base64'));
+      console.log(`figure ${path.join(args.figures, name)} (frame ${at})`);
+    }
+  }
 
   if (args.bench) {
     const n = parseInt(args.bench, 10);

@@ -62,7 +62,10 @@
 
   document.body.appendChild(el('h2', { text: 'Activity over time' }));
   const timeline = el('canvas', { id: 'timeline', width: 1000, height: hasTruth ? 110 : 70 });
-  document.body.appendChild(timeline);
+  const activityLegend = el('div', { class: 'legend' }, D.activities.map(function (name, i) {
+    return el('span', {}, [el('span', { class: 'swatch', style: 'background:' + activityColour(i) }), name]);
+  }));
+  document.body.appendChild(el('div', { id: 'timeline-box' }, [timeline, activityLegend]));
   document.body.appendChild(el('p', { class: 'note', text: (hasTruth ? 'Top: true activity. ' : '') +
     'Bottom: estimated activity, bar height = confidence. Red ticks: filter re-initialised. Click to seek.' }));
 
@@ -173,7 +176,7 @@
     draw(bg.getContext('2d'), bg.width, bg.height);
     return bg;
   }
-  const PAD = 40;
+  const PAD = 56;
   function frameX(f, w) { return PAD + (w - 2 * PAD) * (N > 1 ? f / (N - 1) : 0); }
   function xFrame(x, w) { return Math.round(Math.max(0, Math.min(N - 1, (x - PAD) / (w - 2 * PAD) * (N - 1)))); }
 
@@ -186,7 +189,7 @@
       for (let f = 0; f < N; f++) { g.fillStyle = activityColour(D.truth[f]); g.fillRect(frameX(f, w), top, bandW, 30); }
       top += 40;
     }
-    g.fillStyle = '#444'; g.fillText('estimate', 0, top + 28);
+    g.fillStyle = '#444'; g.fillText('estimate', 2, top + 28);
     for (let f = 0; f < N; f++) {
       const c = Math.max(0, Math.min(1, D.confidence[f])), bh = 40 * c;
       g.fillStyle = activityColour(D.estimated[f], 0.25); g.fillRect(frameX(f, w), top, bandW, 40);
@@ -286,8 +289,7 @@
       return el('span', {}, [el('span', { class: 'swatch', style: 'background:' + methodColour(i) }), m.label]);
     }));
     document.body.appendChild(el('div', { class: 'controls' }, [el('label', {}, ['per activity: ', metricSelect])]));
-    document.body.appendChild(legend);
-    document.body.appendChild(bars);
+    document.body.appendChild(el('div', { id: 'evaluation-bars' }, [legend, bars]));
     const methodSelect = el('select', { id: 'confusion-method' }, E.methods.map(function (m, i) { return el('option', { value: i, text: m.label }); }));
     const confusionBox = el('div');
     document.body.appendChild(el('h2', { text: 'Confusion matrix (non-idle frames, % of each true activity)' }));
@@ -300,8 +302,9 @@
       let max = 0;
       for (const meth of E.methods) for (const a of meth.per_activity) if (a[m[0]] !== null) max = Math.max(max, a[m[0]] * m[2]);
       if (!(max > 0)) max = 1;
-      const top = 12, bottom = h - 70, groupW = (w - 60) / E.activities.length, barW = Math.min(14, (groupW - 8) / E.methods.length);
+      const top = 22, bottom = h - 70, groupW = (w - 60) / E.activities.length, barW = Math.min(14, (groupW - 8) / E.methods.length);
       g.font = '11px sans-serif'; g.fillStyle = '#444'; g.fillText(max.toFixed(1), 2, top + 8); g.fillText('0', 2, bottom);
+      g.fillText(m[1] + ', per activity (all folds of the evaluation)', 50, top + 8);
       E.activities.forEach(function (name, ai) {
         const gx = 50 + ai * groupW;
         E.methods.forEach(function (meth, mi) {
