@@ -135,7 +135,7 @@ std::vector<std::string> pose_bvh_comment(const std::string& what) {
   return {"manitrack: " + what,
           "Written on the training skeleton, in its file unit, channels and channel order.",
           "Pitch and roll of body-worn sensors see neither the heading nor the translation of",
-          "the body: the heading is fixed (the training data's mean) and the root stays at",
+          "the body: the heading is fixed (the reference pose's) and the root stays at",
           "standing height above the origin; joints outside the tracked set keep their",
           "reference (mean training) rotation. Frame Time is the rate of the input.",
           "docs/formats.md, section \"Motion output (BVH)\", has the details."};
