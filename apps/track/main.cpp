@@ -219,6 +219,8 @@ int main(int argc, char** argv) {
     }
     *out << csv.header() << std::flush;
     Latency latency;
+    data::SensorStream stream_times;  // --bvh: the index column, for the frame rate
+    std::vector<double> times;
     std::string row;
     long long frames = 0;
     while (std::getline(*in, line)) {
@@ -238,7 +240,11 @@ int main(int argc, char** argv) {
         throw Error(expectation + msg);
       }
       estimator->step(one.observations.row(0).transpose(), est);
-      if (body) poses.push_back(est.pose);
+      if (body) {
+        poses.push_back(est.pose);
+        stream_times.index_column = one.index_column;
+        times.push_back(one.index[0]);
+      }
       row.clear();
       csv.append(row, one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames, est);
       *out << row << std::flush;
@@ -246,7 +252,11 @@ int main(int argc, char** argv) {
       latency.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
     if (frames == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
-    if (body) write_file_atomically(bvh_path, bvh_text(report::model_frame_rate(model, model_path)));
+    if (body) {
+      stream_times.index = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
+      write_file_atomically(bvh_path, bvh_text(report::stream_frame_rate(stream_times, input_name,
+                                                                         report::model_frame_rate(model, model_path))));
+    }
     if (!partial.empty()) {
       out_file.close();
       if (std::rename(partial.c_str(), out_path.c_str()) != 0) throw Error("cannot rename '" + partial + "' to '" + out_path + "'");

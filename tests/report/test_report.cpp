@@ -213,6 +213,30 @@ TEST_CASE("Real data: BVH of estimate and truth, and the report, from the apps",
     // The estimate CSV has 7 significant digits; the BVH is made from the unrounded poses.
     CHECK((bvh_poses(ws.dir / "est.bvh", body) - y).cwiseAbs().maxCoeff() < 1e-5);
 
+    // A `time` column sets the BVH's rate, in file and in stream mode alike.
+    {
+      const report::CsvTable in = report::read_csv_table((seq / "sensors.csv").string());
+      std::string timed = "time";
+      for (std::size_t c = 1; c < in.header.size(); ++c) timed += "," + in.header[c];
+      timed += "\n";
+      for (std::size_t r2 = 0; r2 < 40; ++r2) {
+        timed += std::to_string(0.04 * static_cast<double>(r2));
+        for (std::size_t c = 1; c < in.header.size(); ++c) timed += "," + in.rows[r2][c];
+        timed += "\n";
+      }
+      write(ws.dir / "timed.csv", timed);
+      for (const char* mode : {"", " --stream"}) {
+        Result tk = run(kBin + "manitrack-track --quiet --model " + q(model) + " --sensors " + q(ws.dir / "timed.csv") +
+                            mode + " --out " + q(ws.dir / "timed_est.csv") + " --bvh " + q(ws.dir / "timed.bvh"),
+                        ws.dir);
+        INFO(mode << tk.err);
+        REQUIRE(tk.status == 0);
+        const data::BvhFile timed_bvh = data::read_bvh((ws.dir / "timed.bvh").string());
+        CHECK(timed_bvh.fps() == Approx(25.0).epsilon(1e-6));
+        CHECK(timed_bvh.frames.rows() == 40);
+      }
+    }
+
     Result b = run(kBin + "manitrack-bvh --model " + q(model) + " --csv " + q(ws.dir / "est.csv") + " --out " + q(ws.dir / "conv.bvh"), ws.dir);
     INFO(b.err);
     REQUIRE(b.status == 0);
