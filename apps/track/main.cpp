@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -15,7 +16,6 @@
 #include <boost/program_options.hpp>
 
 #include "manitrack/baselines/baselines.hpp"
-#include "manitrack/data/pose_bvh.hpp"
 #include "manitrack/data/sensor_csv.hpp"
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
@@ -107,15 +107,9 @@ int main(int argc, char** argv) {
     const PluginRegistry registry;
     std::unique_ptr<Estimator> estimator = load_estimator(model, registry);
     apply_tracker_overrides(*estimator, sets);
-    // --bvh: refused before tracking when the model cannot say what the skeleton is.
-    const data::BodyModel* body = bvh_path.empty() ? nullptr : &report::require_body(model, model_path);
-    const std::string bvh_what = "estimate of manitrack-track, model " + model_path + ", sensors " + sensors_path;
-    std::vector<Eigen::VectorXd> poses;  // for --bvh
-    const auto bvh_text = [&](double fps) {
-      Eigen::MatrixXd y(static_cast<Eigen::Index>(poses.size()), estimator->pose_dim());
-      for (std::size_t t = 0; t < poses.size(); ++t) y.row(static_cast<Eigen::Index>(t)) = poses[t].transpose();
-      return data::format_pose_bvh(*body, body->decode_rotations(y), fps, bvh_what);
-    };
+    // --bvh: refused before tracking when the model has no skeleton to write the motion on.
+    std::optional<report::MotionRecorder> motion;
+    if (!bvh_path.empty()) motion.emplace(model, model_path, sensors_path == "-" ? std::string("<stdin>") : sensors_path);
     if (estimator->sensor_dim() != static_cast<Eigen::Index>(model.sensors.columns.size())) {
       throw Error("model file '" + model_path + "' is inconsistent: its estimator reads " +
                   std::to_string(estimator->sensor_dim()) + " sensor values, its sensor set has " +
@@ -159,7 +153,7 @@ int main(int argc, char** argv) {
       for (Eigen::Index t = 0; t < n; ++t) {
         estimator->step(input.observations.row(t).transpose(), est);
         reinitialised += est.reinitialised;
-        if (body) poses.push_back(est.pose);
+        if (motion) motion->add(est.pose, input.index_column, input.index[t]);
         const long long frame = input.index_column == "frame" ? static_cast<long long>(input.index[t]) : t;
         csv.append(output, frame, est);
         if (tty && (t % 200 == 0 || t + 1 == n)) {
@@ -169,10 +163,7 @@ int main(int argc, char** argv) {
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (tty) std::fprintf(stderr, "\n");
       // The BVH text is made before anything is written, so that a failure leaves no output.
-      const std::string bvh =
-          body ? bvh_text(report::stream_frame_rate(input, input_name, report::model_frame_rate(model, model_path)))
-               : std::string();
-      if (body) write_file_atomically(bvh_path, bvh);
+      if (motion) write_file_atomically(bvh_path, motion->bvh_text());
       if (out_path.empty()) {
         std::cout << output << std::flush;
       } else {
@@ -219,8 +210,6 @@ int main(int argc, char** argv) {
     }
     *out << csv.header() << std::flush;
     Latency latency;
-    data::SensorStream stream_times;  // --bvh: the index column, for the frame rate
-    std::vector<double> times;
     std::string row;
     long long frames = 0;
     while (std::getline(*in, line)) {
@@ -240,11 +229,7 @@ int main(int argc, char** argv) {
         throw Error(expectation + msg);
       }
       estimator->step(one.observations.row(0).transpose(), est);
-      if (body) {
-        poses.push_back(est.pose);
-        stream_times.index_column = one.index_column;
-        times.push_back(one.index[0]);
-      }
+      if (motion) motion->add(est.pose, one.index_column, one.index[0]);
       row.clear();
       csv.append(row, one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames, est);
       *out << row << std::flush;
@@ -252,11 +237,7 @@ int main(int argc, char** argv) {
       latency.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
     if (frames == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
-    if (body) {
-      stream_times.index = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
-      write_file_atomically(bvh_path, bvh_text(report::stream_frame_rate(stream_times, input_name,
-                                                                         report::model_frame_rate(model, model_path))));
-    }
+    if (motion) write_file_atomically(bvh_path, motion->bvh_text());
     if (!partial.empty()) {
       out_file.close();
       if (std::rename(partial.c_str(), out_path.c_str()) != 0) throw Error("cannot rename '" + partial + "' to '" + out_path + "'");

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "manitrack/data/pose_bvh.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/sdk/error.hpp"
 
@@ -52,6 +53,29 @@ Eigen::MatrixXd read_joint_rotations(const CsvTable& table, const data::BodyMode
   for (std::size_t r = 0; r < table.rows.size(); ++r)
     for (int c = 0; c < 4 * K; ++c) q(static_cast<Eigen::Index>(r), c) = table.number(r, cols[static_cast<std::size_t>(c)]);
   return q;
+}
+
+MotionRecorder::MotionRecorder(const engine::ModelFile& model, const std::string& model_path, std::string input_name)
+    : model_(model), model_path_(model_path), input_name_(std::move(input_name)) {
+  require_body(model, model_path);
+}
+
+void MotionRecorder::add(const Eigen::Ref<const Eigen::VectorXd>& pose, const std::string& index_column, double index) {
+  poses_.emplace_back(pose);
+  index_.index_column = index_column;
+  times_.push_back(index);
+}
+
+std::string MotionRecorder::bvh_text() const {
+  const data::BodyModel& body = require_body(model_, model_path_);
+  if (poses_.empty()) throw Error(input_name_ + ": no frames were tracked, so there is no motion to write");
+  Eigen::MatrixXd y(static_cast<Eigen::Index>(poses_.size()), poses_[0].size());
+  for (std::size_t t = 0; t < poses_.size(); ++t) y.row(static_cast<Eigen::Index>(t)) = poses_[t].transpose();
+  data::SensorStream index = index_;
+  index.index = Eigen::Map<const Eigen::VectorXd>(times_.data(), static_cast<Eigen::Index>(times_.size()));
+  const double fps = stream_frame_rate(index, input_name_, model_frame_rate(model_, model_path_));
+  return data::format_pose_bvh(body, body.decode_rotations(y), fps,
+                               "estimate of manitrack-track, model " + model_path_ + ", sensors " + input_name_);
 }
 
 }  // namespace manitrack::report

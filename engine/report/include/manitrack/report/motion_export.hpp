@@ -30,4 +30,24 @@ const data::BodyModel& require_body(const engine::ModelFile& model, const std::s
 // rotations.csv. Throws naming the missing column or the bad cell.
 Eigen::MatrixXd read_joint_rotations(const CsvTable& table, const data::BodyModel& body);
 
+// The poses of a tracking run, collected frame by frame for `manitrack-track --bvh` and
+// written at the end as BVH on the model's skeleton, at the input's rate (its `time`
+// column) or the model's.
+class MotionRecorder {
+ public:
+  // Throws (require_body) for a model without a body model: call it before tracking.
+  MotionRecorder(const engine::ModelFile& model, const std::string& model_path, std::string input_name);
+  // One frame: its pose vector and the input row's index (`index_column` "frame" or "time").
+  void add(const Eigen::Ref<const Eigen::VectorXd>& pose, const std::string& index_column, double index);
+  // The BVH text; throws on non-increasing times or when no frame was added.
+  std::string bvh_text() const;
+
+ private:
+  const engine::ModelFile& model_;
+  std::string model_path_, input_name_;
+  std::vector<Eigen::VectorXd> poses_;
+  data::SensorStream index_;  // index column and values only
+  std::vector<double> times_;
+};
+
 }  // namespace manitrack::report
