@@ -27,14 +27,14 @@ sequence=$(find "$out/test" -name sensors.csv -printf '%h\n' | sort | head -n 1)
 
 echo "== 3/5 track $(basename "$sequence")"
 "$bin/manitrack-track" --model "$out/model.mtm" --sensors "$sequence/sensors.csv" --out "$out/estimate.csv" \
-  --bvh "$out/estimate.bvh"
+  --bvh "$out/estimate.bvh" --mass "$out/mass.csv"
 
 echo "== 4/5 evaluate default against the baselines on $fold (noisy)"
 "$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on \
   --methods default,nearest_neighbour,direct_regression --out "$out/evaluation"
 
 echo "== 5/5 report of $(basename "$sequence")"
-"$bin/manitrack-report" --model "$out/model.mtm" --estimate "$out/estimate.csv" --truth "$sequence" \
+"$bin/manitrack-report" --model "$out/model.mtm" --estimate "$out/estimate.csv" --truth "$sequence" --mass "$out/mass.csv" \
   --evaluation "$out/evaluation" --title "manitrack: $(basename "$sequence") ($fold, noisy sensors)" \
   --out "$out/report.html"
 
@@ -45,7 +45,7 @@ cat <<MSG
 Outputs:
   model              $out/model.mtm
   test sequences     $out/test/   (sensors.csv + ground truth per sequence; docs/formats.md)
-  tracked sequence   $out/estimate.csv   (from $sequence/sensors.csv)
+  tracked sequence   $out/estimate.csv   (from $sequence/sensors.csv; particle mass per activity: $out/mass.csv)
   evaluation         $out/evaluation/   (table.md, activities.csv, confusion.csv, report.json)
   report             $out/report.html   (open in any browser, no network needed)
   motion (BVH)       $out/estimate.bvh   estimate, and $sequence/truth.bvh   truth

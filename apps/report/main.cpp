@@ -18,10 +18,10 @@ namespace po = boost::program_options;
 using namespace manitrack;
 
 int main(int argc, char** argv) {
-  std::string model_path, estimate_path, truth_dir, evaluation, out_path, title;
+  std::string model_path, estimate_path, truth_dir, evaluation, out_path, title, mass_path;
   double fps = 0;
   po::options_description options(
-      "Usage: manitrack-report --model MODEL --estimate ESTIMATE.csv [--truth DIR] [--evaluation DIR]\n"
+      "Usage: manitrack-report --model MODEL --estimate ESTIMATE.csv [--truth DIR] [--mass MASS.csv] [--evaluation DIR]\n"
       "                        --out REPORT.html [--title TEXT] [--fps F]\n\n"
       "Writes one HTML file (no network needed to view it) with 3-D playback of the estimate (and the\n"
       "truth), the activity timeline, per-frame errors, the model's latent manifolds and, with\n"
@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
       ("model,m", po::value(&model_path), "model file the estimate was made with")
       ("estimate,e", po::value(&estimate_path), "estimate CSV of manitrack-track")
       ("truth,t", po::value(&truth_dir), "ground-truth folder of the sequence (activity.csv, rotations.csv, positions.csv)")
+      ("mass", po::value(&mass_path), "particle mass per activity of the same run (manitrack-track --mass)")
       ("evaluation", po::value(&evaluation), "output folder of manitrack-evaluate (its report.json), or the file")
       ("out,o", po::value(&out_path), "HTML file to write (through a temporary file, renamed when complete)")
       ("title", po::value(&title), "heading of the page (default: the estimate's path)")
@@ -67,8 +68,9 @@ int main(int argc, char** argv) {
         throw Error(path + ": expected the JSON object manitrack-evaluate writes, found something else");
       ro.sources += " · evaluation " + path;
     }
-    const report::SequenceView view =
+    report::SequenceView view =
         report::load_sequence_view(model, model_path, report::read_csv_table(estimate_path), truth_dir);
+    if (!mass_path.empty()) report::add_particle_mass(view, report::read_csv_table(mass_path));
     const std::string html = report::build_report_html(view, ro);
     engine::write_file_atomically(out_path, html);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

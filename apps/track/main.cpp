@@ -23,6 +23,7 @@
 #include "manitrack/engine/model_file.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/report/motion_export.hpp"
+#include "manitrack/report/particle_mass.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace po = boost::program_options;
@@ -70,7 +71,7 @@ struct Latency {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string model_path, sensors_path, out_path, bvh_path;
+  std::string model_path, sensors_path, out_path, bvh_path, mass_path;
   std::vector<std::string> sets;
   bool stream = false, quiet = false;
   std::uint64_t seed = 1;
@@ -85,6 +86,8 @@ int main(int argc, char** argv) {
       ("out,o", po::value(&out_path), "output CSV (default stdout); written to a temporary file and renamed")
       ("bvh", po::value(&bvh_path), "also write the estimated motion as BVH on the model's training skeleton "
                                     "(docs/formats.md \"Motion output (BVH)\")")
+      ("mass", po::value(&mass_path), "also write the particle mass per activity and frame as CSV (compound models; "
+                                      "docs/formats.md \"Particle mass\")")
       ("stream", po::bool_switch(&stream),
        "process line by line, flush each output line, report per-frame latency on stderr")
       ("seed", po::value(&seed), "random seed of the particle filter (default 1)")
@@ -110,6 +113,8 @@ int main(int argc, char** argv) {
     // --bvh: refused before tracking when the model has no skeleton to write the motion on.
     std::optional<report::MotionRecorder> motion;
     if (!bvh_path.empty()) motion.emplace(model, model_path, sensors_path == "-" ? std::string("<stdin>") : sensors_path);
+    std::optional<report::ParticleMassRecorder> mass;
+    if (!mass_path.empty()) mass.emplace(*estimator);
     if (estimator->sensor_dim() != static_cast<Eigen::Index>(model.sensors.columns.size())) {
       throw Error("model file '" + model_path + "' is inconsistent: its estimator reads " +
                   std::to_string(estimator->sensor_dim()) + " sensor values, its sensor set has " +
@@ -155,6 +160,7 @@ int main(int argc, char** argv) {
         reinitialised += est.reinitialised;
         if (motion) motion->add(est.pose, input.index_column, input.index[t]);
         const long long frame = input.index_column == "frame" ? static_cast<long long>(input.index[t]) : t;
+        if (mass) mass->add(frame);
         csv.append(output, frame, est);
         if (tty && (t % 200 == 0 || t + 1 == n)) {
           std::fprintf(stderr, "\rtracking frame %lld/%lld", static_cast<long long>(t + 1), static_cast<long long>(n));
@@ -164,6 +170,7 @@ int main(int argc, char** argv) {
       if (tty) std::fprintf(stderr, "\n");
       // The BVH text is made before anything is written, so that a failure leaves no output.
       if (motion) write_file_atomically(bvh_path, motion->bvh_text());
+      if (mass) write_file_atomically(mass_path, mass->csv());
       if (out_path.empty()) {
         std::cout << output << std::flush;
       } else {
@@ -230,6 +237,7 @@ int main(int argc, char** argv) {
       }
       estimator->step(one.observations.row(0).transpose(), est);
       if (motion) motion->add(est.pose, one.index_column, one.index[0]);
+      if (mass) mass->add(one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames);
       row.clear();
       csv.append(row, one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames, est);
       *out << row << std::flush;
@@ -238,6 +246,7 @@ int main(int argc, char** argv) {
     }
     if (frames == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
     if (motion) write_file_atomically(bvh_path, motion->bvh_text());
+    if (mass) write_file_atomically(mass_path, mass->csv());
     if (!partial.empty()) {
       out_file.close();
       if (std::rename(partial.c_str(), out_path.c_str()) != 0) throw Error("cannot rename '" + partial + "' to '" + out_path + "'");

@@ -10,8 +10,9 @@ add_library(manitrack_report STATIC
   src/csv_table.cpp
   src/motion_export.cpp
   src/html_report.cpp
+  src/particle_mass.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/report_assets.cpp)
 add_library(manitrack::report ALIAS manitrack_report)
 target_include_directories(manitrack_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(manitrack_report PUBLIC manitrack::model manitrack::data manitrack::config manitrack::sdk Eigen3::Eigen)
+target_link_libraries(manitrack_report PUBLIC manitrack::tracking manitrack::model manitrack::data manitrack::config manitrack::sdk Eigen3::Eigen)
 set_target_properties(manitrack_report PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -165,7 +165,7 @@ try {
   if (args.figures) {
     fs.mkdirSync(args.figures, { recursive: true });
     const at = args.expect.length > 1 ? parseInt(args.expect[1], 10) : first;
-    const parts = [['report-playback.png', '.row'], ['report-timeline.png', '#timeline-box'], ['report-errors.png', '#errors'],
+    const parts = [['report-playback.png', '.row'], ['report-timeline.png', '#timeline-box'], ['report-errors.png', '#errors'], ['particle-mass.png', '#mass'],
       ['manifolds.png', '.manifolds'], ['evaluation-bars.png', '#evaluation-bars'], ['confusion.png', '#confusion']];
     for (const [name, selector] of parts) {
       const r = await evaluate(`manitrackReport.seek(${at}); (function(){const e=document.querySelector('${selector}'); if (!e) return null; const r=e.getBoundingClientRect(); return [r.x + window.scrollX, r.y + window.scrollY, r.width, r.height];})()`);

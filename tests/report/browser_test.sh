@@ -63,8 +63,9 @@ frames=$(( $(wc -l < "$work/seq/sensors.csv") - 1 ))
 echo "test sequence: $frames frames"
 [ "$frames" -eq 1500 ] || { echo "FAIL: expected 1500 frames of held-out takes, found $frames"; exit 1; }
 
-"$bin/manitrack-track" --model "$work/model.mtm" --sensors "$work/seq/sensors.csv" --out "$work/estimate.csv" --quiet
-"$bin/manitrack-report" --model "$work/model.mtm" --estimate "$work/estimate.csv" --truth "$work/seq" \
+"$bin/manitrack-track" --model "$work/model.mtm" --sensors "$work/seq/sensors.csv" --out "$work/estimate.csv" \
+  --mass "$work/mass.csv" --quiet
+"$bin/manitrack-report" --model "$work/model.mtm" --estimate "$work/estimate.csv" --truth "$work/seq" --mass "$work/mass.csv" \
   --title "browser test: 1,500 frames" --out "$artefacts/report.html" 2> "$work/report.log" || { cat "$work/report.log"; exit 1; }
 cat "$work/report.log"
 bytes=$(stat -c %s "$artefacts/report.html")

@@ -247,13 +247,34 @@ TEST_CASE("Real data: BVH of estimate and truth, and the report, from the apps",
     CHECK_THAT(bad.err, Contains("activity.csv:1") && Contains("Hips.qw"));
     CHECK_FALSE(fs::exists(ws.dir / "bad.bvh"));
 
+    // --mass: one row per frame, one column per activity, each row a distribution.
+    Result km = run(kBin + "manitrack-track --quiet --model " + q(model) + " --sensors " + q(seq / "sensors.csv") +
+                        " --out " + q(ws.dir / "est_m.csv") + " --mass " + q(ws.dir / "mass.csv"),
+                    ws.dir);
+    INFO(km.err);
+    REQUIRE(km.status == 0);
+    CHECK(slurp(ws.dir / "est_m.csv") == slurp(ws.dir / "est.csv"));  // recording the mass changes nothing
+    const report::CsvTable mass = report::read_csv_table((ws.dir / "mass.csv").string());
+    CHECK(mass.header == std::vector<std::string>{"frame", file.activities[0], file.activities[1]});
+    REQUIRE(mass.rows.size() == est.rows.size());
+    int agree = 0;
+    for (std::size_t r2 = 0; r2 < mass.rows.size(); ++r2) {
+      const double a0 = mass.number(r2, 1), a1 = mass.number(r2, 2);
+      CHECK(a0 + a1 == Approx(1.0).margin(2e-4));
+      CHECK(a0 >= 0);
+      CHECK(a1 >= 0);
+      // The chosen activity is decided by the top particles, which mostly carry the mass.
+      agree += est.rows[r2][1] == (a0 >= a1 ? file.activities[0] : file.activities[1]);
+    }
+    CHECK(agree > 0.8 * static_cast<double>(mass.rows.size()));
+
     Result r = run(kBin + "manitrack-report --model " + q(model) + " --estimate " + q(ws.dir / "est.csv") + " --truth " +
-                       q(seq) + " --out " + q(ws.dir / "report.html"),
+                       q(seq) + " --mass " + q(ws.dir / "mass.csv") + " --out " + q(ws.dir / "report.html"),
                    ws.dir);
     INFO(r.err);
     REQUIRE(r.status == 0);
     const std::string html = slurp(ws.dir / "report.html");
-    CHECK_THAT(html, Contains("id=\"manitrack-data\"") && Contains("manitrackReport"));
+    CHECK_THAT(html, Contains("id=\"manitrack-data\"") && Contains("manitrackReport") && Contains("\"particle_mass\":["));
     // Self-contained: no resource is loaded from anywhere.
     CHECK(html.find("src=\"http") == std::string::npos);
     CHECK(html.find("href=\"http") == std::string::npos);

@@ -78,6 +78,15 @@
       '(mm per joint, orange, right scale); docs/formats.md "Metrics". Click to seek.' }));
   }
 
+  let massCanvas = null;
+  if (D.particle_mass) {
+    document.body.appendChild(el('h2', { text: 'Particle mass per activity' }));
+    massCanvas = el('canvas', { id: 'mass', width: 1000, height: 120 });
+    document.body.appendChild(massCanvas);
+    document.body.appendChild(el('p', { class: 'note', text: 'Share of the particle filter\'s posterior weight on ' +
+      'each activity\'s manifold (stacked, colours as in the timeline). Click to seek.' }));
+  }
+
   const manifoldViews = [];
   if (D.manifolds.length) {
     document.body.appendChild(el('h2', { text: 'Latent manifolds' }));
@@ -221,6 +230,22 @@
       g.fillStyle = TRUE_COLOUR; g.fillText(md.toFixed(0) + ' mm', w - PAD + 2, top + 8); g.fillText('0', w - PAD + 2, bottom);
     });
   }
+  let massBg = null;
+  if (massCanvas) {
+    massBg = offscreen(massCanvas, function (g, w, h) {
+      const M = D.particle_mass_activity.length, bandW = (w - 2 * PAD) / N + 0.5, top = 6, bottom = h - 16;
+      for (let f = 0; f < N; f++) {
+        let y = bottom;
+        for (let c = 0; c < M; c++) {
+          const v = D.particle_mass[f * M + c] || 0, bh = (bottom - top) * v;
+          g.fillStyle = activityColour(D.particle_mass_activity[c]);
+          g.fillRect(frameX(f, w), y - bh, bandW, bh);
+          y -= bh;
+        }
+      }
+      g.font = '11px sans-serif'; g.fillStyle = '#444'; g.fillText('1', 2, top + 8); g.fillText('0', 2, bottom);
+    });
+  }
   function drawWithCursor(canvas, bg, frame) {
     const g = canvas.getContext('2d');
     g.clearRect(0, 0, canvas.width, canvas.height);
@@ -228,7 +253,7 @@
     const x = frameX(frame, canvas.width);
     g.strokeStyle = '#000'; g.lineWidth = 1; g.beginPath(); g.moveTo(x, 0); g.lineTo(x, canvas.height); g.stroke();
   }
-  for (const c of [timeline, errorsCanvas]) {
+  for (const c of [timeline, errorsCanvas, massCanvas]) {
     if (c) c.addEventListener('click', function (e) {
       const r = c.getBoundingClientRect();
       seek(xFrame((e.clientX - r.left) * c.width / r.width, c.width));
@@ -345,6 +370,7 @@
     renderSkeleton(frame);
     drawWithCursor(timeline, timelineBg, frame);
     if (errorsCanvas) drawWithCursor(errorsCanvas, errorsBg, frame);
+    if (massCanvas) drawWithCursor(massCanvas, massBg, frame);
     renderManifolds(frame);
     info['frame-number'].textContent = D.frame[frame] + ' (' + (frame + 1) + ' of ' + N + ')';
     info['current-activity'].textContent = activityName(D.estimated[frame]);

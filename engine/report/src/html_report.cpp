@@ -195,6 +195,25 @@ SequenceView load_sequence_view(const engine::ModelFile& model, const std::strin
   return v;
 }
 
+void add_particle_mass(SequenceView& v, const CsvTable& mass) {
+  if (mass.rows.size() != v.frame.size()) {
+    throw Error(mass.path + ": has " + std::to_string(mass.rows.size()) + " frames, the estimate has " +
+                std::to_string(v.frame.size()) + "; give the --mass file of the same manitrack-track run");
+  }
+  if (mass.header.empty() || mass.header[0] != "frame")
+    throw Error(mass.path + ":1: expected the header 'frame,<activity>,...' of manitrack-track --mass");
+  v.particle_mass_activity.clear();
+  for (std::size_t c = 1; c < mass.header.size(); ++c) {
+    const int a = name_index(v.activity_names, mass.header[c], false);
+    if (a < 0) throw Error(mass.path + ":1: column '" + mass.header[c] + "' is not an activity of the model");
+    v.particle_mass_activity.push_back(a);
+  }
+  v.particle_mass.resize(static_cast<Eigen::Index>(mass.rows.size()), static_cast<Eigen::Index>(mass.header.size() - 1));
+  for (std::size_t r = 0; r < mass.rows.size(); ++r)
+    for (std::size_t c = 1; c < mass.header.size(); ++c)
+      v.particle_mass(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c - 1)) = mass.number(r, static_cast<int>(c));
+}
+
 std::string build_report_html(const SequenceView& v, const ReportOptions& o) {
   std::string d;
   d.reserve(static_cast<std::size_t>(v.estimated_positions.size()) * 14 + 100000);
@@ -234,6 +253,12 @@ std::string build_report_html(const SequenceView& v, const ReportOptions& o) {
   if (v.latent.cols() == 2) {
     d += ",\"latent\":";
     json_matrix_flat(d, v.latent, 4);
+  }
+  if (v.particle_mass.cols() > 0) {
+    d += ",\"particle_mass\":";
+    json_matrix_flat(d, v.particle_mass, 3);
+    d += ",\"particle_mass_activity\":";
+    json_array(d, v.particle_mass_activity, [&](int a) { d += std::to_string(a); });
   }
   d += ",\"manifolds\":";
   json_array(d, v.manifolds, [&](const SequenceView::Manifold& m) {

@@ -36,6 +36,8 @@ struct SequenceView {
     Eigen::MatrixXd points;                 // training embedding, first two dims, time order
   };
   std::vector<Manifold> manifolds;          // empty for methods without latent spaces
+  Eigen::MatrixXd particle_mass;            // N x M (manitrack-track --mass), 0 cols if none
+  std::vector<int> particle_mass_activity;  // per column: index into activity_names
 };
 
 // Reads the estimate (and the ground truth in `truth_dir` when not empty: activity.csv,
@@ -43,6 +45,10 @@ struct SequenceView {
 // count that differs from the estimate's, missing columns or bad cells.
 SequenceView load_sequence_view(const engine::ModelFile& model, const std::string& model_path, const CsvTable& estimate,
                                 const std::string& truth_dir);
+
+// Adds the particle mass per activity (the CSV of manitrack-track --mass: `frame` and one
+// column per model activity). Throws naming the file on another frame count or a missing column.
+void add_particle_mass(SequenceView& view, const CsvTable& mass);
 
 struct ReportOptions {
   std::string title;             // shown at the top; the estimate's path by default
