@@ -35,7 +35,7 @@ echo "== 4/5 evaluate default against the baselines on $fold (noisy)"
 
 echo "== 5/5 report of $(basename "$sequence")"
 "$bin/manitrack-report" --model "$out/model.mtm" --estimate "$out/estimate.csv" --truth "$sequence" --mass "$out/mass.csv" \
-  --evaluation "$out/evaluation" --title "manitrack: $(basename "$sequence") ($fold, noisy sensors)" \
+  --evaluation "$out/evaluation" --prior-contours --title "manitrack: $(basename "$sequence") ($fold, noisy sensors)" \
   --out "$out/report.html"
 
 echo

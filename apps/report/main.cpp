@@ -9,7 +9,9 @@
 
 #include <boost/program_options.hpp>
 
+#include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/model_file.hpp"
+#include "manitrack/engine/registry.hpp"
 #include "manitrack/report/html_report.hpp"
 #include "manitrack/report/motion_export.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -20,9 +22,10 @@ using namespace manitrack;
 int main(int argc, char** argv) {
   std::string model_path, estimate_path, truth_dir, evaluation, out_path, title, mass_path;
   double fps = 0;
+  bool prior_contours = false;
   po::options_description options(
       "Usage: manitrack-report --model MODEL --estimate ESTIMATE.csv [--truth DIR] [--mass MASS.csv] [--evaluation DIR]\n"
-      "                        --out REPORT.html [--title TEXT] [--fps F]\n\n"
+      "                        --out REPORT.html [--prior-contours] [--title TEXT] [--fps F]\n\n"
       "Writes one HTML file (no network needed to view it) with 3-D playback of the estimate (and the\n"
       "truth), the activity timeline, per-frame errors, the model's latent manifolds and, with\n"
       "--evaluation, Table 1 and the confusion matrix (docs/report.md).\n\nOptions");
@@ -34,6 +37,8 @@ int main(int argc, char** argv) {
       ("mass", po::value(&mass_path), "particle mass per activity of the same run (manitrack-track --mass)")
       ("evaluation", po::value(&evaluation), "output folder of manitrack-evaluate (its report.json), or the file")
       ("out,o", po::value(&out_path), "HTML file to write (through a temporary file, renamed when complete)")
+      ("prior-contours", po::bool_switch(&prior_contours),
+       "draw each manifold's prior p(x) as contours (loads the model's plugins: a few seconds more)")
       ("title", po::value(&title), "heading of the page (default: the estimate's path)")
       ("fps", po::value(&fps), "playback rate at speed 1 (default: the model's training rate, [data] fps)");
   try {
@@ -71,6 +76,13 @@ int main(int argc, char** argv) {
     report::SequenceView view =
         report::load_sequence_view(model, model_path, report::read_csv_table(estimate_path), truth_dir);
     if (!mass_path.empty()) report::add_particle_mass(view, report::read_csv_table(mass_path));
+    if (prior_contours) {  // the estimator with its plugins, for the priors' densities
+      if (model.method != "compound")
+        throw Error(model_path + ": --prior-contours needs a compound model, this one is '" + model.method + "'");
+      engine::register_compound_methods();
+      const engine::PluginRegistry registry;
+      report::add_prior_density(view, *engine::load_estimator(model, registry));
+    }
     const std::string html = report::build_report_html(view, ro);
     engine::write_file_atomically(out_path, html);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -280,6 +280,19 @@ TEST_CASE("Real data: BVH of estimate and truth, and the report, from the apps",
     CHECK(html.find("href=\"http") == std::string::npos);
     CHECK(html.find("import ") == std::string::npos);
 
+    // --prior-contours: each 2-D manifold carries its prior on a 48 x 48 grid, scaled to max 1.
+    Result pc = run(kBin + "manitrack-report --prior-contours --model " + q(model) + " --estimate " + q(ws.dir / "est.csv") +
+                        " --out " + q(ws.dir / "contours.html"),
+                    ws.dir);
+    INFO(pc.err);
+    REQUIRE(pc.status == 0);
+    const std::string contours = slurp(ws.dir / "contours.html");
+    std::size_t grids = 0;
+    for (std::size_t p2 = 0; (p2 = contours.find("\"grid\":48,", p2)) != std::string::npos; ++p2) ++grids;
+    CHECK(grids == 2);
+    CHECK(contours.find("\"density\":[") != std::string::npos);
+    CHECK(html.find("\"density\":[") == std::string::npos);  // off by default
+
     // The truth of another sequence (another frame count): refused, no report written.
     Result wrong = run(kBin + "manitrack-report --model " + q(model) + " --estimate " + q(ws.dir / "est.csv") +
                            " --truth " + q(other) + " --out " + q(ws.dir / "wrong.html"),

@@ -98,8 +98,8 @@
     }
     document.body.appendChild(box);
     document.body.appendChild(el('p', { class: 'note', text: 'First two latent coordinates of each activity\'s ' +
-      'training frames (colour: training time, light to dark), the tracked path where the filter chose that ' +
-      'manifold (black) and the current frame (red).' }));
+      'training frames (colour: training time, light to dark), the prior p(x) as contours (orange, at 0.1, 0.3, ' +
+      '0.6 and 0.9 of its maximum), the tracked path where the filter chose that manifold (black) and the current frame (red).' }));
   }
 
   // ---------------------------------------------------------------- skeleton view
@@ -273,6 +273,7 @@
     v.sx = function (x) { return 6 + (v.canvas.width - 12) * (x - x0 + mx) / (x1 - x0 + 2 * mx); };
     v.sy = function (y) { return v.canvas.height - 6 - (v.canvas.height - 12) * (y - y0 + my) / (y1 - y0 + 2 * my); };
     v.bg = offscreen(v.canvas, function (g) {
+      if (v.m.density) drawContours(g, v);
       for (let i = 0; i < n; i++) {
         g.fillStyle = 'hsl(210,60%,' + (85 - 50 * i / Math.max(1, n - 1)).toFixed(0) + '%)';
         g.fillRect(v.sx(pts[2 * i]) - 1.5, v.sy(pts[2 * i + 1]) - 1.5, 3, 3);
@@ -286,6 +287,33 @@
         const X = v.sx(D.latent[2 * f]), Y = v.sy(D.latent[2 * f + 1]);
         if (open) g.lineTo(X, Y); else g.moveTo(X, Y);
         open = true;
+      }
+      g.stroke();
+    });
+  }
+  // Iso-lines of the prior density (marching squares on the grid of cell centres).
+  function drawContours(g, v) {
+    const n = v.m.grid, P = v.m.density, lo = v.m.lo, hi = v.m.hi;
+    function X(j) { return v.sx(lo[0] + (j + 0.5) / n * (hi[0] - lo[0])); }
+    function Y(i) { return v.sy(lo[1] + (i + 0.5) / n * (hi[1] - lo[1])); }
+    g.lineWidth = 1;
+    [0.1, 0.3, 0.6, 0.9].forEach(function (level, li) {
+      g.strokeStyle = 'rgba(214,120,0,' + (0.35 + 0.15 * li) + ')';
+      g.beginPath();
+      for (let i = 0; i + 1 < n; i++) {
+        for (let j = 0; j + 1 < n; j++) {
+          const c = [P[i * n + j], P[i * n + j + 1], P[(i + 1) * n + j + 1], P[(i + 1) * n + j]];
+          const corner = [[i, j], [i, j + 1], [i + 1, j + 1], [i + 1, j]];
+          const pts = [];
+          for (let e = 0; e < 4; e++) {
+            const a = c[e], b = c[(e + 1) % 4];
+            if ((a < level) !== (b < level)) {
+              const t = (level - a) / (b - a), p = corner[e], q = corner[(e + 1) % 4];
+              pts.push([X(p[1] + t * (q[1] - p[1])), Y(p[0] + t * (q[0] - p[0]))]);
+            }
+          }
+          for (let k = 0; k + 1 < pts.length; k += 2) { g.moveTo(pts[k][0], pts[k][1]); g.lineTo(pts[k + 1][0], pts[k + 1][1]); }
+        }
       }
       g.stroke();
     });

@@ -1,9 +1,11 @@
 #include "manitrack/report/html_report.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "manitrack/data/rotation.hpp"
+#include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/estimator.hpp"
 #include "manitrack/report/motion_export.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -195,6 +197,34 @@ SequenceView load_sequence_view(const engine::ModelFile& model, const std::strin
   return v;
 }
 
+void add_prior_density(SequenceView& v, const engine::Estimator& estimator) {
+  const auto* compound = dynamic_cast<const engine::CompoundEstimator*>(&estimator);
+  if (!compound) return;
+  const engine::CompoundModel& model = compound->filter().model();
+  constexpr int n = 48;
+  for (SequenceView::Manifold& m : v.manifolds) {
+    const auto it = std::find_if(model.manifolds.begin(), model.manifolds.end(),
+                                 [&](const engine::ActivityModel& a) { return a.name == m.name; });
+    if (it == model.manifolds.end() || !it->prior || it->latent_dim != 2 || m.points.rows() == 0) continue;
+    // The box the page draws: the points' range with an 8 % margin on each side.
+    const Eigen::Vector2d lo0 = m.points.colwise().minCoeff().transpose(), hi0 = m.points.colwise().maxCoeff().transpose();
+    const Eigen::Vector2d margin = ((hi0 - lo0).array().max(1e-9) * 0.08).matrix();
+    m.lo = lo0 - margin;
+    m.hi = hi0 + margin;
+    Eigen::MatrixXd grid(n * n, 2);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        grid(i * n + j, 0) = m.lo[0] + (j + 0.5) / n * (m.hi[0] - m.lo[0]);
+        grid(i * n + j, 1) = m.lo[1] + (i + 0.5) / n * (m.hi[1] - m.lo[1]);
+      }
+    const Eigen::VectorXd logp = it->prior->log_density(grid);
+    const double top = logp.maxCoeff();
+    if (!std::isfinite(top)) continue;
+    m.density = (logp.array() - top).exp().matrix();
+    m.grid = n;
+  }
+}
+
 void add_particle_mass(SequenceView& v, const CsvTable& mass) {
   if (mass.rows.size() != v.frame.size()) {
     throw Error(mass.path + ": has " + std::to_string(mass.rows.size()) + " frames, the estimate has " +
@@ -266,6 +296,14 @@ std::string build_report_html(const SequenceView& v, const ReportOptions& o) {
     json_str(d, m.name);
     d += ",\"points\":";
     json_matrix_flat(d, m.points, 4);
+    if (m.grid > 0) {
+      d += ",\"grid\":" + std::to_string(m.grid) + ",\"lo\":";
+      json_matrix_flat(d, m.lo.transpose(), 6);
+      d += ",\"hi\":";
+      json_matrix_flat(d, m.hi.transpose(), 6);
+      d += ",\"density\":";
+      json_matrix_flat(d, m.density, 3);
+    }
     d += '}';
   });
   d += '}';

@@ -34,6 +34,11 @@ struct SequenceView {
   struct Manifold {
     std::string name;
     Eigen::MatrixXd points;                 // training embedding, first two dims, time order
+    // The prior p(x) on a grid over the points' box (add_prior_density; 2-D manifolds only):
+    // density[i * n + j] at x = lo + (j + 0.5) / n (hi - lo) (first dim), y likewise with i.
+    Eigen::VectorXd density;                // n x n row-major, scaled to max 1; empty if none
+    Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();
+    int grid = 0;
   };
   std::vector<Manifold> manifolds;          // empty for methods without latent spaces
   Eigen::MatrixXd particle_mass;            // N x M (manitrack-track --mass), 0 cols if none
@@ -49,6 +54,11 @@ SequenceView load_sequence_view(const engine::ModelFile& model, const std::strin
 // Adds the particle mass per activity (the CSV of manitrack-track --mass: `frame` and one
 // column per model activity). Throws naming the file on another frame count or a missing column.
 void add_particle_mass(SequenceView& view, const CsvTable& mass);
+
+// Evaluates each 2-D manifold's prior density (the model's KDE p^a_pose(x)) on a 48 x 48 grid
+// for the contours of the manifold plots. Needs the estimator loaded with its plugins; does
+// nothing for methods other than the compound tracker.
+void add_prior_density(SequenceView& view, const engine::Estimator& estimator);
 
 struct ReportOptions {
   std::string title;             // shown at the top; the estimate's path by default
