@@ -2,7 +2,7 @@
 // pipe; nothing downloaded) and checks what a person would see:
 //   * no console errors, no uncaught exceptions, no network request (everything inlined);
 //   * the skeleton canvas is not blank (pixel statistics of a screenshot of it);
-//   * seeking to frame k shows frame k's estimated activity (given as --expect k=name);
+//   * scrubbing the slider to frame k shows frame k's estimated activity (--expect k=name);
 //   * playback of --bench frames: animation-frame intervals and drawing time per frame.
 // Keeps the screenshots and a results JSON in --artefacts. Exit 0 = every check held.
 // Usage: node browser_check.mjs --chromium /usr/bin/chromium
@@ -132,9 +132,10 @@ try {
 
   for (const e of args.expect) {
     const [k, name] = [parseInt(e.split('=')[0], 10), e.slice(e.indexOf('=') + 1)];
-    const shown = await evaluate(`manitrackReport.seek(${k}); [document.getElementById('current-activity').textContent, document.getElementById('scrub').value, manitrackReport.frame()]`);
+    // As a person scrubs: the slider's value changes and it fires 'input'.
+    const shown = await evaluate(`(function(){const s=document.getElementById('scrub'); s.value=${k}; s.dispatchEvent(new Event('input')); return [document.getElementById('current-activity').textContent, s.value, manitrackReport.frame()];})()`);
     check(shown[0] === name && Number(shown[1]) === k && shown[2] === k,
-      `seek to frame ${k} shows activity '${shown[0]}' (expected '${name}'), scrub at ${shown[1]}`);
+      `scrubbing to frame ${k} shows activity '${shown[0]}' (expected '${name}'), scrub at ${shown[1]}`);
   }
 
   // Screenshot of the skeleton canvas at the first expected frame (or 0), the two skeletons

@@ -74,7 +74,9 @@ echo "report: $bytes bytes"
 
 # Frames to seek to and the activity the estimate has there (column 2 of estimate.csv).
 expect=()
-for k in 0 377 750 1123 1499; do
+# Two frames on either side of the first switch of the estimate, so an off-by-one shows.
+switch=$(awk -F, 'NR > 2 && $2 != prev { print NR - 2; exit } { prev = $2 }' "$work/estimate.csv")
+for k in 0 377 750 1123 1499 $((switch - 1)) "$switch"; do
   expect+=(--expect "$k=$(awk -F, -v row=$((k + 2)) 'NR == row { print $2 }' "$work/estimate.csv")")
 done
 node "$source_dir/tests/report/browser_check.mjs" --chromium "$chromium" \
