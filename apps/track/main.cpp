@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -21,6 +22,8 @@
 #include "manitrack/engine/estimate_csv.hpp"
 #include "manitrack/engine/model_file.hpp"
 #include "manitrack/engine/registry.hpp"
+#include "manitrack/report/motion_export.hpp"
+#include "manitrack/report/particle_mass.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace po = boost::program_options;
@@ -68,7 +71,7 @@ struct Latency {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string model_path, sensors_path, out_path;
+  std::string model_path, sensors_path, out_path, bvh_path, mass_path;
   std::vector<std::string> sets;
   bool stream = false, quiet = false, offline = false;
   std::uint64_t seed = 1;
@@ -81,6 +84,10 @@ int main(int argc, char** argv) {
       ("model,m", po::value(&model_path), "model file written by manitrack-train")
       ("sensors,s", po::value(&sensors_path), "sensor CSV, or - for stdin")
       ("out,o", po::value(&out_path), "output CSV (default stdout); written to a temporary file and renamed")
+      ("bvh", po::value(&bvh_path), "also write the estimated motion as BVH on the model's training skeleton "
+                                    "(docs/formats.md \"Motion output (BVH)\")")
+      ("mass", po::value(&mass_path), "also write the particle mass per activity and frame as CSV (compound models; "
+                                      "docs/formats.md \"Particle mass\")")
       ("stream", po::bool_switch(&stream),
        "process line by line, flush each output line, report per-frame latency on stderr")
       ("seed", po::value(&seed), "random seed of the particle filter (default 1)")
@@ -106,6 +113,14 @@ int main(int argc, char** argv) {
     std::unique_ptr<Estimator> estimator = load_estimator(model, registry);
     if (offline) sets.push_back("tracker.mode=offline");
     apply_tracker_overrides(*estimator, sets);
+    // --bvh: refused before tracking when the model has no skeleton to write the motion on.
+    std::optional<report::MotionRecorder> motion;
+    if (!bvh_path.empty()) motion.emplace(model, model_path, sensors_path == "-" ? std::string("<stdin>") : sensors_path);
+    std::optional<report::ParticleMassRecorder> mass;
+    if (!mass_path.empty() && !estimator->causal())
+      throw Error("--mass records the online filter's particle mass frame by frame; it cannot be combined with "
+                  "--offline ([tracker] mode = offline)");
+    if (!mass_path.empty()) mass.emplace(*estimator);
     if (estimator->sensor_dim() != static_cast<Eigen::Index>(model.sensors.columns.size())) {
       throw Error("model file '" + model_path + "' is inconsistent: its estimator reads " +
                   std::to_string(estimator->sensor_dim()) + " sensor values, its sensor set has " +
@@ -156,7 +171,9 @@ int main(int argc, char** argv) {
           est = smoothed[static_cast<std::size_t>(t)];
         }
         reinitialised += est.reinitialised;
+        if (motion) motion->add(est.pose, input.index_column, input.index[t]);
         const long long frame = input.index_column == "frame" ? static_cast<long long>(input.index[t]) : t;
+        if (mass) mass->add(frame);
         csv.append(output, frame, est);
         if (tty && (t % 200 == 0 || t + 1 == n)) {
           std::fprintf(stderr, "\rtracking frame %lld/%lld", static_cast<long long>(t + 1), static_cast<long long>(n));
@@ -164,6 +181,9 @@ int main(int argc, char** argv) {
       }
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (tty) std::fprintf(stderr, "\n");
+      // The BVH text is made before anything is written, so that a failure leaves no output.
+      if (motion) write_file_atomically(bvh_path, motion->bvh_text());
+      if (mass) write_file_atomically(mass_path, mass->csv());
       if (out_path.empty()) {
         std::cout << output << std::flush;
       } else {
@@ -232,6 +252,8 @@ int main(int argc, char** argv) {
         throw Error(expectation + msg);
       }
       estimator->step(one.observations.row(0).transpose(), est);
+      if (motion) motion->add(est.pose, one.index_column, one.index[0]);
+      if (mass) mass->add(one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames);
       row.clear();
       csv.append(row, one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames, est);
       *out << row << std::flush;
@@ -239,6 +261,8 @@ int main(int argc, char** argv) {
       latency.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
     if (frames == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
+    if (motion) write_file_atomically(bvh_path, motion->bvh_text());
+    if (mass) write_file_atomically(mass_path, mass->csv());
     if (!partial.empty()) {
       out_file.close();
       if (std::rename(partial.c_str(), out_path.c_str()) != 0) throw Error("cannot rename '" + partial + "' to '" + out_path + "'");
