@@ -27,12 +27,20 @@ if(CCACHE_PROGRAM)
 endif()
 
 include(GNUInstallDirs)
-# Layout of the build tree: apps in build/bin, plugins in build/plugins (the registry's
-# first search directory), libraries in build/lib.
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
-set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
-set(MANITRACK_PLUGIN_BUILD_DIR ${PROJECT_BINARY_DIR}/plugins)
+# The build tree has the layout of an installation: apps in build/bin, libraries in
+# build/lib, plugins in build/lib/manitrack/plugins. So every RUNPATH is the same relative
+# one in the build tree and installed ($ORIGIN/../lib for apps, $ORIGIN/../.. for plugins),
+# built in as is (BUILD_WITH_INSTALL_RPATH: CMake's install-time rewrite would pad the
+# build RUNPATH with an empty entry, which the loader reads as the working directory), and
+# the registry finds the plugins beside the running executable in both.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR})
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR})
 set(MANITRACK_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/manitrack/plugins)
+set(MANITRACK_PLUGIN_BUILD_DIR ${PROJECT_BINARY_DIR}/${MANITRACK_PLUGIN_INSTALL_DIR})
+set(MANITRACK_LIBDIR ${CMAKE_INSTALL_LIBDIR})
+# Build-tree RUNPATHs of targets that are not installed (tests, benchmarks) are relative to
+# $ORIGIN too: the tree can move, and no absolute build path is written into a binary.
+set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
 set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 set(CMAKE_CXX_VISIBILITY_PRESET hidden)
 
@@ -42,6 +50,13 @@ find_package(NLopt REQUIRED)
 
 add_subdirectory(sdk)
 include(sdk/cmake/ManitrackPlugin.cmake)
+# <prefix>/share/manitrack: the shipped configs, the documentation and the SDK example (the
+# last two also with --component sdk, for plugin authors).
+set(MANITRACK_DATA_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/manitrack)
+install(DIRECTORY share/configs/ DESTINATION ${MANITRACK_DATA_INSTALL_DIR}/configs)
+install(DIRECTORY docs/ DESTINATION ${MANITRACK_DATA_INSTALL_DIR}/docs COMPONENT sdk)
+install(FILES README.md DESTINATION ${MANITRACK_DATA_INSTALL_DIR}/docs COMPONENT sdk)
+install(DIRECTORY sdk/examples/ DESTINATION ${MANITRACK_DATA_INSTALL_DIR}/examples COMPONENT sdk)
 add_subdirectory(engine)
 add_subdirectory(plugins)
 add_subdirectory(apps)

@@ -32,7 +32,7 @@ using namespace manitrack;
 
 int main(int argc, char** argv) {
   std::string config_path, split, methods_list, noise, out_dir;
-  std::vector<std::string> overrides;
+  std::vector<std::string> overrides, plugin_paths;
   std::uint64_t seed = 1;
   double idle_threshold = evaluation::IdleOptions{}.threshold_deg;
   double idle_gate = evaluation::IdleOptions{}.standing_gate_deg;
@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
                                             "default: the --config alone")
       ("noise", po::value(&noise), "on|off: noisy or clean virtual sensors (default: the config's [data] noise)")
       ("set", po::value(&overrides)->composing(), "section.key=value override applied to every config (repeatable)")
+      ("plugin-path", po::value(&plugin_paths)->composing(), engine::kPluginPathHelp)
       ("seed", po::value(&seed)->default_value(1), "seed of the trackers (sequence k of a fold runs with seed + k)")
       ("idle-threshold", po::value(&idle_threshold)->default_value(idle_threshold),
        "leading (trailing) frames within this many degrees per joint of their recording's first (last) frame "
@@ -73,8 +74,8 @@ int main(int argc, char** argv) {
 
     engine::register_compound_methods();
     baselines::register_baseline_methods();
-    const engine::Config base = engine::load_config(config_path, overrides);
-    const engine::PluginRegistry registry(engine::registry_options(base));
+    const engine::Config base = engine::load_config(config_path, overrides, &std::cerr);
+    const engine::PluginRegistry registry(engine::registry_options(base, plugin_paths, &std::cerr));
 
     evaluation::EvaluateOptions eval;
     eval.split = split;

@@ -18,12 +18,12 @@ int main(int argc, char** argv) {
   std::string config_file;
   po::options_description options(
       "Usage: manitrack-plugins [--plugin-path DIR]... [--config FILE] [--name PLUGIN]\n\n"
-      "Lists the plugins found, in search order: MANITRACK_PLUGIN_PATH, --plugin-path and the\n"
-      "config's [plugins] path, the build tree, the install prefix.\n\nOptions");
+      "Lists the plugins found, in search order: MANITRACK_PLUGIN_PATH, --plugin-path, the config's\n"
+      "[plugins] path, the build tree, the installation (beside this program's bin/), and the\n"
+      "directories refused as untrusted (docs/plugins.md).\n\nOptions");
   options.add_options()
       ("help,h", "print this help")
-      ("plugin-path,p", po::value(&plugin_paths)->composing(),
-       "extra plugin directory, searched after MANITRACK_PLUGIN_PATH (repeatable)")
+      ("plugin-path,p", po::value(&plugin_paths)->composing(), manitrack::engine::kPluginPathHelp)
       ("config,c", po::value(&config_file), "also search the directories of this config's [plugins] path")
       ("name,n", po::value(&name), "print the details of one plugin (exit status 1 if it is missing or broken)");
   try {
@@ -34,14 +34,9 @@ int main(int argc, char** argv) {
       std::cout << options << "\n";
       return 0;
     }
-    manitrack::engine::PluginRegistry::Options registry_options;
-    registry_options.directories = plugin_paths;
-    if (!config_file.empty()) {
-      for (const auto& d : manitrack::engine::plugin_directories(manitrack::engine::Config::from_file(config_file))) {
-        registry_options.directories.push_back(d);
-      }
-    }
-    const manitrack::engine::PluginRegistry registry(registry_options);
+    const manitrack::engine::Config config =
+        config_file.empty() ? manitrack::engine::Config() : manitrack::engine::Config::from_file(config_file);
+    const manitrack::engine::PluginRegistry registry(manitrack::engine::registry_options(config, plugin_paths, &std::cerr));
     if (!name.empty()) {
       std::cout << registry.describe(name);
     } else {

@@ -69,7 +69,7 @@ struct Latency {
 
 int main(int argc, char** argv) {
   std::string model_path, sensors_path, out_path;
-  std::vector<std::string> sets;
+  std::vector<std::string> sets, plugin_paths;
   bool stream = false, quiet = false;
   std::uint64_t seed = 1;
   po::options_description options(
@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
        "process line by line, flush each output line, report per-frame latency on stderr")
       ("seed", po::value(&seed), "random seed of the particle filter (default 1)")
       ("set", po::value(&sets)->composing(), "change a [tracker] value of the model, e.g. tracker.particles=800")
+      ("plugin-path,p", po::value(&plugin_paths)->composing(), kPluginPathHelp)
       ("quiet,q", po::bool_switch(&quiet), "no progress or summary on stderr");
   std::string partial;  // stream mode: an output file being written, removed on failure
   try {
@@ -100,7 +101,8 @@ int main(int argc, char** argv) {
     register_compound_methods();
     baselines::register_baseline_methods();
     const ModelFile model = read_model_file(model_path);
-    const PluginRegistry registry;
+    // The model's own plugin directories are the last resort (docs/plugins.md).
+    const PluginRegistry registry(model_registry_options(model.config_text, plugin_paths, &std::cerr));
     std::unique_ptr<Estimator> estimator = load_estimator(model, registry);
     apply_tracker_overrides(*estimator, sets);
     if (estimator->sensor_dim() != static_cast<Eigen::Index>(model.sensors.columns.size())) {

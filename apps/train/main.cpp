@@ -46,7 +46,7 @@ data::Fold fold_from_manifest(const std::string& path, const data::FoldOptions& 
 
 int main(int argc, char** argv) {
   std::string config_file, split, manifest, out;
-  std::vector<std::string> sets;
+  std::vector<std::string> sets, plugin_paths;
   bool quiet = false;
   po::options_description options(
       "Usage: manitrack-train --config FILE (--split FOLD | --manifest CSV) [--set section.key=value]... --out MODEL\n\n"
@@ -59,6 +59,7 @@ int main(int argc, char** argv) {
       ("split,s", po::value(&split), "named fold whose training part is used, e.g. bandai-10/take-6")
       ("manifest,m", po::value(&manifest), "manifest CSV (file,subject,activity,take[,first,last]) instead of --split")
       ("set", po::value(&sets)->composing(), "override a config value, e.g. --set tracker.particles=800 (repeatable)")
+      ("plugin-path,p", po::value(&plugin_paths)->composing(), kPluginPathHelp)
       ("out,o", po::value(&out), "model file to write (written to a temporary file, then renamed)")
       ("quiet,q", po::bool_switch(&quiet), "no progress or summary");
   try {
@@ -75,8 +76,8 @@ int main(int argc, char** argv) {
 
     register_compound_methods();
     baselines::register_baseline_methods();
-    Config config = load_config(config_file, sets);
-    const PluginRegistry registry(registry_options(config));
+    Config config = load_config(config_file, sets, &std::cerr);
+    const PluginRegistry registry(registry_options(config, plugin_paths, &std::cerr));
     const std::vector<SectionSpec> sections = config_sections(config, registry);
     validate(config, registry, sections);
     const std::string method = model_method(config);

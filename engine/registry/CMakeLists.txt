@@ -9,7 +9,10 @@ target_link_libraries(manitrack_registry
   PUBLIC manitrack::sdk
   PRIVATE Boost::boost Boost::filesystem ${CMAKE_DL_LIBS})
 set_target_properties(manitrack_registry PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# The two fixed search locations, baked in (see "Discovery order" in registry.hpp).
+# The installed plugin directory relative to the installed apps ("../lib/manitrack/plugins"):
+# the registry resolves it from the running executable, so nothing absolute (neither this
+# build tree nor the configure-time prefix) is compiled in (see "Discovery order" in registry.hpp).
+file(RELATIVE_PATH _plugin_dir_from_bindir /${CMAKE_INSTALL_BINDIR} /${MANITRACK_PLUGIN_INSTALL_DIR})
 target_compile_definitions(manitrack_registry PRIVATE
-  MANITRACK_PLUGIN_BUILD_DIR="${MANITRACK_PLUGIN_BUILD_DIR}"
-  MANITRACK_PLUGIN_INSTALL_DIR="${CMAKE_INSTALL_PREFIX}/${MANITRACK_PLUGIN_INSTALL_DIR}")
+  MANITRACK_PLUGIN_DIR_FROM_BINDIR="${_plugin_dir_from_bindir}"
+  MANITRACK_PLUGIN_INSTALL_SUBDIR="${MANITRACK_PLUGIN_INSTALL_DIR}")

@@ -1,4 +1,4 @@
-// direct_regression through the real plugin registry (build/plugins/libnadaraya_watson.so).
+// direct_regression through the real plugin registry (build/lib/manitrack/plugins/libnadaraya_watson.so).
 #include <catch2/catch.hpp>
 
 #include <cmath>

@@ -2,6 +2,9 @@
 // resolved round trip.
 #include <catch2/catch.hpp>
 
+#include <filesystem>
+#include <sstream>
+
 #include "example_sections.hpp"
 #include "manitrack/engine/config.hpp"
 
@@ -281,4 +284,62 @@ TEST_CASE("[plugins] path is relative to the config file and feeds the registry"
   o.use_environment = o.use_build_tree = o.use_install_prefix = false;
   CHECK(PluginRegistry(o).has("fixture_prior"));
   CHECK_THAT(error_of([&] { validate(c, fixtures(), {}); }), Contains("plugin directory '/abs/dir' does not exist"));
+}
+
+TEST_CASE("overrides: an empty value removes a key, choosing another plugin drops the previous plugin keys") {
+  Config c = Config::from_string(base_ini("[embedder.walk]\nscale = 5\n"), "s.ini");
+  c.set_override("sensor_regressor.offset=");
+  CHECK_FALSE(c.get("sensor_regressor", "offset"));
+  REQUIRE(c.notices().size() == 1);
+  CHECK(c.notices()[0] == "--set sensor_regressor.offset=: removed 'offset' from [sensor_regressor] (set at s.ini:11)");
+  c.set_override("tracker.not_there=");  // removing an absent key is no error and no notice
+  CHECK(c.notices().size() == 1);
+
+  // [embedder] chose fixture_embedder with dims = 3 (line 6); a --set given before the switch
+  // is dropped too, one given after it stays.
+  c.set_override("embedder.stride=2");
+  c.set_override("embedder.plugin=fixture_other");
+  c.set_override("embedder.depth=4");
+  CHECK_FALSE(c.get("embedder", "dims"));
+  CHECK_FALSE(c.get("embedder", "stride"));
+  CHECK(c.get("embedder", "depth")->value == "4");
+  REQUIRE(c.notices().size() == 2);
+  CHECK_THAT(c.notices()[1], StartsWith("--set embedder.plugin=fixture_other: [embedder] now chooses 'fixture_other' "
+                                        "instead of 'fixture_embedder', so the keys set there before (for "
+                                        "'fixture_embedder') are dropped: dims (s.ini:6), stride (--set embedder.stride=2)"));
+  // An activity section inherits the role's plugin; switching it drops its keys as well.
+  c.set_override("embedder.walk.plugin=fixture_third");
+  CHECK_FALSE(c.get("embedder.walk", "scale"));
+  CHECK_THAT(c.notices().back(), Contains("instead of 'fixture_other'") && Contains("scale (s.ini:17)"));
+  // The same plugin again drops nothing.
+  c.set_override("embedder.plugin=fixture_other");
+  CHECK(c.get("embedder", "depth"));
+
+  std::ostringstream notes;
+  load_config("", {"tracker.particles=5", "tracker.particles="}, &notes);
+  CHECK(notes.str() == "note: --set tracker.particles=: removed 'particles' from [tracker] (set at --set "
+                       "tracker.particles=5)\n");
+}
+
+TEST_CASE("a model remembers where its plugins came from, track searches there last") {
+  // fixtures() found every plugin in kGood, a directory named by an option: the resolved config
+  // (what a model stores) names it in [plugins] path.
+  const Config c = Config::from_string(base_ini(), "m.ini");
+  const std::string resolved = resolved_ini(c, fixtures(), manitrack::test::example_sections());
+  CHECK_THAT(resolved, Contains("\n[plugins]\npath = " + kGood + "\n"));
+  CHECK(remembered_plugin_directories(resolved) == std::vector<std::string>{kGood});
+  CHECK(remembered_plugin_directories("[plugins]\npath = relative:" + kGood + "\n") == std::vector<std::string>{kGood});
+  CHECK(remembered_plugin_directories("not an ini").empty());
+
+  const PluginRegistry::Options o = model_registry_options(resolved, {"some/dir"});
+  REQUIRE(o.directories.size() == 1);
+  CHECK(o.directories[0] == (std::filesystem::current_path() / "some/dir").string());  // absolute now
+  CHECK(o.fallback_directories == std::vector<std::string>{kGood});
+  CHECK(o.remedy.find("[plugins]") == std::string::npos);  // track reads no config file
+  PluginRegistry::Options just_model = o;
+  just_model.use_environment = just_model.use_build_tree = just_model.use_install_prefix = false;
+  const PluginRegistry registry(just_model);
+  CHECK(registry.has("fixture_prior"));
+  CHECK(registry.search_directories().back().origin == "model");
+  CHECK_THAT(error_of([&] { registry.info("nope"); }), Contains("Add a directory with --plugin-path or MANITRACK_PLUGIN_PATH"));
 }

@@ -1,5 +1,5 @@
 # Registry tests. Fixture plugins are built only for the tests, into three directories
-# under <build>/tests/fixtures (never into build/plugins, never installed):
+# under <build>/tests/fixtures (never into build/lib/manitrack/plugins, never installed):
 #   good/    one good plugin of each kind + one whose factory throws
 #   broken/  wrong ABI, missing descriptor, not a plugin, unresolved symbol, bad
 #            parameter default, a file that is not ELF at all

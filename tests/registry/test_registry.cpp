@@ -1,6 +1,11 @@
 // Plugin registry: discovery, ABI handshake, errors, kinds, lifetime, search order.
 #include <dlfcn.h>
 #include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <sstream>
 
 #include <catch2/catch.hpp>
 
@@ -251,14 +256,24 @@ TEST_CASE("search order: MANITRACK_PLUGIN_PATH left to right, then option direct
     CHECK(registry.info("fixture_embedder").version == "1.0.0");
     CHECK(registry.shadowed().size() == 1);
   }
-  SECTION("the build tree and install prefix come last") {
+  SECTION("the build tree and the installation come after the options, the fallback directories last") {
     PluginRegistry::Options o = only({kGood});
     o.use_build_tree = true;
     o.use_install_prefix = true;
+    o.fallback_directories = {kShadow};
     const auto dirs = PluginRegistry(o).search_directories();
+    // This test runs from <build>/tests: the build tree's plugins and "<exe>/../lib/manitrack/plugins"
+    // are the same folder (the build tree has the layout of an installation), searched once.
+    const std::string build_plugins =
+        (std::filesystem::canonical(MANITRACK_BINARY_DIR) / "lib/manitrack/plugins").string();
+    CHECK(PluginRegistry::build_tree_directory() == build_plugins);
+    CHECK(PluginRegistry::install_prefix_directory() == build_plugins);
+    CHECK(PluginRegistry::application_directory() == (std::filesystem::canonical(MANITRACK_BINARY_DIR) / "tests").string());
     REQUIRE(dirs.size() == 3);
     CHECK(dirs[1].origin == "build tree");
-    CHECK(dirs[2].origin == "install prefix");
+    CHECK(dirs[1].path == build_plugins);
+    CHECK(dirs[2].origin == "model");
+    CHECK(dirs[2].path == kShadow);
   }
 }
 
@@ -266,4 +281,113 @@ TEST_CASE("nearest names ignore far-off candidates") {
   using manitrack::engine::nearest_names;
   CHECK(nearest_names("partciles", {"particles", "p_switch", "seed"}) == std::vector<std::string>{"particles"});
   CHECK(nearest_names("zzz", {"particles", "seed"}).empty());
+}
+
+// ---------------------------------------------------------------------------- trust
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh folder under the temporary directory with a copy of one good fixture library.
+struct PluginFolder {
+  fs::path root, dir;
+  explicit PluginFolder(const std::string& tag) {
+    root = fs::temp_directory_path() / ("manitrack-trust-" + tag + "-" + std::to_string(::getpid()));
+    fs::remove_all(root);
+    dir = root / "plugins";
+    fs::create_directories(dir);
+    fs::permissions(root, fs::perms(0755));
+    fs::permissions(dir, fs::perms(0755));
+    fs::copy_file(kGood + "/libfixture_prior.so", dir / "libfixture_prior.so");
+    fs::permissions(dir / "libfixture_prior.so", fs::perms(0755));
+  }
+  ~PluginFolder() { fs::remove_all(root); }
+};
+
+}  // namespace
+
+TEST_CASE("trust: a relative plugin directory is refused, from the environment or an option") {
+  SECTION("MANITRACK_PLUGIN_PATH=.") {
+    const fs::path old = fs::current_path();
+    fs::current_path(kGood);  // the folder holds plugins: a relative entry would load them
+    ScopedEnv env("MANITRACK_PLUGIN_PATH", ".");
+    PluginRegistry::Options o = only({});
+    o.use_environment = true;
+    std::ostringstream warnings;
+    o.warnings = &warnings;
+    const PluginRegistry registry(o);
+    fs::current_path(old);
+    CHECK_FALSE(registry.has("fixture_prior"));
+    REQUIRE(registry.search_directories().size() == 1);
+    CHECK_THAT(registry.search_directories()[0].refused, Contains("relative path"));
+    CHECK_THAT(warnings.str(), Contains("warning: plugin directory '.' (from MANITRACK_PLUGIN_PATH) is not searched"));
+    CHECK_THAT(error_of([&] { registry.info("fixture_prior"); }), Contains("refused, it is a relative path"));
+  }
+  SECTION("an option directory") {
+    const PluginRegistry registry(only({"tests/fixtures/good"}));
+    CHECK_FALSE(registry.has("fixture_prior"));
+    CHECK_THAT(registry.report(), Contains("refused: it is a relative path"));
+  }
+}
+
+TEST_CASE("trust: folders and libraries writable by others, or owned by another user, are refused") {
+  SECTION("a trusted copy loads (the control case)") {
+    PluginFolder f("control");
+    const PluginRegistry registry(only({f.dir.string()}));
+    CHECK(registry.has("fixture_prior"));
+    CHECK(manitrack::engine::untrusted_reason(f.dir.string()).empty());
+  }
+  SECTION("a group-writable plugin directory") {
+    PluginFolder f("group");
+    fs::permissions(f.dir, fs::perms(0775));
+    PluginRegistry::Options o = only({f.dir.string()});
+    std::ostringstream warnings;
+    o.warnings = &warnings;
+    const PluginRegistry registry(o);
+    CHECK_FALSE(registry.has("fixture_prior"));
+    CHECK_THAT(registry.search_directories()[0].refused, Contains("is writable by its group (mode 0775)"));
+    CHECK_THAT(warnings.str(), Contains("MANITRACK_TRUSTED_PLUGIN_DIRS"));
+    SECTION("allowed when named as trusted, by option or environment") {
+      PluginRegistry::Options allowed = only({f.dir.string()});
+      allowed.trusted_directories = {f.root.string()};
+      CHECK(PluginRegistry(allowed).has("fixture_prior"));
+      ScopedEnv env("MANITRACK_TRUSTED_PLUGIN_DIRS", f.dir.string());
+      PluginRegistry::Options from_env = only({f.dir.string()});
+      from_env.use_environment = true;
+      CHECK(PluginRegistry(from_env).has("fixture_prior"));
+    }
+  }
+  SECTION("a world-writable folder above it (without the sticky bit)") {
+    PluginFolder f("above");
+    fs::permissions(f.root, fs::perms(0777));
+    const std::string why = manitrack::engine::untrusted_reason(f.dir.string());
+    CHECK_THAT(why, Contains("'" + f.root.string() + "' (above '" + f.dir.string() + "') is writable by everyone"));
+    CHECK_FALSE(PluginRegistry(only({f.dir.string()})).has("fixture_prior"));
+    // With the sticky bit (as /tmp has) nobody else can replace what is below it.
+    fs::permissions(f.root, fs::perms(01777));
+    CHECK(manitrack::engine::untrusted_reason(f.dir.string()).empty());
+    CHECK(PluginRegistry(only({f.dir.string()})).has("fixture_prior"));
+  }
+  SECTION("a world-writable library is listed as broken, not loaded") {
+    PluginFolder f("file");
+    fs::permissions(f.dir / "libfixture_prior.so", fs::perms(0757));
+    const PluginRegistry registry(only({f.dir.string()}));
+    CHECK_FALSE(registry.has("fixture_prior"));
+    const auto& b = broken_named(registry, "libfixture_prior.so");
+    CHECK_THAT(b.reason, Contains("not loaded, not trusted") && Contains("is writable by everyone (mode 0757)"));
+    CHECK_THAT(error_of([&] { registry.info("fixture_prior"); }), Contains("cannot be used: not loaded, not trusted"));
+  }
+  SECTION("a library owned by another user") {
+    if (::geteuid() != 0) {
+      WARN("not root: cannot make a file owned by another user; the ownership case is not run");
+      return;
+    }
+    PluginFolder f("owner");
+    REQUIRE(::chown((f.dir / "libfixture_prior.so").c_str(), 65534, 65534) == 0);
+    const PluginRegistry registry(only({f.dir.string()}));
+    CHECK_FALSE(registry.has("fixture_prior"));
+    CHECK_THAT(broken_named(registry, "libfixture_prior.so").reason,
+               Contains("is owned by uid 65534") && Contains("not by root or you (uid 0"));
+  }
 }

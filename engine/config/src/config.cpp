@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <ostream>
 #include <set>
 #include <sstream>
 
@@ -208,7 +209,40 @@ void Config::set_override(const std::string& assignment) {
     throw Error("--set '" + assignment + "': expected section.key=value (e.g. tracker.particles=800; the key is "
                 "after the last dot, so embedder.walk.k=20 sets k in [embedder.walk])");
   }
-  add(section, key, ConfigEntry{trim(assignment.substr(eq + 1)), "--set " + assignment, 0}, true);
+  const std::string value = trim(assignment.substr(eq + 1));
+  const std::string origin = "--set " + trim(assignment);
+  auto s = sections_.find(section);
+  if (value.empty()) {
+    if (s != sections_.end() && s->second.count(key)) {
+      notices_.push_back(origin + ": removed '" + key + "' from [" + section + "] (set at " +
+                         location(s->second[key]) + ")");
+      s->second.erase(key);
+    }
+    return;
+  }
+  const std::string role = section.substr(0, section.find('.'));
+  if (key == "plugin" && role_from_section(role) && s != sections_.end()) {
+    // An activity section without its own plugin key inherits the role's plugin.
+    std::optional<ConfigEntry> previous = get(section, "plugin");
+    if (!previous && role != section) previous = get(role, "plugin");
+    if (previous && previous->value != value) {
+      std::string dropped;
+      for (auto it = s->second.begin(); it != s->second.end();) {
+        if (it->first != "plugin") {
+          dropped += (dropped.empty() ? "" : ", ") + it->first + " (" + location(it->second) + ")";
+          it = s->second.erase(it);
+        } else {
+          ++it;
+        }
+      }
+      if (!dropped.empty()) {
+        notices_.push_back(origin + ": [" + section + "] now chooses '" + value + "' instead of '" +
+                           previous->value + "', so the keys set there before (for '" + previous->value +
+                           "') are dropped: " + dropped);
+      }
+    }
+  }
+  add(section, key, ConfigEntry{value, origin, 0}, true);
 }
 
 std::optional<ConfigEntry> Config::get(const std::string& section, const std::string& key) const {
@@ -229,9 +263,12 @@ std::string Config::section_location(const std::string& name) const {
   return s == section_locations_.end() ? source_ : s->second;
 }
 
-Config load_config(const std::string& path, const std::vector<std::string>& overrides) {
+Config load_config(const std::string& path, const std::vector<std::string>& overrides, std::ostream* notices) {
   Config config = path.empty() ? Config() : Config::from_file(path);
   for (const auto& o : overrides) config.set_override(o);
+  if (notices) {
+    for (const auto& n : config.notices()) *notices << "note: " << n << "\n";
+  }
   return config;
 }
 
@@ -522,10 +559,48 @@ std::vector<std::string> plugin_directories(const Config& config) {
   return out;
 }
 
-PluginRegistry::Options registry_options(const Config& config) {
+PluginRegistry::Options registry_options(const Config& config, const std::vector<std::string>& plugin_paths,
+                                         std::ostream* warnings) {
   PluginRegistry::Options options;
-  options.directories = plugin_directories(config);
+  for (const auto& d : plugin_paths) {
+    if (d.empty()) continue;
+    // Typed on this command line, so the working directory is what the user meant.
+    std::error_code ec;
+    options.directories.push_back(fs::absolute(d, ec).lexically_normal().string());
+  }
+  for (const auto& d : plugin_directories(config)) options.directories.push_back(d);
+  options.warnings = warnings;
   return options;
+}
+
+PluginRegistry::Options model_registry_options(const std::string& model_config_text,
+                                               const std::vector<std::string>& plugin_paths, std::ostream* warnings) {
+  PluginRegistry::Options options = registry_options(Config(), plugin_paths, warnings);
+  options.fallback_directories = remembered_plugin_directories(model_config_text);
+  options.remedy = "--plugin-path or MANITRACK_PLUGIN_PATH";
+  return options;
+}
+
+const char* const kPluginPathHelp =
+    "extra plugin directory, searched after MANITRACK_PLUGIN_PATH and before the config's [plugins] path, the "
+    "build tree and the installation (repeatable; docs/plugins.md)";
+
+std::vector<std::string> remembered_plugin_directories(const std::string& config_text) {
+  std::vector<std::string> out;
+  Config stored;
+  try {
+    stored = Config::from_string(config_text, "the model's resolved config");
+  } catch (const Error&) {
+    return out;  // a model whose config does not parse remembers nothing; loading reports the rest
+  }
+  const auto path = stored.get("plugins", "path");
+  if (!path) return out;
+  std::istringstream in(path->value);
+  for (std::string item; std::getline(in, item, ':');) {
+    item = trim(item);
+    if (!item.empty() && fs::path(item).is_absolute()) out.push_back(item);
+  }
+  return out;
 }
 
 // ---------------------------------------------------------------------------- printing
@@ -552,7 +627,25 @@ std::string resolved_ini(const Config& config, const PluginRegistry& registry,
   if (!config.source().empty()) out << ", from " << config.source();
   out << ".\n# Reading it back gives the same configuration.\n";
 
-  const auto dirs = plugin_directories(config);
+  std::vector<std::string> dirs = plugin_directories(config);
+  // Where the chosen plugins came from, unless from the build tree or the installation
+  // (found anyway): the model trained with this text then remembers it (manitrack-track).
+  auto remember = [&](const std::string& plugin) {
+    if (!registry.has(plugin)) return;
+    const std::string& dir = registry.info(plugin).directory;
+    for (const auto& d : registry.search_directories()) {
+      if (d.path == dir && (d.origin == "build tree" || d.origin == "install prefix")) return;
+    }
+    if (std::find(dirs.begin(), dirs.end(), dir) == dirs.end()) dirs.push_back(dir);
+  };
+  for (Role role : all_roles()) {
+    if (const auto entry = config.get(section_name(role), "plugin")) remember(entry->value);
+    const std::string prefix = std::string(section_name(role)) + ".";
+    for (const auto& section : config.sections()) {
+      if (section.rfind(prefix, 0) != 0) continue;
+      if (const auto entry = config.get(section, "plugin")) remember(entry->value);
+    }
+  }
   if (!dirs.empty()) {
     std::string joined;
     for (const auto& d : dirs) joined += (joined.empty() ? "" : ":") + d;

@@ -60,9 +60,13 @@ std::shared_ptr<T> restore(const StateArchive& ar, const std::string& prefix, co
   const std::string where = "activity '" + activity + "', role " + role + ", plugin '" + record.plugin + "'";
   if (!registry.has(record.plugin)) {
     std::string dirs;
-    for (const auto& d : registry.searched_directories()) dirs += (dirs.empty() ? "" : ", ") + d;
+    for (const auto& d : registry.search_directories()) {
+      dirs += (dirs.empty() ? "" : ", ") + d.path + " (" + d.origin + (d.refused.empty() ? "" : ", refused: " + d.refused) +
+              ")";
+    }
     throw Error("the model needs plugin '" + record.plugin + "' (version " + record.version + ") for " + where +
-                ", which is not installed; searched: " + dirs + " (set MANITRACK_PLUGIN_PATH or [plugins] path)");
+                ", which is not installed; searched: " + (dirs.empty() ? std::string("no directory") : dirs) +
+                "; add the directory that holds it with " + registry.remedy());
   }
   const PluginInfo& info = registry.info(record.plugin);
   if (!record.version.empty() && major_version(info.version) != major_version(record.version)) {

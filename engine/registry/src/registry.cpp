@@ -1,11 +1,18 @@
 #include "manitrack/engine/registry.hpp"
 
 #include <dlfcn.h>
+#include <pwd.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <ostream>
 #include <set>
 #include <sstream>
 
@@ -14,11 +21,11 @@
 #include "manitrack/sdk/register.hpp"
 #include "manitrack/sdk/version.hpp"
 
-#ifndef MANITRACK_PLUGIN_BUILD_DIR
-#  error "MANITRACK_PLUGIN_BUILD_DIR must be defined by the build (engine/registry/CMakeLists.txt)"
-#endif
-#ifndef MANITRACK_PLUGIN_INSTALL_DIR
-#  error "MANITRACK_PLUGIN_INSTALL_DIR must be defined by the build (engine/registry/CMakeLists.txt)"
+// The installed plugin directory relative to the installed applications' directory
+// ("../lib/manitrack/plugins"): a relative path, so no build or configure-time prefix is
+// baked into the binaries.
+#if !defined(MANITRACK_PLUGIN_DIR_FROM_BINDIR) || !defined(MANITRACK_PLUGIN_INSTALL_SUBDIR)
+#  error "MANITRACK_PLUGIN_DIR_FROM_BINDIR and MANITRACK_PLUGIN_INSTALL_SUBDIR must be defined by the build (engine/registry/CMakeLists.txt)"
 #endif
 
 namespace manitrack::engine {
@@ -199,7 +206,81 @@ std::vector<std::string> split_path_list(const std::string& list) {
   return out;
 }
 
+std::string octal_mode(mode_t mode) {
+  char buf[8];
+  std::snprintf(buf, sizeof buf, "%04o", static_cast<unsigned>(mode & 07777));
+  return buf;
+}
+
+std::string user_name(uid_t uid) {
+  const struct passwd* pw = ::getpwuid(uid);
+  return "uid " + std::to_string(uid) + (pw && pw->pw_name ? " (" + std::string(pw->pw_name) + ")" : "");
+}
+
+// Is `path` (canonical) equal to or below one of `trusted` (canonical)?
+bool under_any(const fs::path& path, const std::vector<std::string>& trusted) {
+  for (const auto& t : trusted) {
+    const fs::path root(t);
+    auto p = path.begin();
+    auto r = root.begin();
+    for (; r != root.end() && p != path.end() && *r == *p; ++r, ++p) {
+    }
+    if (r == root.end()) return true;
+  }
+  return false;
+}
+
+// MANITRACK_TRUSTED_PLUGIN_DIRS and Options::trusted_directories, canonical; relative or
+// missing entries are ignored (they could not match a canonical path anyway).
+std::vector<std::string> trusted_roots(const std::vector<std::string>& given, bool use_environment) {
+  std::vector<std::string> list = given;
+  if (use_environment) {
+    if (const char* env = std::getenv("MANITRACK_TRUSTED_PLUGIN_DIRS")) {
+      for (const auto& d : split_path_list(env)) list.push_back(d);
+    }
+  }
+  std::vector<std::string> out;
+  for (const auto& d : list) {
+    std::error_code ec;
+    if (!fs::path(d).is_absolute()) continue;
+    const fs::path c = fs::canonical(d, ec);
+    if (!ec) out.push_back(c.string());
+  }
+  return out;
+}
+
+const char* kTrustHint =
+    "; fix it with chmod go-w / chown, or, for a deliberately shared folder, name it in "
+    "MANITRACK_TRUSTED_PLUGIN_DIRS (docs/plugins.md, \"Trust model\")";
+
 }  // namespace
+
+std::string untrusted_reason(const std::string& path) {
+  std::error_code ec;
+  const fs::path canonical = fs::canonical(path, ec);
+  if (ec) return "'" + path + "' cannot be resolved: " + ec.message();
+  const uid_t me = ::geteuid();
+  bool first = true;
+  for (fs::path p = canonical;; p = p.parent_path()) {
+    struct stat st {};
+    if (::stat(p.c_str(), &st) != 0) return "cannot stat '" + p.string() + "': " + std::strerror(errno);
+    const std::string what = first ? "'" + p.string() + "'" : "'" + p.string() + "' (above '" + canonical.string() + "')";
+    if (st.st_uid != 0 && st.st_uid != me) {
+      return what + " is owned by " + user_name(st.st_uid) + ", not by root or you (" + user_name(me) + ")";
+    }
+    const bool others_can_write = (st.st_mode & (S_IWGRP | S_IWOTH)) != 0;
+    // The sticky bit lets nobody but the owner rename or delete an entry, so a sticky
+    // world-writable folder above (such as /tmp) cannot swap out what is below it.
+    const bool sticky_ancestor = !first && S_ISDIR(st.st_mode) && (st.st_mode & S_ISVTX) != 0;
+    if (others_can_write && !sticky_ancestor) {
+      return what + " is writable by " + ((st.st_mode & S_IWOTH) ? "everyone" : "its group") + " (mode " +
+             octal_mode(st.st_mode) + ")";
+    }
+    first = false;
+    if (p == p.root_path() || p.parent_path() == p) break;
+  }
+  return {};
+}
 
 std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& candidates,
                                        std::size_t max_count) {
@@ -219,12 +300,38 @@ std::vector<std::string> nearest_names(const std::string& name, const std::vecto
   return out;
 }
 
-std::string PluginRegistry::build_tree_directory() { return MANITRACK_PLUGIN_BUILD_DIR; }
-std::string PluginRegistry::install_prefix_directory() { return MANITRACK_PLUGIN_INSTALL_DIR; }
+std::string PluginRegistry::application_directory() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string() : exe.parent_path().string();
+}
+
+std::string PluginRegistry::build_tree_directory() {
+  const std::string app = application_directory();
+  if (app.empty()) return {};
+  // CMake writes "CMAKE_PROJECT_NAME:STATIC=manitrack" into the cache of this project's
+  // build trees; an installation has no CMakeCache.txt. Programs sit one level below the
+  // build folder (bin/, tests/) or two (bench/tracking/).
+  fs::path build = fs::path(app);
+  for (int up = 0; up < 2; ++up) {
+    build = build.parent_path();
+    std::ifstream cache(build / "CMakeCache.txt");
+    for (std::string line; std::getline(cache, line);) {
+      if (line == "CMAKE_PROJECT_NAME:STATIC=manitrack") return (build / MANITRACK_PLUGIN_INSTALL_SUBDIR).string();
+    }
+  }
+  return {};
+}
+
+std::string PluginRegistry::install_prefix_directory() {
+  const std::string app = application_directory();
+  if (app.empty()) return {};
+  return (fs::path(app) / MANITRACK_PLUGIN_DIR_FROM_BINDIR).lexically_normal().string();
+}
 
 PluginRegistry::PluginRegistry() : PluginRegistry(Options{}) {}
 
-PluginRegistry::PluginRegistry(Options options) {
+PluginRegistry::PluginRegistry(Options options) : remedy_(options.remedy) {
   std::vector<SearchDirectory> wanted;
   if (options.use_environment) {
     if (const char* env = std::getenv("MANITRACK_PLUGIN_PATH")) {
@@ -234,25 +341,54 @@ PluginRegistry::PluginRegistry(Options options) {
   for (const auto& d : options.directories) {
     if (!d.empty()) wanted.push_back({d, "option"});
   }
-  if (options.use_build_tree) wanted.push_back({build_tree_directory(), "build tree"});
-  if (options.use_install_prefix) wanted.push_back({install_prefix_directory(), "install prefix"});
+  if (options.use_build_tree) {
+    const std::string build = build_tree_directory();
+    if (!build.empty()) wanted.push_back({build, "build tree"});
+  }
+  if (options.use_install_prefix) {
+    const std::string installed = install_prefix_directory();
+    if (!installed.empty()) wanted.push_back({installed, "install prefix"});
+  }
+  for (const auto& d : options.fallback_directories) {
+    if (!d.empty()) wanted.push_back({d, "model"});
+  }
+  const std::vector<std::string> trusted = trusted_roots(options.trusted_directories, options.use_environment);
 
   std::set<std::string> seen;
   for (auto& dir : wanted) {
-    std::error_code ec;
-    fs::path absolute = fs::absolute(dir.path, ec);
-    dir.exists = fs::is_directory(absolute, ec);
-    // The canonical form merges "plugins", "./plugins" and symlinks into one entry.
-    dir.path = (dir.exists ? fs::canonical(absolute, ec) : absolute.lexically_normal()).string();
+    if (!fs::path(dir.path).is_absolute()) {
+      // Never resolved against the working directory: "MANITRACK_PLUGIN_PATH=." would run
+      // the code of whatever folder the user happens to be in.
+      dir.refused = "it is a relative path; plugin directories must be absolute (a relative one would load "
+                    "code from wherever the program is started)";
+    } else {
+      std::error_code ec;
+      dir.exists = fs::is_directory(dir.path, ec);
+      // The canonical form merges "plugins", "plugins/." and symlinks into one entry.
+      dir.path = (dir.exists ? fs::canonical(dir.path, ec) : fs::path(dir.path).lexically_normal()).string();
+    }
     if (!seen.insert(dir.path).second) continue;
-    if (dir.exists) scan_directory(dir);
+    if (dir.exists && dir.refused.empty() && !under_any(dir.path, trusted)) {
+      const std::string why = untrusted_reason(dir.path);
+      if (!why.empty()) dir.refused = "not trusted: " + why;
+    }
+    if (!dir.refused.empty()) {
+      if (options.warnings) {
+        *options.warnings << "warning: plugin directory '" << dir.path << "' (from " << dir.origin
+                          << ") is not searched: " << dir.refused << (dir.refused.rfind("not trusted", 0) == 0 ? kTrustHint : "")
+                          << "\n";
+      }
+    } else if (dir.exists) {
+      scan_directory(dir, trusted, options.warnings);
+    }
     directories_.push_back(dir);
   }
   std::sort(plugins_.begin(), plugins_.end(),
             [](const PluginInfo& a, const PluginInfo& b) { return a.name < b.name; });
 }
 
-void PluginRegistry::scan_directory(SearchDirectory& dir) {
+void PluginRegistry::scan_directory(SearchDirectory& dir, const std::vector<std::string>& trusted,
+                                    std::ostream* warnings) {
   std::vector<std::string> files;
   std::error_code ec;
   for (fs::directory_iterator it(dir.path, ec), end; !ec && it != end; it.increment(ec)) {
@@ -268,7 +404,16 @@ void PluginRegistry::scan_directory(SearchDirectory& dir) {
   }
   std::sort(files.begin(), files.end());
   dir.libraries = static_cast<int>(files.size());
-  for (const auto& f : files) load_candidate(f, dir.path);
+  for (const auto& f : files) {
+    // Checked before dlopen: opening a library runs its static initialisers.
+    const std::string why = under_any(f, trusted) ? std::string() : untrusted_reason(f);
+    if (!why.empty()) {
+      broken_.push_back({f, file_stem_name(f), "not loaded, not trusted: " + why + kTrustHint});
+      if (warnings) *warnings << "warning: plugin library '" << f << "' is not loaded: " << why << kTrustHint << "\n";
+      continue;
+    }
+    load_candidate(f, dir.path);
+  }
 }
 
 void PluginRegistry::load_candidate(const std::string& file, const std::string& directory) {
@@ -328,7 +473,9 @@ void PluginRegistry::throw_not_found(const std::string& name) const {
   for (std::size_t i = 0; i < directories_.size(); ++i) {
     const auto& d = directories_[i];
     msg << "\n  " << i + 1 << ". " << d.path << " (" << d.origin << "): ";
-    if (d.exists) {
+    if (!d.refused.empty()) {
+      msg << "refused, " << d.refused;
+    } else if (d.exists) {
       msg << d.libraries << " lib*.so file" << (d.libraries == 1 ? "" : "s");
     } else {
       msg << "does not exist";
@@ -338,8 +485,10 @@ void PluginRegistry::throw_not_found(const std::string& name) const {
   if (plugins_.empty()) msg << " none";
   for (const auto& p : plugins_) msg << " " << p.name << " (" << to_string(p.kind) << ")";
   for (const auto& b : broken_) msg << "\nBroken library " << b.file << ": " << b.reason;
-  msg << "\nAdd a directory with MANITRACK_PLUGIN_PATH, the config key [plugins] path or "
-         "manitrack-plugins --plugin-path.";
+  msg << "\nAdd a directory with " << remedy_ << ", or install the plugin into "
+      << (install_prefix_directory().empty() ? std::string("the installation's lib/manitrack/plugins")
+                                             : install_prefix_directory())
+      << ".";
   throw Error(msg.str());
 }
 

@@ -65,7 +65,9 @@ std::string PluginRegistry::report() const {
   for (std::size_t i = 0; i < directories_.size(); ++i) {
     const auto& d = directories_[i];
     out << "  " << i + 1 << ". " << d.path << "  (" << d.origin << ")  ";
-    if (d.exists) {
+    if (!d.refused.empty()) {
+      out << "refused: " << d.refused << "\n";
+    } else if (d.exists) {
       out << d.libraries << " lib*.so file" << (d.libraries == 1 ? "" : "s") << "\n";
     } else {
       out << "does not exist\n";

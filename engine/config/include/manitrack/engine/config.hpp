@@ -24,6 +24,7 @@
 // LAST dot into section "a.b" and key "c", in files and in --set alike.
 #pragma once
 
+#include <iosfwd>
 #include <map>
 #include <optional>
 #include <string>
@@ -56,8 +57,15 @@ class Config {
   static Config from_string(const std::string& text, const std::string& name);
 
   // Applies "section.key=value" (the --set option); the section may contain dots, the key
-  // is after the LAST dot. Replaces an existing value. Throws on a malformed assignment.
+  // is after the LAST dot. Replaces an existing value; an empty value ("section.key=")
+  // removes the key. Choosing another plugin for a role section ("embedder.plugin=pca" when
+  // the file chose laplacian_eigenmaps) also removes that section's other keys set so far
+  // (file or earlier --set): they were parameters of the previous plugin; keys set after
+  // the switch stay. Each removal is recorded in
+  // notices(). Throws on a malformed assignment.
   void set_override(const std::string& assignment);
+  // One sentence per key an override removed, in order ("--set embedder.plugin=pca: ...").
+  const std::vector<std::string>& notices() const { return notices_; }
 
   std::optional<ConfigEntry> get(const std::string& section, const std::string& key) const;
   bool has_section(const std::string& section) const { return sections_.count(section) != 0; }
@@ -76,11 +84,14 @@ class Config {
   std::map<std::string, std::string> section_locations_;
   std::vector<std::string> order_;
   std::string source_;
+  std::vector<std::string> notices_;
 };
 
 // Reads `path` (if not empty) and applies every --set assignment in order: what an app
-// does with its --config and --set options.
-Config load_config(const std::string& path, const std::vector<std::string>& overrides);
+// does with its --config and --set options. Each notice of set_override is written to
+// `notices` as a "note: ..." line.
+Config load_config(const std::string& path, const std::vector<std::string>& overrides,
+                   std::ostream* notices = nullptr);
 
 // The component roles of a tracker. Role -> plugin kind: embedder -> Embedder,
 // pose_regressor, sensor_regressor and pose_readout -> Regressor, prior -> Prior,
@@ -129,8 +140,10 @@ struct SectionSpec {
 void validate(const Config& config, const PluginRegistry& registry, const std::vector<SectionSpec>& engine_sections,
               const std::vector<std::string>& activities = {}, const std::vector<Role>& required_roles = {});
 
-// The fully resolved config as INI text: every engine section with every key (defaults
-// filled in), every role with its plugin and all of its parameters, and a complete
+// The fully resolved config as INI text: [plugins] path = the config's plugin directories
+// and the directory of every chosen plugin that was found outside the build tree and the
+// installation (so a model remembers where its plugins came from), every engine section
+// with every key (defaults filled in), every role with its plugin and all of its parameters, and a complete
 // [role.activity] section for each per-activity override present (or for each of
 // `activities` that has one). Roles the config does not choose are left out. [P] plugin
 // sections are folded into the roles. Reading the text back and resolving again gives the
@@ -147,7 +160,28 @@ ParameterValues section_values(const Config& config, const SectionSpec& spec);
 // to the directory of the file that wrote them (the working directory for --set).
 std::vector<std::string> plugin_directories(const Config& config);
 
-// Registry options for this config: Options::directories = plugin_directories(config).
-PluginRegistry::Options registry_options(const Config& config);
+// Registry options of an app that loads plugins: Options::directories = its --plugin-path
+// directories (relative ones are taken from the working directory now, and so become
+// absolute, as the registry requires), then plugin_directories(config). Refused directories
+// and libraries (docs/plugins.md "Trust model") are reported on `warnings`.
+PluginRegistry::Options registry_options(const Config& config, const std::vector<std::string>& plugin_paths = {},
+                                         std::ostream* warnings = nullptr);
+
+// The plugin directories a trained model remembers (the [plugins] path of its resolved
+// config, see resolved_ini): the fallback directories manitrack-track searches after its
+// own. `config_text` is ModelFile::config_text; entries that are not absolute are dropped
+// (the registry would refuse them anyway).
+std::vector<std::string> remembered_plugin_directories(const std::string& config_text);
+
+// Registry options of an app that loads a trained model (manitrack-track): its --plugin-path
+// directories (as in registry_options), then, after the build tree and the installation,
+// the model's remembered directories as a fallback. Messages suggest --plugin-path and
+// MANITRACK_PLUGIN_PATH only (such an app reads no config file).
+PluginRegistry::Options model_registry_options(const std::string& model_config_text,
+                                               const std::vector<std::string>& plugin_paths,
+                                               std::ostream* warnings = nullptr);
+
+// The help text of the --plugin-path option, the same in every app.
+extern const char* const kPluginPathHelp;
 
 }  // namespace manitrack::engine

@@ -3,19 +3,40 @@
 // Discovery order (the first library found for a plugin name wins; a library with the same
 // name found later is recorded as shadowed, never silently dropped):
 //   1. each directory of MANITRACK_PLUGIN_PATH, left to right      (Options::use_environment)
-//   2. Options::directories, in order (config key [plugins] path,
-//      manitrack-plugins --plugin-path)                            (always)
-//   3. the build tree's plugin directory, <build>/plugins,
-//      baked in at compile time                                    (Options::use_build_tree)
-//   4. the install prefix, <prefix>/lib/manitrack/plugins          (Options::use_install_prefix)
+//   2. Options::directories, in order (an app's --plugin-path,
+//      then the config key [plugins] path)                         (always)
+//   3. the build tree's plugins, <build>/lib/manitrack/plugins, when the
+//      running executable sits in a manitrack build tree           (Options::use_build_tree)
+//   4. the installation: <exe>/../lib/manitrack/plugins, resolved
+//      from the running executable's location                      (Options::use_install_prefix)
+//   5. Options::fallback_directories (track: the directories the
+//      model's plugins came from when it was trained)              (always)
 // Why this order: explicit beats implicit. A directory someone named for this run (shell
-// environment, config file, command line) expresses intent, so a user can replace a
+// environment, command line, config file) expresses intent, so a user can replace a
 // built-in plugin with their own build (a patched nadaraya_watson, say) without touching
-// the tree; the build tree comes before the install prefix so that a developer running
+// the tree; the build tree comes before the installation so that a developer running
 // from build/ gets the plugins they just compiled, not stale installed ones. The
 // environment precedes the config file like LD_LIBRARY_PATH precedes RUNPATH: it is the
-// per-session override of a file that is shared. Shadowing is listed by manitrack-plugins
-// and shadowed(), so a stale override is visible.
+// per-session override of a file that is shared. A model's remembered directories come
+// last: they only fill in what nothing else provides. Shadowing is listed by
+// manitrack-plugins and shadowed(), so a stale override is visible.
+//
+// Locations 3 and 4 are computed at run time from /proc/self/exe, never baked in: an
+// installed application finds the plugins of the prefix it was installed to, wherever that
+// is, and carries no path of the tree it was built in. "A manitrack build tree" is the
+// parent (or grandparent) of the executable's directory when it holds the CMakeCache.txt of
+// project manitrack (build/bin/manitrack-train, build/tests/test_x, build/bench/tracking/x);
+// its plugins are in <build>/lib/manitrack/plugins (the build tree mirrors an installation).
+//
+// Trust (docs/plugins.md "Trust model"): loading a library runs its code, so a directory is
+// searched only if it is absolute and it and every folder above it are owned by root or the
+// caller and writable by nobody else (an ancestor with the sticky bit, such as /tmp, may be
+// world-writable); a library file must pass the same test. A directory that fails is
+// recorded with the reason (SearchDirectory::refused) and not listed; a library that fails
+// is recorded as broken without being opened. Directories named in
+// MANITRACK_TRUSTED_PLUGIN_DIRS or Options::trusted_directories (and everything below them)
+// skip the ownership and permission test, for a deliberately shared group folder. Relative
+// directories are refused always: their meaning changes with the working directory.
 //
 // In each directory the files named lib*.so are candidates, in lexicographic order. Each is
 // loaded by absolute path with Boost.DLL (rtld_local | rtld_now, so an unresolved symbol
@@ -43,6 +64,7 @@
 // factory, which plugin authors must keep free of unsynchronised global state.
 #pragma once
 
+#include <iosfwd>
 #include <map>
 #include <memory>
 #include <string>
@@ -91,25 +113,40 @@ struct ShadowedPlugin {
 // One search directory, in search order, and where it came from.
 struct SearchDirectory {
   std::string path;
-  std::string origin;  // "MANITRACK_PLUGIN_PATH", "option", "build tree", "install prefix"
+  std::string origin;  // "MANITRACK_PLUGIN_PATH", "option", "build tree", "install prefix", "model"
   bool exists = false;
   int libraries = 0;   // lib*.so files seen there
+  std::string refused;  // why it was not searched (relative, unsafe owner or mode); empty if searched
 };
 
 class PluginRegistry {
  public:
   struct Options {
     // Extra directories searched after MANITRACK_PLUGIN_PATH and before the build tree,
-    // e.g. the config key [plugins] path or manitrack-plugins --plugin-path. Default none.
+    // e.g. an app's --plugin-path and the config key [plugins] path. Must be absolute
+    // (registry_options() in config.hpp makes command-line ones so). Default none.
     std::vector<std::string> directories;
+    // Searched after everything else: the directories a model's plugins were found in
+    // when it was trained (manitrack-track). Default none.
+    std::vector<std::string> fallback_directories;
+    // Directories exempt from the ownership/permission test, with everything below them;
+    // added to those of MANITRACK_TRUSTED_PLUGIN_DIRS (colon-separated, absolute). Default none.
+    std::vector<std::string> trusted_directories;
     // Search MANITRACK_PLUGIN_PATH (colon-separated, empty entries ignored). Default true;
     // tests turn it off to be independent of the caller's shell.
     bool use_environment = true;
-    // Search <build>/plugins of the tree this library was compiled in. Default true; turn
-    // off for an installed application that must not pick up a developer's build.
+    // Search <build>/plugins when the running executable is in a manitrack build tree
+    // (see above). Default true.
     bool use_build_tree = true;
-    // Search <install prefix>/lib/manitrack/plugins. Default true.
+    // Search the installation's plugin directory, <exe dir>/../lib/manitrack/plugins.
+    // Default true.
     bool use_install_prefix = true;
+    // Where each refused directory or library is reported, one "warning: ..." line each, as
+    // discovery meets it (apps pass std::cerr). Default: nowhere (still listed by report()).
+    std::ostream* warnings = nullptr;
+    // How the user of this program can add a plugin directory, quoted by "not found"
+    // messages: only what the program offers (manitrack-track reads no config file).
+    std::string remedy = "--plugin-path, MANITRACK_PLUGIN_PATH or the config key [plugins] path";
   };
 
   // Runs discovery. Never throws for a bad library (it is recorded as broken); throws
@@ -124,6 +161,8 @@ class PluginRegistry {
   const std::vector<SearchDirectory>& search_directories() const { return directories_; }
   // Just the paths of search_directories(), in order.
   std::vector<std::string> searched_directories() const;
+  // Options::remedy: how to add a directory (for messages of code that loads plugins).
+  const std::string& remedy() const { return remedy_; }
 
   bool has(const std::string& name) const;
   // Throws manitrack::Error: for a broken library of that name, its reason; for an unknown
@@ -151,12 +190,16 @@ class PluginRegistry {
   // Details of one plugin (throws like info()).
   std::string describe(const std::string& name) const;
 
-  // Compile-time locations (for messages and docs).
+  // The run-time locations (for messages, docs and tests): the directory of the running
+  // executable ("" if /proc/self/exe cannot be read); <build>/plugins if that executable is
+  // in a manitrack build tree, else ""; <exe dir>/../lib/manitrack/plugins (the relative part
+  // is fixed at configure time: CMAKE_INSTALL_BINDIR to the plugin install directory).
+  static std::string application_directory();
   static std::string build_tree_directory();
   static std::string install_prefix_directory();
 
  private:
-  void scan_directory(SearchDirectory& dir);
+  void scan_directory(SearchDirectory& dir, const std::vector<std::string>& trusted, std::ostream* warnings);
   void load_candidate(const std::string& file, const std::string& directory);
   [[noreturn]] void throw_not_found(const std::string& name) const;
 
@@ -164,6 +207,7 @@ class PluginRegistry {
   std::vector<BrokenLibrary> broken_;
   std::vector<ShadowedPlugin> shadowed_;
   std::vector<SearchDirectory> directories_;
+  std::string remedy_;
   // name -> library and descriptor of the winning plugin.
   std::map<std::string, std::shared_ptr<const detail::LoadedPlugin>> loaded_;
 };
@@ -203,5 +247,11 @@ std::shared_ptr<T> PluginRegistry::create(const std::string& name,
 // off misleads more than it helps). Shared by the registry and the config validator.
 std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& candidates,
                                        std::size_t max_count = 3);
+
+// Why the absolute path `path` may not be trusted to hold code, or "" when it may: it and
+// every folder above it must be owned by root or the effective user and not be writable by
+// group or others (a folder above it may be, if it has the sticky bit: /tmp). The sentence
+// names the offending path, its owner and its mode. Symbolic links are resolved first.
+std::string untrusted_reason(const std::string& path);
 
 }  // namespace manitrack::engine
