@@ -128,7 +128,11 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-    const std::string configs_dir = config_path.empty() ? "share/configs" : fs::path(config_path).parent_path().string();
+    // "--config my.ini" names a file in the working directory: its folder is ".", not "".
+    const std::string configs_dir =
+        config_path.empty() ? "share/configs"
+                            : (fs::path(config_path).parent_path().empty() ? std::string(".")
+                                                                           : fs::path(config_path).parent_path().string());
     std::vector<evaluation::MethodSpec> methods;
     if (methods_list.empty()) {
       if (config_path.empty()) throw Error("give --config, --methods, or both.");
@@ -170,6 +174,11 @@ int main(int argc, char** argv) {
       methods.push_back(std::move(spec));
     }
 
+    // Every problem of every column at once, before any data are read or any method trains.
+    std::vector<engine::LabelledConfig> checks;
+    for (const auto& m : methods)
+      checks.push_back({methods_list.empty() ? std::string() : "--methods item '" + m.label + "'", &m.config, m.method});
+    engine::validate_configs(checks, registry);
     const evaluation::Report report = evaluation::evaluate(methods, eval, registry);
     evaluation::write_report_files(report, out_dir);
     evaluation::write_brief(report, std::cout);

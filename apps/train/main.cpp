@@ -78,10 +78,10 @@ int main(int argc, char** argv) {
     baselines::register_baseline_methods();
     Config config = load_config(config_file, sets, &std::cerr);
     const PluginRegistry registry(registry_options(config, plugin_paths, &std::cerr));
+    // Every problem of the config at once, before any data are read.
+    validate_configs({{"", &config}}, registry);
     const std::vector<SectionSpec> sections = config_sections(config, registry);
-    validate(config, registry, sections);
     const std::string method = model_method(config);
-    find_method(method);  // fail before loading data when the method is unknown
 
     const data::FoldOptions fold_opts = fold_options(section_values(config, data_section()));
     const bool tty = !quiet && ::isatty(STDERR_FILENO);

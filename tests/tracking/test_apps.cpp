@@ -258,3 +258,42 @@ TEST_CASE("manitrack-train trains on real BVH files from a manifest and manitrac
   for (std::size_t i = 1; i < rows.size(); ++i) wave += rows[i].find(",wave-right-hand,") != std::string::npos;
   CHECK(wave > 0.6 * (rows.size() - 1));
 }
+
+TEST_CASE("train and evaluate report every config problem at once, before reading any data", "[apps]") {
+  Workspace ws;
+  const std::string config = std::string(MANITRACK_SOURCE_DIR) + "/share/configs/default.ini";
+  // A fold that does not exist: reaching the data would fail differently.
+  Result t = run(kBin + "manitrack-train --config '" + config + "' --split no-such/fold --set embedder.k=0 " +
+                     "--set tracker.partciles=3 --set pose_regressor.bandwidth_scale=-1 --out '" +
+                     (ws.dir / "m.mtm").string() + "'",
+                 ws.dir);
+  CHECK(t.status == 1);
+  CHECK_THAT(t.err, Catch::Contains("--set tracker.partciles=3: unknown key 'partciles' in [tracker]; did you mean 'particles'?"));
+  CHECK_THAT(t.err, !Catch::Contains("loading"));
+  CHECK_FALSE(fs::exists(ws.dir / "m.mtm"));
+  // Once every key is known, each plugin checks its values (by a trial construction), all at once,
+  // each naming the line (here the --set) that set the value.
+  Result r = run(kBin + "manitrack-train --config '" + config + "' --split no-such/fold --set embedder.k=0 " +
+                     "--set pose_regressor.bandwidth_scale=-1 --out '" + (ws.dir / "m.mtm").string() + "'",
+                 ws.dir);
+  CHECK(r.status == 1);
+  CHECK_THAT(r.err, Catch::Contains("--set embedder.k=0: plugin 'laplacian_eigenmaps'") &&
+                        Catch::Contains("failed to construct: parameter 'k' must be in [1, 100000], found 0"));
+  CHECK_THAT(r.err, Catch::Contains("--set pose_regressor.bandwidth_scale=-1: plugin 'nadaraya_watson'") &&
+                        Catch::Contains("bandwidth_scale must be > 0"));
+  CHECK_THAT(r.err, !Catch::Contains("loading"));
+
+  // evaluate: every --methods item is checked before the first fold is loaded; a config named
+  // without a folder is looked up in the working directory (its folder is ".").
+  fs::copy_file(config, ws.dir / "my.ini");
+  Result e = run("cd '" + ws.dir.string() + "' && " + kBin + "manitrack-evaluate --config my.ini --split no-such/fold " +
+                     "--methods 'my,my[embedder.plugin=pca;embedder.k=5],my[tracker.partciles=1]' --out out",
+                 ws.dir);
+  CHECK(e.status == 1);
+  CHECK_THAT(e.err, Catch::Contains("--methods item 'my[embedder.plugin=pca;embedder.k=5]': --set embedder.k=5: unknown key 'k' "
+                             "in [embedder]"));
+  CHECK_THAT(e.err, Catch::Contains("--methods item 'my[tracker.partciles=1]': --set tracker.partciles=1: unknown key"));
+  CHECK_THAT(e.err, !Catch::Contains("--methods item 'my':"));  // the plain column is fine
+  CHECK_THAT(e.err, !Catch::Contains("loading") && !Catch::Contains("neither a config"));
+  CHECK_FALSE(fs::exists(ws.dir / "out"));
+}

@@ -514,7 +514,15 @@ std::shared_ptr<Plugin> PluginRegistry::create_plugin(const std::string& name, P
   try {
     made = loaded.descriptor->create(values);
   } catch (const std::exception& e) {
-    throw Error("plugin '" + name + "'" + where + " failed to construct: " + e.what());
+    // A plugin's message usually starts with the context it was given (ParameterValues::
+    // context() is "plugin 'x' (where)"); say it once.
+    std::string what = e.what();
+    const std::string context_prefix = "plugin '" + name + "'" + where;
+    if (what.rfind(context_prefix, 0) == 0) {
+      what = what.substr(context_prefix.size());
+      what = what.substr(std::min(what.find_first_not_of(": "), what.size()));
+    }
+    throw Error("plugin '" + name + "'" + where + " failed to construct: " + what);
   } catch (...) {
     throw Error("plugin '" + name + "'" + where + " failed to construct: its factory threw a non-standard exception");
   }

@@ -33,6 +33,23 @@ std::vector<SectionSpec> engine_sections();
 // `regressor`, `activity` and the chosen regressor plugin's parameters.
 std::vector<SectionSpec> config_sections(const Config& config, const PluginRegistry& registry);
 
+// A config to check before any data are read, and how messages name it ("" for the one
+// config of manitrack-train, "--methods item 'rbf'" for an evaluation column).
+struct LabelledConfig {
+  std::string label;
+  const Config* config = nullptr;
+  std::string method;  // the method it trains; "" = its [model] method
+};
+
+// Up-front validation, the same in every app that trains: for each config, validate()
+// against config_sections() (with the five compound roles required when [model] method is
+// compound or global_manifold), the method name, and then a trial construction of every
+// chosen plugin with its parameters (role and per-activity sections), so that the range
+// checks plugins make in their constructors fail now, not after minutes of loading and
+// training. Throws one manitrack::Error listing every problem of every config, one per line,
+// each starting with the label (when given) and file:line; identical lines are listed once.
+void validate_configs(const std::vector<LabelledConfig>& configs, const PluginRegistry& registry);
+
 class CompoundEstimator final : public Estimator {
  public:
   CompoundEstimator(std::shared_ptr<const CompoundModel> model, TrackerOptions options);
