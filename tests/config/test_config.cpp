@@ -76,6 +76,8 @@ TEST_CASE("parsing keeps values, file and line, and section order") {
 }
 
 TEST_CASE("syntax errors name file and line") {
+  CHECK_THAT(error_of([] { Config::from_string("[tracker]\nparticles = 3\n[data]\n[tracker]\nseed = 2\n", "twice.ini"); }),
+             StartsWith("twice.ini:4: section [tracker] appears again (first at line 1)"));
   CHECK_THAT(error_of([] { Config::from_string("k = 1\n", "a.ini"); }),
              StartsWith("a.ini:1: key 'k' is outside any section"));
   CHECK_THAT(error_of([] { Config::from_string("[tracker]\nparticles 400\n", "a.ini"); }),

@@ -132,6 +132,14 @@ Config Config::from_string(const std::string& text, const std::string& name) {
           throw Error(where + "invalid section name '[" + current + "]' (dots separate role and activity, "
                       "as in [embedder.walk])");
         }
+        // A repeated header would merge both blocks silently; a second [tracker] far below the
+        // first is almost always a copy-paste slip, so say where the first one is.
+        for (const auto& [seen, at] : section_headers) {
+          if (seen == current) {
+            throw Error(where + "section [" + current + "] appears again (first at line " + std::to_string(at) +
+                        "); write its keys under one [" + current + "] header");
+          }
+        }
         section_headers.emplace_back(current, number);
         continue;
       }
