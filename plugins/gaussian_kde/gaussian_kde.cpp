@@ -104,18 +104,18 @@ std::vector<ParameterSpec> GaussianKde::parameters() {
        {"scott", "silverman", "loo"}},
       {"covariance", ParameterType::String, "full",
        "kernel shape: full data covariance (as scipy) or its diagonal", {"full", "diagonal"}},
-      {"scale", ParameterType::Real, "1", "multiplies the bandwidth factor (> 0); < 1 sharpens the prior", {}},
+      {"scale", ParameterType::Real, "1", "multiplies the bandwidth factor (> 0); < 1 sharpens the prior", {}, "(0, )"},
       {"evaluation", ParameterType::String, "grid",
        "exact sum, truncated sum (kd-tree), or grid (2-D: interpolated precomputed log density)",
        {"exact", "truncated", "grid"}},
-      {"grid_resolution", ParameterType::Real, "4", "grid nodes per kernel standard deviation (> 0)", {}},
+      {"grid_resolution", ParameterType::Real, "4", "grid nodes per kernel standard deviation (> 0)", {}, "(0, )"},
       {"grid_margin", ParameterType::Real, "4",
-       "grid extent beyond the data's bounding box, in kernel standard deviations (>= 0)", {}},
+       "grid extent beyond the data's bounding box, in kernel standard deviations (>= 0)", {}, "[0, )"},
       {"grid_max_nodes", ParameterType::Int, "4000000", "fit fails rather than build a larger grid", {}},
       {"cutoff", ParameterType::Real, "8",
-       "truncation radius beyond the nearest kernel, in kernel standard deviations (> 0)", {}},
+       "truncation radius beyond the nearest kernel, in kernel standard deviations (> 0)", {}, "(0, )"},
       {"loo_max_points", ParameterType::Int, "1000",
-       "rule = loo: evaluate the leave-one-out likelihood at most at this many evenly spaced rows (>= 2)", {}},
+       "rule = loo: evaluate the leave-one-out likelihood at most at this many evenly spaced rows (>= 2)", {}, "[2, )"},
   };
 }
 

@@ -221,14 +221,14 @@ const char* info_text(Spectra::CompInfo info) {
 std::vector<ParameterSpec> LaplacianEigenmaps::parameters() {
   return {
       {"k", ParameterType::Int, "10",
-       "neighbours per graph row before union symmetrisation; raise when the graph falls apart", {}},
+       "neighbours per graph row before union symmetrisation; raise when the graph falls apart", {}, "[1, 100000]"},
       {"t", ParameterType::Real, "0",
-       "heat-kernel width in squared pose distance; 0 = auto (mean squared kNN distance)", {}},
-      {"d_x", ParameterType::Int, "2", "latent dimension (the paper: 2)", {}},
+       "heat-kernel width in squared pose distance; 0 = auto (mean squared kNN distance)", {}, "[0, )"},
+      {"d_x", ParameterType::Int, "2", "latent dimension (the paper: 2)", {}, "[1, 1000]"},
       {"temporal_exclusion", ParameterType::Int, "0",
-       "rows of one recording within +-n frames are not neighbours (0 = the paper)", {}},
+       "rows of one recording within +-n frames are not neighbours (0 = the paper)", {}, "[0, )"},
       {"subsample", ParameterType::Int, "1",
-       "graph on every n-th frame per recording; other rows interpolated by heat-weighted kNN", {}},
+       "graph on every n-th frame per recording; other rows interpolated by heat-weighted kNN", {}, "[1, )"},
       {"connect", ParameterType::String, "join",
        "disconnected graph: join (shortest edges between components), bridge (kNN across components), "
        "grow (double k), error",

@@ -200,11 +200,11 @@ std::vector<ParameterSpec> NadarayaWatson::parameters() {
        "thumb (fast, smoother); fixed: use `bandwidth`",
        {"loo", "scott", "silverman", "fixed"}},
       {"bandwidth", T::Real, "1.0",
-       "kernel std in input units, every dimension, used only when bandwidth_rule = fixed", {}},
+       "kernel std in input units, every dimension, used only when bandwidth_rule = fixed", {}, "(0, )"},
       {"bandwidth_scale", T::Real, "1.0",
        "multiplies the selected bandwidth; > 1 gives a smoother map than LOO (whose bandwidths "
        "come out small, almost a lookup) when the tracker needs smoothness",
-       {}},
+       {}, "(0, )"},
       {"loo_max_points", T::Int, "2000",
        "rows at which the LOO error is evaluated (seeded random subset); 0 = all rows (O(N) "
        "per evaluation times neighbours)",
@@ -212,9 +212,9 @@ std::vector<ParameterSpec> NadarayaWatson::parameters() {
       {"loo_exclude_window", T::Int, "0",
        "LOO leaves out rows j-w..j+w, not just j: set to a few frames for time series, where "
        "adjacent frames are near copies and classic LOO (0, statsmodels') drives h to a lookup",
-       {}},
+       {}, "[0, )"},
       {"loo_max_evaluations", T::Int, "200",
-       "NLopt stop: at most this many LOO evaluations (BOBYQA needs 2n+1 to start)", {}},
+       "NLopt stop: at most this many LOO evaluations (BOBYQA needs 2n+1 to start)", {}, "[1, )"},
       {"evaluation", T::String, "auto",
        "auto: grid for input dim <= 2 (latent spaces), else truncated; exact: dense sums "
        "(reference, slow); truncated: kd-tree, kernels cut at truncation_radius; grid: "
@@ -223,14 +223,14 @@ std::vector<ParameterSpec> NadarayaWatson::parameters() {
       {"truncation_radius", T::Real, "4.0",
        "kernel cut-off in units of h (truncated/grid and the LOO sums): dropped weight per row "
        "< exp(-r^2/2); raise for accuracy, lower for speed",
-       {}},
+       {}, "(0, )"},
       {"grid_nodes_per_bandwidth", T::Real, "4.0",
-       "grid nodes per kernel std (evaluation = grid): bilinear error falls with its square", {}},
+       "grid nodes per kernel std (evaluation = grid): bilinear error falls with its square", {}, "(0, )"},
       {"grid_max_nodes", T::Int, "65536",
        "cap on grid nodes (memory = nodes * (outputs + 1) * 4 bytes); the spacing grows when the "
        "cap binds",
-       {}},
-      {"seed", T::Int, "0", "seed of the LOO evaluation subset", {}},
+       {}, "[8, )"},
+      {"seed", T::Int, "0", "seed of the LOO evaluation subset", {}, "[0, )"},
   };
 }
 

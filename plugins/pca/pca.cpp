@@ -23,7 +23,7 @@ void require_finite(const MatrixRef& Y, const char* what) {
 
 std::vector<ParameterSpec> Pca::parameters() {
   return {
-      {"d_x", ParameterType::Int, "2", "number of principal components kept (latent dimension)", {}},
+      {"d_x", ParameterType::Int, "2", "number of principal components kept (latent dimension)", {}, "[1, )"},
       {"whiten", ParameterType::Bool, "false",
        "divide each component by its standard deviation (unit-variance latent columns)", {}},
   };

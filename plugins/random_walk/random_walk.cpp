@@ -18,7 +18,7 @@ std::vector<ParameterSpec> RandomWalk::parameters() {
       {"covariance", ParameterType::String, "consecutive",
        "latent: variance of the whole embedding (the paper); consecutive: mean squared frame-to-frame step",
        {"latent", "consecutive"}},
-      {"scale", ParameterType::Real, "1", "multiplies the step covariance (> 0)", {}},
+      {"scale", ParameterType::Real, "1", "multiplies the step covariance (> 0)", {}, "(0, )"},
   };
 }
 

@@ -32,7 +32,62 @@ bool parse_bool(const std::string& s, bool& out) {
   return false;
 }
 
+// A parsed range: each side is absent (unbounded), inclusive or exclusive.
+struct Range {
+  bool has_low = false, has_high = false, low_inclusive = true, high_inclusive = true;
+  double low = 0, high = 0;
+  std::string low_text, high_text;
+};
+
+std::string trimmed(const std::string& s) {
+  const auto a = s.find_first_not_of(" \t");
+  if (a == std::string::npos) return {};
+  return s.substr(a, s.find_last_not_of(" \t") - a + 1);
+}
+
+// "" on success, else what is wrong with the text.
+std::string parse_range(const std::string& text, ParameterType type, Range& r) {
+  const std::string t = trimmed(text);
+  const auto comma = t.find(',');
+  if (t.size() < 3 || (t.front() != '[' && t.front() != '(') || (t.back() != ']' && t.back() != ')') ||
+      comma == std::string::npos || t.find(',', comma + 1) != std::string::npos) {
+    return "range '" + text + "' is not an interval such as [1, 100] or (0, ) ";
+  }
+  r.low_inclusive = t.front() == '[';
+  r.high_inclusive = t.back() == ']';
+  r.low_text = trimmed(t.substr(1, comma - 1));
+  r.high_text = trimmed(t.substr(comma + 1, t.size() - comma - 2));
+  auto bound = [&](const std::string& s, bool& has, double& v) -> bool {
+    if (s.empty()) return true;
+    has = true;
+    long long i = 0;
+    if (type == ParameterType::Int) {
+      if (!parse_int(s, i)) return false;
+      v = static_cast<double>(i);
+      return true;
+    }
+    return parse_real(s, v);
+  };
+  if (!bound(r.low_text, r.has_low, r.low) || !bound(r.high_text, r.has_high, r.high)) {
+    return std::string("range '") + text + "' has a bound that is not " +
+           (type == ParameterType::Int ? "an integer" : "a finite number");
+  }
+  if (r.has_low && r.has_high && (r.low > r.high || (r.low == r.high && !(r.low_inclusive && r.high_inclusive)))) {
+    return "range '" + text + "' is empty";
+  }
+  return {};
+}
+
 }  // namespace
+
+std::string check_range(const ParameterSpec& spec) {
+  if (spec.range.empty()) return {};
+  if (spec.type != ParameterType::Int && spec.type != ParameterType::Real) {
+    return "a range is declared, but the parameter is " + std::string(to_string(spec.type)) + ", not int or real";
+  }
+  Range r;
+  return parse_range(spec.range, spec.type, r);
+}
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
@@ -64,6 +119,7 @@ std::string check_value(const ParameterSpec& spec, const std::string& value) {
   switch (spec.type) {
     case ParameterType::Int:
       if (!parse_int(value, i)) return "expected an integer, found '" + value + "'";
+      d = static_cast<double>(i);
       break;
     case ParameterType::Real:
       if (!parse_real(value, d)) return "expected a finite real number, found '" + value + "'";
@@ -79,6 +135,13 @@ std::string check_value(const ParameterSpec& spec, const std::string& value) {
         return "expected one of {" + list + "}, found '" + value + "'";
       }
       break;
+  }
+  if (!spec.range.empty() && (spec.type == ParameterType::Int || spec.type == ParameterType::Real)) {
+    Range r;
+    if (!parse_range(spec.range, spec.type, r).empty()) return "the declared range '" + spec.range + "' is invalid";
+    const bool below = r.has_low && (r.low_inclusive ? d < r.low : d <= r.low);
+    const bool above = r.has_high && (r.high_inclusive ? d > r.high : d >= r.high);
+    if (below || above) return "expected a value in " + trimmed(spec.range) + ", found " + value;
   }
   return {};
 }

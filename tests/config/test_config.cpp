@@ -154,6 +154,13 @@ TEST_CASE("command-line overrides replace values and split at the last dot") {
 }
 
 TEST_CASE("validation: unknown keys name file, line and the nearest key, bad values the expected type") {
+  // A value outside the plugin's declared range is found up front, at its line.
+  CHECK_THAT(error_of([] {
+               validate(Config::from_string(base_ini("[fixture_regressor]\noffset = 500\n"), "range.ini"), fixtures(),
+                        manitrack::test::example_sections());
+             }),
+             Contains("range.ini:17: bad value for 'offset' in [fixture_regressor]: expected a value in [-100, 100], "
+                      "found 500"));
   const auto sections = manitrack::test::example_sections();
   CHECK_NOTHROW(validate(Config::from_string(base_ini(), "paper.ini"), fixtures(), sections));
 
@@ -245,7 +252,7 @@ TEST_CASE("the resolved config fills every default and reads back to itself") {
   CHECK_THAT(resolved, Contains("[embedder.walk]\n# test fixture: keeps the leading columns (version 1.0.0)\n"
                                 "plugin = fixture_embedder\n"));
   CHECK_THAT(resolved, Contains("[pose_regressor]\n# test fixture: predicts the mean target (version 1.0.0)\n"
-                                "plugin = fixture_regressor\n# added to every prediction (real, default 0)\n"
+                                "plugin = fixture_regressor\n# added to every prediction (real, default 0, in [-100, 100])\n"
                                 "offset = 0\n# kernel shape (string, default gaussian)\nkernel = box\n"));
 
   const Config again = Config::from_string(resolved, "resolved.ini");

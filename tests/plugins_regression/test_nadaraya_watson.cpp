@@ -59,7 +59,9 @@ TEST_CASE("nadaraya_watson declares every parameter with a valid default and a d
 
 TEST_CASE("nadaraya_watson rejects bad parameters with the parameter's name") {
   CHECK_THROWS_WITH(make_nw({{"bandwidth_scale", "0"}}), Catch::Contains("bandwidth_scale"));
-  CHECK_THROWS_WITH(make_nw({{"bandwidth", "-1"}}), Catch::Contains("bandwidth must be > 0"));
+  // Caught by the declared range (SDK ABI 3) before the constructor runs.
+  CHECK_THROWS_WITH(make_nw({{"bandwidth", "-1"}}),
+                    Catch::Contains("parameter 'bandwidth'") && Catch::Contains("expected a value in (0, ), found -1"));
   CHECK_THROWS_WITH(make_nw({{"truncation_radius", "0"}}), Catch::Contains("truncation_radius"));
   CHECK_THROWS_WITH(make_nw({{"loo_max_points", "2"}}), Catch::Contains("loo_max_points"));
   CHECK_THROWS_WITH(make_nw({{"seed", "-3"}}), Catch::Contains("seed"));

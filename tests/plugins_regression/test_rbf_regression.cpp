@@ -69,7 +69,8 @@ TEST_CASE("rbf_regression declares every parameter with a valid default and a do
   for (const char* expected : {"centres", "n_centres", "width", "ridge", "tune", "evaluation", "seed"})
     CHECK(names.count(expected) == 1);
   CHECK(make_rbf().options().centres == RbfRegression::Centres::KMeans);
-  CHECK_THROWS_WITH(make_rbf({{"ridge", "0"}}), Catch::Contains("ridge must be > 0"));
+  CHECK_THROWS_WITH(make_rbf({{"ridge", "0"}}),
+                    Catch::Contains("parameter 'ridge'") && Catch::Contains("expected a value in (0, ), found 0"));
   CHECK_THROWS_WITH(make_rbf({{"validation_fraction", "1"}}), Catch::Contains("validation_fraction"));
   CHECK_THROWS_WITH(make_rbf({{"n_centres", "0"}}), Catch::Contains("n_centres"));
   CHECK_THROWS_AS(make_rbf({{"centres", "some"}}), Error);

@@ -2,7 +2,7 @@
 # under <build>/tests/fixtures (never into build/lib/manitrack/plugins, never installed):
 #   good/    one good plugin of each kind + one whose factory throws
 #   broken/  wrong ABI, missing descriptor, not a plugin, unresolved symbol, bad
-#            parameter default, a file that is not ELF at all
+#            parameter default, an empty declared range, a file that is not ELF at all
 #   shadow/  a second fixture_embedder (version 2.0.0) for search-order tests
 set(MANITRACK_FIXTURE_DIR ${PROJECT_BINARY_DIR}/tests/fixtures)
 set(_fixtures)
@@ -22,6 +22,7 @@ _fixture(fixture_no_descriptor broken fixture_no_descriptor.cpp)
 _fixture(fixture_not_plugin broken fixture_not_plugin.cpp)
 _fixture(fixture_unresolved broken fixture_unresolved.cpp)
 _fixture(fixture_bad_default broken fixture_bad_default.cpp)
+_fixture(fixture_bad_range broken fixture_bad_range.cpp)
 _fixture(fixture_embedder_v2 shadow fixture_embedder.cpp)
 target_compile_definitions(fixture_embedder_v2 PRIVATE FIXTURE_VERSION="2.0.0")
 # The unresolved-symbol fixture must link even though a symbol is missing; that is the point.
@@ -41,7 +42,7 @@ add_test(NAME manitrack_plugins_lists_fixtures
   COMMAND manitrack-plugins --plugin-path ${MANITRACK_FIXTURE_DIR}/good --plugin-path ${MANITRACK_FIXTURE_DIR}/broken)
 set_tests_properties(manitrack_plugins_lists_fixtures PROPERTIES
   ENVIRONMENT "MANITRACK_PLUGIN_PATH="
-  PASS_REGULAR_EXPRESSION "fixture_regressor  \\[regressor\\]  version 1\\.0\\.0.*Broken libraries \\(6\\).*SDK ABI version 999.*Directories searched, in order:\n  1\\. [^\n]*/good  \\(option\\)  5 lib\\*\\.so files")
+  PASS_REGULAR_EXPRESSION "fixture_regressor  \\[regressor\\]  version 1\\.0\\.0.*Broken libraries \\(7\\).*SDK ABI version 999.*Directories searched, in order:\n  1\\. [^\n]*/good  \\(option\\)  5 lib\\*\\.so files")
 add_test(NAME manitrack_plugins_missing_name
   COMMAND manitrack-plugins --plugin-path ${MANITRACK_FIXTURE_DIR}/good --name fixture_priro)
 set_tests_properties(manitrack_plugins_missing_name PROPERTIES

@@ -159,7 +159,7 @@ TEST_CASE("a throwing factory is reported with the plugin name and its message")
 TEST_CASE("broken libraries are recorded with reasons and do not spoil the registry") {
   const PluginRegistry registry(only({kBroken, kGood}));
   CHECK(registry.plugins().size() == 5);
-  REQUIRE(registry.broken().size() == 6);
+  REQUIRE(registry.broken().size() == 7);
 
   SECTION("ABI mismatch: found and expected versions, the descriptor is never called") {
     // fixture_bad_abi aborts the process if its descriptor is called, so reaching this
@@ -191,11 +191,41 @@ TEST_CASE("broken libraries are recorded with reasons and do not spoil the regis
   }
   SECTION("the listing shows broken libraries and their reasons") {
     const std::string report = registry.report();
-    CHECK_THAT(report, Contains("Broken libraries (6)"));
+    CHECK_THAT(report, Contains("Broken libraries (7)"));
     CHECK_THAT(report, Contains("SDK ABI version 999"));
     CHECK_THAT(report, Contains("fixture_regressor  [regressor]  version 1.0.0"));
     CHECK_THAT(report, Contains("kernel  string = gaussian  {gaussian, box}"));
+    CHECK_THAT(report, Contains("offset  real = 0  in [-100, 100]"));  // a declared range is shown
   }
+  SECTION("a declared range that no value fits is caught at discovery") {
+    CHECK_THAT(broken_named(registry, "libfixture_bad_range.so").reason,
+               Contains("parameter 'steps': range '[5, 1]' is empty"));
+  }
+}
+
+TEST_CASE("declared ranges: interval notation, bounds included with [ ], excluded with ( ), open sides") {
+  using manitrack::check_range;
+  using manitrack::check_value;
+  using manitrack::ParameterSpec;
+  using manitrack::ParameterType;
+  const ParameterSpec positive{"h", ParameterType::Real, "1", "a bandwidth", {}, "(0, )"};
+  CHECK(check_range(positive).empty());
+  CHECK(check_value(positive, "0.001").empty());
+  CHECK(check_value(positive, "0") == "expected a value in (0, ), found 0");
+  CHECK(check_value(positive, "-2") == "expected a value in (0, ), found -2");
+  const ParameterSpec k{"k", ParameterType::Int, "10", "neighbours", {}, "[1, 100000]"};
+  CHECK(check_value(k, "1").empty());
+  CHECK(check_value(k, "100000").empty());
+  CHECK(check_value(k, "100001") == "expected a value in [1, 100000], found 100001");
+  CHECK(check_value(k, "x") == "expected an integer, found 'x'");  // the type comes first
+  const ParameterSpec fraction{"f", ParameterType::Real, "0.2", "share", {}, "(0, 0.9]"};
+  CHECK(check_value(fraction, "0.9").empty());
+  CHECK_FALSE(check_value(fraction, "0.91").empty());
+  CHECK(check_range({"s", ParameterType::String, "a", "doc", {}, "[0, 1]"}) ==
+        "a range is declared, but the parameter is string, not int or real");
+  CHECK_THAT(check_range({"n", ParameterType::Int, "1", "doc", {}, "1..10"}), Contains("is not an interval"));
+  CHECK_THAT(check_range({"n", ParameterType::Int, "1", "doc", {}, "[0.5, 2]"}), Contains("not an integer"));
+  CHECK_THAT(check_range({"n", ParameterType::Real, "1", "doc", {}, "(1, 1]"}), Contains("is empty"));
 }
 
 TEST_CASE("an object outlives its registry and keeps its library loaded") {

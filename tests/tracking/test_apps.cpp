@@ -233,6 +233,16 @@ TEST_CASE("manitrack-train trains on real BVH files from a manifest and manitrac
   INFO(t.err);
   REQUIRE(t.status == 0);
   CHECK_THAT(t.err, Catch::Contains("wrote") && Catch::Contains("2 activities"));
+  // A plugin that fails while fitting (default.ini's k = 300 on these few frames) is named with
+  // the activity and role it was fitting.
+  Result big = run(kBin + "manitrack-train --config '" + std::string(MANITRACK_SOURCE_DIR) +
+                       "/share/configs/default.ini' --manifest '" + (ws.dir / "manifest.csv").string() +
+                       "' --set data.frame_step=4 --quiet --out '" + (ws.dir / "big.mtm").string() + "'",
+                   ws.dir);
+  CHECK(big.status == 1);
+  CHECK_THAT(big.err, Catch::Contains("activity '") && Catch::Contains("', role embedder, plugin 'laplacian_eigenmaps': ") &&
+                          Catch::Contains("k = 300 needs at least 301"));
+  CHECK_FALSE(fs::exists(ws.dir / "big.mtm"));
   // Sensors of a held-out take (003), written in the sensor CSV format.
   const ModelFile file = read_model_file(model.string());
   REQUIRE(file.body);
@@ -268,19 +278,21 @@ TEST_CASE("train and evaluate report every config problem at once, before readin
                      (ws.dir / "m.mtm").string() + "'",
                  ws.dir);
   CHECK(t.status == 1);
+  // Unknown keys and values outside a plugin's declared range, all in one message, each at its --set.
   CHECK_THAT(t.err, Catch::Contains("--set tracker.partciles=3: unknown key 'partciles' in [tracker]; did you mean 'particles'?"));
+  CHECK_THAT(t.err, Catch::Contains("--set embedder.k=0: bad value for 'k' in [embedder]: expected a value in [1, 100000], found 0"));
+  CHECK_THAT(t.err, Catch::Contains("--set pose_regressor.bandwidth_scale=-1: bad value for 'bandwidth_scale' in "
+                                    "[pose_regressor]: expected a value in (0, ), found -1"));
   CHECK_THAT(t.err, !Catch::Contains("loading"));
   CHECK_FALSE(fs::exists(ws.dir / "m.mtm"));
-  // Once every key is known, each plugin checks its values (by a trial construction), all at once,
-  // each naming the line (here the --set) that set the value.
-  Result r = run(kBin + "manitrack-train --config '" + config + "' --split no-such/fold --set embedder.k=0 " +
-                     "--set pose_regressor.bandwidth_scale=-1 --out '" + (ws.dir / "m.mtm").string() + "'",
+  // Once every key is known and in range, each plugin checks what a range cannot say (by a trial
+  // construction), naming the line (here the --set) that set the value.
+  Result r = run(kBin + "manitrack-train --config '" + config + "' --split no-such/fold " +
+                     "--set pose_regressor.loo_max_points=2 --out '" + (ws.dir / "m.mtm").string() + "'",
                  ws.dir);
   CHECK(r.status == 1);
-  CHECK_THAT(r.err, Catch::Contains("--set embedder.k=0: plugin 'laplacian_eigenmaps'") &&
-                        Catch::Contains("failed to construct: parameter 'k' must be in [1, 100000], found 0"));
-  CHECK_THAT(r.err, Catch::Contains("--set pose_regressor.bandwidth_scale=-1: plugin 'nadaraya_watson'") &&
-                        Catch::Contains("bandwidth_scale must be > 0"));
+  CHECK_THAT(r.err, Catch::Contains("--set pose_regressor.loo_max_points=2: plugin 'nadaraya_watson' ([pose_regressor] in ") &&
+                        Catch::Contains("failed to construct: ") && Catch::Contains("loo_max_points must be 0 (all rows) or >= 3, found 2"));
   CHECK_THAT(r.err, !Catch::Contains("loading"));
 
   // evaluate: every --methods item is checked before the first fold is loaded; a config named

@@ -620,7 +620,8 @@ void write_parameters(std::ostringstream& out, const std::vector<ParameterSpec>&
   for (const auto& spec : specs) {
     auto it = given.find(spec.name);
     const std::string value = it == given.end() ? spec.default_value : it->second;
-    out << "# " << spec.doc << " (" << to_string(spec.type) << ", default " << spec.default_value << ")\n"
+    out << "# " << spec.doc << " (" << to_string(spec.type) << ", default " << spec.default_value
+        << (spec.range.empty() ? "" : ", in " + spec.range) << ")\n"
         << spec.name << " = " << value << "\n";
   }
 }

@@ -158,7 +158,13 @@ Report evaluate(const std::vector<MethodSpec>& methods, const EvaluateOptions& o
       // folds trained in parallel do not interleave.
       std::ostringstream train_log;
       const engine::TrainContext ctx{spec.config, registry, &train_log, false};
-      std::unique_ptr<engine::Estimator> estimator = engine::find_method(spec.method).train(set, ctx);
+      std::unique_ptr<engine::Estimator> estimator;
+      try {
+        estimator = engine::find_method(spec.method).train(set, ctx);
+      } catch (const Error& e) {
+        // Several columns and folds run in one process: say which one failed.
+        throw Error(tag + ": training failed: " + e.what());
+      }
       const double train_seconds = seconds_since(start);
       std::string summary = train_log.str();
       while (!summary.empty() && summary.back() == '\n') summary.pop_back();

@@ -196,7 +196,9 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
                 ", this build reads version " + std::to_string(kModelFormatVersion) + "; retrain the model");
   }
   model.sdk_abi = r.pod<std::uint32_t>("SDK ABI version");
-  if (model.sdk_abi != MANITRACK_SDK_ABI_VERSION) {
+  // ABI 3 changed only ParameterSpec (declared ranges), which no model file holds: a model
+  // written by an ABI 2 build reads the same.
+  if (model.sdk_abi != MANITRACK_SDK_ABI_VERSION && !(model.sdk_abi == 2 && MANITRACK_SDK_ABI_VERSION == 3)) {
     throw Error("model file '" + name + "' was written with plugin SDK ABI " + std::to_string(model.sdk_abi) +
                 ", this build uses ABI " + std::to_string(MANITRACK_SDK_ABI_VERSION) +
                 "; plugin states may differ: retrain the model");

@@ -181,9 +181,19 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
   auto stage = [&](const char* what) {
     if (ctx.log && ctx.progress) *ctx.log << "\r  " << name << ": " << what << "...\x1b[K" << std::flush;
   };
+  // A plugin's error during fitting gets the activity, the role and the plugin: mid-run, the
+  // plugin's own message (e.g. "k = 300 needs at least 301 graph rows") is not enough to act on.
+  auto fitting = [&](std::size_t component, const auto& fit) {
+    try {
+      fit();
+    } catch (const Error& e) {
+      const ComponentRecord& c = a.components[component];
+      throw Error("activity '" + name + "', role " + c.role + ", plugin '" + c.plugin + "': " + e.what());
+    }
+  };
   auto t0 = Clock::now();
   stage("embedding");
-  a.latent_train = a.embedder->fit_transform(rows.y, rows.starts);
+  fitting(0, [&] { a.latent_train = a.embedder->fit_transform(rows.y, rows.starts); });
   a.activity_train = rows.activity;
   a.latent_dim = a.latent_train.cols();
   if (a.latent_train.rows() != a.frames || !a.latent_train.allFinite()) {
@@ -202,7 +212,7 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
 
   t0 = Clock::now();
   stage("pose regression");
-  fit_distinct(*a.pose_regressor, a.latent_train, rows.y);
+  fitting(1, [&] { fit_distinct(*a.pose_regressor, a.latent_train, rows.y); });
   rep.seconds_pose = seconds_since(t0);
 
   // Sensor regression on the rows whose sensors are complete (training sensors are virtual and
@@ -218,7 +228,7 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
     xs.row(k) = a.latent_train.row(complete[k]);
     ss.row(k) = rows.s.row(complete[k]);
   }
-  fit_distinct(*a.sensor_regressor, xs, ss);
+  fitting(2, [&] { fit_distinct(*a.sensor_regressor, xs, ss); });
   rep.seconds_sensor = seconds_since(t0);
 
   if (chooses(ctx.config, Role::PoseReadout, config_activity)) {
@@ -233,17 +243,17 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
     else xs_s = ss;
     for (std::size_t k = 0; k < complete.size(); ++k) ys.row(k) = rows.y.row(complete[k]);
     const int k = options.readout_pooled ? options.readout_frame_step : 1;
-    fit_distinct(*a.pose_readout, every_kth(xs_s, k), every_kth(ys, k));
+    fitting(5, [&] { fit_distinct(*a.pose_readout, every_kth(xs_s, k), every_kth(ys, k)); });
     rep.seconds_readout = seconds_since(t0);
   }
 
   t0 = Clock::now();
   stage("prior");
-  a.prior->fit(a.latent_train);
+  fitting(3, [&] { a.prior->fit(a.latent_train); });
   rep.seconds_prior = seconds_since(t0);
   t0 = Clock::now();
   stage("dynamics");
-  a.dynamics->fit(a.latent_train, rows.starts);
+  fitting(4, [&] { a.dynamics->fit(a.latent_train, rows.starts); });
   rep.seconds_dynamics = seconds_since(t0);
 
   a.var_x = column_variance(a.latent_train);

@@ -112,6 +112,9 @@ std::string check_descriptor(const PluginDescriptor& d, std::vector<ParameterSpe
     if (!spec.choices.empty() && spec.type != ParameterType::String) {
       return "parameter '" + spec.name + "' lists choices but is not a string parameter";
     }
+    if (const std::string bad_range = check_range(spec); !bad_range.empty()) {
+      return "parameter '" + spec.name + "': " + bad_range;
+    }
     const std::string problem = check_value(spec, spec.default_value);
     if (!problem.empty()) return "the default of parameter '" + spec.name + "' is invalid: " + problem;
   }

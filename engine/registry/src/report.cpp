@@ -21,6 +21,7 @@ void write_parameters(std::ostringstream& out, const PluginInfo& p, const std::s
       for (std::size_t i = 0; i < s.choices.size(); ++i) out << (i ? ", " : "") << s.choices[i];
       out << "}";
     }
+    if (!s.range.empty()) out << "  in " << s.range;
     out << "\n" << indent << "    " << s.doc << "\n";
   }
 }

@@ -17,7 +17,7 @@ using manitrack::ParameterType;
 class ExamplePca final : public manitrack::Embedder {
  public:
   static std::vector<manitrack::ParameterSpec> parameters() {
-    return {{"d_x", ParameterType::Int, "2", "number of principal components kept (latent dimension)", {}},
+    return {{"d_x", ParameterType::Int, "2", "number of principal components kept (latent dimension)", {}, "[1, )"},
             {"whiten", ParameterType::Bool, "false",
              "divide each component by its standard deviation; turn on when later stages assume "
              "unit-variance latent axes",

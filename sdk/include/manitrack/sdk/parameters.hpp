@@ -16,18 +16,29 @@ MANITRACK_SDK_API const char* to_string(ParameterType type);
 
 // One parameter a plugin accepts. `default_value` is written as it would be in an
 // INI file ("10", "0.5", "true", "scott"); `choices`, when not empty, lists every
-// value a String parameter may take.
+// value a String parameter may take; `range`, when not empty, the interval an Int or
+// Real parameter must lie in, in interval notation: "[1, 100000]", "(0, )" (> 0),
+// "[0, 0.9]"; '[' ']' include the bound, '(' ')' exclude it, an empty side is unbounded.
+// The engine checks it when a config is validated, before any data are read, and
+// manitrack-plugins prints it. (Added in SDK ABI 3.)
 struct ParameterSpec {
   std::string name;
   ParameterType type = ParameterType::Real;
   std::string default_value;
   std::string doc;  // one line: what it does and when to change it
   std::vector<std::string> choices;
+  std::string range;
 };
 
-// Checks `value` against `spec`; returns an empty string when it fits, else a
-// sentence saying what was expected ("expected an integer, found '1.5'").
+// Checks `value` against `spec` (type, choices, range); returns an empty string when it
+// fits, else a sentence saying what was expected ("expected an integer, found '1.5'",
+// "expected a value in [1, 100000], found 0").
 MANITRACK_SDK_API std::string check_value(const ParameterSpec& spec, const std::string& value);
+
+// Checks the `range` text of a spec (syntax, bounds of the parameter's type, lower <= upper);
+// returns "" when it is usable, else what is wrong. The registry refuses a plugin that
+// declares a bad range.
+MANITRACK_SDK_API std::string check_range(const ParameterSpec& spec);
 
 // Resolved parameters handed to a plugin factory: every declared parameter is present
 // (the engine fills defaults and validates types before construction), so the typed

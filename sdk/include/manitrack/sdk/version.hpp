@@ -5,9 +5,10 @@
 // layout or vtable of a type that crosses the plugin boundary. The engine refuses a
 // plugin whose `manitrack_plugin_abi_version()` differs, without calling anything else.
 // 2: Regressor::fit_grouped / predict_grouped / group_count.
-#define MANITRACK_SDK_ABI_VERSION 2
+// 3: ParameterSpec::range (declared ranges, checked up front, printed by manitrack-plugins).
+#define MANITRACK_SDK_ABI_VERSION 3
 
 #define MANITRACK_SDK_VERSION_MAJOR 0
-#define MANITRACK_SDK_VERSION_MINOR 2
+#define MANITRACK_SDK_VERSION_MINOR 3
 #define MANITRACK_SDK_VERSION_PATCH 0
-#define MANITRACK_SDK_VERSION_STRING "0.2.0"
+#define MANITRACK_SDK_VERSION_STRING "0.3.0"
