@@ -69,7 +69,8 @@ struct Latency {
 
 int main(int argc, char** argv) {
   std::string model_path, sensors_path, out_path;
-  std::vector<std::string> sets, plugin_paths;
+  std::vector<std::string> sets;
+  std::vector<std::string> plugin_paths;  // --plugin-path
   bool stream = false, quiet = false;
   std::uint64_t seed = 1;
   po::options_description options(
