@@ -49,6 +49,16 @@ run "$P/bin/manitrack-plugins" > plugins.txt 2> plugins.err || { cat plugins.err
 grep -qF "file: $P/lib/manitrack/plugins/liblaplacian_eigenmaps.so" plugins.txt || { cat plugins.txt; fail "the plugins of $P are not listed"; }
 grep -qF "$P/lib/manitrack/plugins  (install prefix)" plugins.txt || { cat plugins.txt; fail "the install prefix searched is not $P"; }
 [ -s plugins.err ] && { cat plugins.err; fail "manitrack-plugins warned"; }
+# Trust (issue 13, point 5): a world-writable folder and a relative entry of MANITRACK_PLUGIN_PATH
+# are refused with a warning, even when they hold a plugin.
+mkdir -p open && cp "$P/lib/manitrack/plugins/libpca.so" open/ && chmod 0777 open
+env -u LD_LIBRARY_PATH MANITRACK_PLUGIN_PATH="$WORK/open:." "$P/bin/manitrack-plugins" > trust.txt 2> trust.err \
+  || { cat trust.err; fail "manitrack-plugins with refused directories"; }
+grep -qF "warning: plugin directory '$WORK/open' (from MANITRACK_PLUGIN_PATH) is not searched: not trusted: '$WORK/open' is writable by everyone (mode 0777)" trust.err \
+  || { cat trust.err; fail "the world-writable plugin folder was not refused with a warning"; }
+grep -qF "warning: plugin directory '.' (from MANITRACK_PLUGIN_PATH) is not searched: it is a relative path" trust.err \
+  || { cat trust.err; fail "the relative plugin folder was not refused with a warning"; }
+grep -qF "file: $P/lib/manitrack/plugins/libpca.so" trust.txt || { cat trust.txt; fail "pca was not taken from the installation"; }
 
 DATA="${MANITRACK_DATA:-$SOURCE/../shared/data}"
 BANDAI="$DATA/bandai-namco/dataset-2/data"
