@@ -73,6 +73,7 @@ struct Latency {
 int main(int argc, char** argv) {
   std::string model_path, sensors_path, out_path, bvh_path, mass_path;
   std::vector<std::string> sets;
+  std::vector<std::string> plugin_paths;  // --plugin-path
   bool stream = false, quiet = false, offline = false;
   std::uint64_t seed = 1;
   po::options_description options(
@@ -94,6 +95,7 @@ int main(int argc, char** argv) {
       ("set", po::value(&sets)->composing(), "change a [tracker] value of the model, e.g. tracker.particles=800")
       ("offline", po::bool_switch(&offline),
        "recorded data: smooth over the whole file (= --set tracker.mode=offline; not with --stream)")
+      ("plugin-path,p", po::value(&plugin_paths)->composing(), kPluginPathHelp)
       ("quiet,q", po::bool_switch(&quiet), "no progress or summary on stderr");
   std::string partial;  // stream mode: an output file being written, removed on failure
   try {
@@ -109,7 +111,8 @@ int main(int argc, char** argv) {
     register_compound_methods();
     baselines::register_baseline_methods();
     const ModelFile model = read_model_file(model_path);
-    const PluginRegistry registry;
+    // The model's own plugin directories are the last resort (docs/plugins.md).
+    const PluginRegistry registry(model_registry_options(model.config_text, plugin_paths, &std::cerr));
     std::unique_ptr<Estimator> estimator = load_estimator(model, registry);
     if (offline) sets.push_back("tracker.mode=offline");
     apply_tracker_overrides(*estimator, sets);

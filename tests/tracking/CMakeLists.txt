@@ -15,4 +15,8 @@ if(TARGET manitrack-train AND TARGET manitrack-track)
       add_dependencies(test_apps ${_plugin})
     endif()
   endforeach()
+  # The up-front validation case runs manitrack-evaluate too.
+  if(TARGET manitrack-evaluate)
+    add_dependencies(test_apps manitrack-evaluate)
+  endif()
 endif()

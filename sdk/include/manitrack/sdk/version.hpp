@@ -5,7 +5,8 @@
 // layout or vtable of a type that crosses the plugin boundary. The engine refuses a
 // plugin whose `manitrack_plugin_abi_version()` differs, without calling anything else.
 // 2: Regressor::fit_grouped / predict_grouped / group_count.
-// 3: Regressor::predict_group_sums (SDK 0.3).
+// 3 (SDK 0.3): ParameterSpec::range (declared ranges, checked up front, printed by manitrack-plugins);
+//    Regressor::predict_group_sums.
 #define MANITRACK_SDK_ABI_VERSION 3
 
 #define MANITRACK_SDK_VERSION_MAJOR 0
