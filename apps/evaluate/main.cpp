@@ -16,6 +16,7 @@
 #include <boost/filesystem.hpp>
 #include <boost/program_options.hpp>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/baselines/baselines.hpp"
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
                       "recording's first/last frame to the standing pose, then exit (no training)")
       ("jobs", po::value(&jobs)->default_value(1), "folds evaluated in parallel (each holds its fold in memory)")
       ("out", po::value(&out_dir)->required(), "directory for table.md, activities.csv, confusion.csv, report.json");
+  manitrack::io::install_signal_cleanup();  // an interrupted run leaves no temporary table behind
   try {
     po::variables_map vm;
     po::store(po::parse_command_line(argc, argv, options), vm);
@@ -174,6 +176,7 @@ int main(int argc, char** argv) {
     evaluation::write_brief(report, std::cout);
     std::cout << "tables: " << (fs::path(out_dir) / "table.md").string() << " (also activities.csv, confusion.csv, "
               << "report.json)\n";
+    manitrack::io::finish_stdout();
     return 0;
   } catch (const po::error& e) {
     std::cerr << "manitrack-evaluate: " << e.what() << "\n" << options << "\n";

@@ -7,6 +7,7 @@
 
 #include <boost/program_options.hpp>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
 
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
     po::notify(vm);
     if (vm.count("help")) {
       std::cout << options << "\n";
+      manitrack::io::finish_stdout();
       return 0;
     }
     manitrack::engine::PluginRegistry::Options registry_options;
@@ -47,6 +49,7 @@ int main(int argc, char** argv) {
     } else {
       std::cout << registry.report();
     }
+    manitrack::io::finish_stdout();  // a listing that did not arrive is a failure
     return 0;
   } catch (const po::error& e) {
     std::cerr << "manitrack-plugins: " << e.what() << "\n" << options << "\n";

@@ -21,6 +21,7 @@
 #include <boost/filesystem.hpp>
 #include <boost/program_options.hpp>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/data/dataset.hpp"
 #include "manitrack/data/ground_truth.hpp"
 #include "manitrack/data/sensor_csv.hpp"
@@ -85,6 +86,7 @@ int main(int argc, char** argv) {
     }
     if (vm.count("list-folds")) {
       for (const auto& f : list_folds(vm["list-folds"].as<std::string>())) std::cout << f << "\n";
+      manitrack::io::finish_stdout();
       return 0;
     }
     const int inputs = !bvh.empty() + !dir.empty() + !manifest.empty() + !fold.empty() + !split.empty();
@@ -185,13 +187,12 @@ int main(int argc, char** argv) {
                              skeleton_profile(mf.source).right_hip);
         std::vector<std::string> names;
         for (const auto& sp : specs) names.push_back(sp.name);
-        std::ofstream q((tmp / "sensors_quat.csv").string(), std::ios::binary);
-        q << format_quaternion_csv(names, sm.orientations(forward_kinematics(m)));
+        manitrack::io::write_file_atomically((tmp / "sensors_quat.csv").string(),
+                                             format_quaternion_csv(names, sm.orientations(forward_kinematics(m))));
         if (fo.noise.enabled) std::fprintf(stderr, "note: sensors_quat.csv is clean (noise applies to sensors.csv only)\n");
       }
       if (seqs.size() > 1) {
-        std::ofstream idx((tmp / "sequences.csv").string(), std::ios::binary);
-        idx << index;
+        manitrack::io::write_file_atomically((tmp / "sequences.csv").string(), index);
       }
       if (tty && seqs.size() > 1) std::fprintf(stderr, "\n");
       if (fs::exists(out_dir)) fs::remove_all(out_dir);

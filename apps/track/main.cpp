@@ -19,6 +19,7 @@
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/estimate_csv.hpp"
+#include "manitrack/engine/io.hpp"
 #include "manitrack/engine/model_file.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -86,13 +87,14 @@ int main(int argc, char** argv) {
       ("seed", po::value(&seed), "random seed of the particle filter (default 1)")
       ("set", po::value(&sets)->composing(), "change a [tracker] value of the model, e.g. tracker.particles=800")
       ("quiet,q", po::bool_switch(&quiet), "no progress or summary on stderr");
-  std::string partial;  // stream mode: an output file being written, removed on failure
+  io::install_signal_cleanup();  // an interrupted run leaves no temporary output behind
   try {
     po::variables_map vm;
     po::store(po::parse_command_line(argc, argv, options), vm);
     po::notify(vm);
     if (vm.count("help")) {
       std::cout << options << "\n";
+      io::finish_stdout();
       return 0;
     }
     if (model_path.empty() || sensors_path.empty()) throw po::error("--model and --sensors are required");
@@ -110,35 +112,32 @@ int main(int argc, char** argv) {
     }
     const std::vector<std::string> names = model.sensors.sensor_names();
     const std::string input_name = sensors_path == "-" ? std::string("<stdin>") : sensors_path;
-    // Every sensor-CSV error is prefixed with the sensor set the model expects, so a stream for
-    // another sensor set is recognisable as such.
-    const std::string expectation = "the model '" + model_path + "' was trained for sensors " + join(names) + " (" +
-                                    data::observation_name(model.sensors.observation) + "): ";
+    // Only an error about the sensor set names the set the model expects; every other error is
+    // about the file itself and says so on its own.
+    auto parse = [&](const std::string& text) {
+      try {
+        return data::parse_sensor_csv(text, input_name, names, model.sensors.observation);
+      } catch (const data::SensorSetMismatch& e) {
+        throw Error(std::string(e.what()) + "; the model '" + model_path + "' was trained for sensors " + join(names) +
+                    " (" + data::observation_name(model.sensors.observation) + ")");
+      }
+    };
+    auto frame_of = [](const data::SensorStream& in, Eigen::Index t, long long row) {
+      return in.index_column == "frame" ? in.frames[static_cast<std::size_t>(t)] : row;
+    };
     EstimateCsv csv(model.activities, estimator->latent_dim(), estimator->pose_dim(), model.body);
+    ObservationGate gate(model.sensors.observation, estimator->sensor_dim());
     const bool tty = !quiet && ::isatty(STDERR_FILENO);
     estimator->reset(seed);
     FrameEstimate est;
+    const std::string no_data = input_name + ": no sensor has a value in any frame (every cell is empty or nan); "
+                                "refusing to estimate activity and pose from no data";
 
     if (!stream) {
-      std::string text;
-      if (sensors_path == "-") {
-        std::ostringstream buf;
-        buf << std::cin.rdbuf();
-        text = buf.str();
-      } else {
-        std::ifstream in(sensors_path, std::ios::binary);
-        if (!in) throw Error(sensors_path + ": cannot open sensor CSV");
-        std::ostringstream buf;
-        buf << in.rdbuf();
-        text = buf.str();
-      }
-      data::SensorStream input;
-      try {
-        input = data::parse_sensor_csv(text, input_name, names, model.sensors.observation);
-      } catch (const Error& e) {
-        throw Error(expectation + e.what());
-      }
+      const data::SensorStream input =
+          parse(sensors_path == "-" ? io::read_stdin() : io::read_file(sensors_path, "sensor CSV"));
       if (input.observations.rows() == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
+      if (!input.observations.array().isFinite().any()) throw Error(no_data);
       std::string output = csv.header();
       const Eigen::Index n = input.observations.rows();
       const auto t0 = std::chrono::steady_clock::now();
@@ -146,8 +145,8 @@ int main(int argc, char** argv) {
       for (Eigen::Index t = 0; t < n; ++t) {
         estimator->step(input.observations.row(t).transpose(), est);
         reinitialised += est.reinitialised;
-        const long long frame = input.index_column == "frame" ? static_cast<long long>(input.index[t]) : t;
-        csv.append(output, frame, est);
+        const int observed = gate.apply(input.observations.row(t).transpose(), est);
+        csv.append(output, frame_of(input, t, t), observed, est);
         if (tty && (t % 200 == 0 || t + 1 == n)) {
           std::fprintf(stderr, "\rtracking frame %lld/%lld", static_cast<long long>(t + 1), static_cast<long long>(n));
         }
@@ -155,9 +154,9 @@ int main(int argc, char** argv) {
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (tty) std::fprintf(stderr, "\n");
       if (out_path.empty()) {
-        std::cout << output << std::flush;
+        io::write_stdout(output);
       } else {
-        write_file_atomically(out_path, output);
+        io::write_file_atomically(out_path, output);
       }
       if (!quiet) {
         std::fprintf(stderr, "tracked %lld frames with '%s' in %.3f s (%.0f frames/s)%s%s\n", static_cast<long long>(n),
@@ -172,18 +171,19 @@ int main(int argc, char** argv) {
     std::ifstream file;
     std::istream* in = &std::cin;
     if (sensors_path != "-") {
-      file.open(sensors_path, std::ios::binary);
-      if (!file) throw Error(sensors_path + ": cannot open sensor CSV");
+      io::open_input(file, sensors_path, "sensor CSV");
       in = &file;
     }
-    std::ofstream out_file;
-    std::ostream* out = &std::cout;
-    if (!out_path.empty()) {
-      partial = out_path + ".tmp-" + std::to_string(::getpid());
-      out_file.open(partial, std::ios::binary | std::ios::trunc);
-      if (!out_file) throw Error("cannot write '" + partial + "'");
-      out = &out_file;
-    }
+    std::unique_ptr<io::AtomicOutput> out_file;
+    if (!out_path.empty()) out_file = std::make_unique<io::AtomicOutput>(out_path);
+    auto emit = [&](const std::string& text) {
+      if (out_file) {
+        out_file->write(text);
+        out_file->flush();
+      } else {
+        io::write_stdout(text);
+      }
+    };
     std::string line, header;
     int line_no = 0;
     while (header.empty() && std::getline(*in, line)) {
@@ -192,13 +192,9 @@ int main(int argc, char** argv) {
       if (line.find_first_not_of(" \t") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
       header = line;
     }
-    if (header.empty()) throw Error(expectation + input_name + ":1:1: empty sensor CSV; expected a header line");
-    try {
-      data::parse_sensor_csv(header + "\n", input_name, names, model.sensors.observation);
-    } catch (const Error& e) {
-      throw Error(expectation + e.what());
-    }
-    *out << csv.header() << std::flush;
+    if (header.empty()) throw Error(input_name + ":1:1: empty sensor CSV; expected a header line 'frame,<sensor>.pitch,...'");
+    parse(header + "\n");
+    emit(csv.header());
     Latency latency;
     std::string row;
     long long frames = 0;
@@ -210,34 +206,34 @@ int main(int argc, char** argv) {
       if (first == std::string::npos || line[first] == '#') continue;
       data::SensorStream one;
       try {
-        one = data::parse_sensor_csv(header + "\n" + line + "\n", input_name, names, model.sensors.observation);
+        one = parse(header + "\n" + line + "\n");
       } catch (const Error& e) {
         // The parser saw this line as line 2 of a two-line text; name the real line.
         std::string msg = e.what();
         const std::string seen = input_name + ":2:";
         if (msg.compare(0, seen.size(), seen) == 0) msg = input_name + ":" + std::to_string(line_no) + ":" + msg.substr(seen.size());
-        throw Error(expectation + msg);
+        throw Error(msg);
       }
       estimator->step(one.observations.row(0).transpose(), est);
+      const int observed = gate.apply(one.observations.row(0).transpose(), est);
       row.clear();
-      csv.append(row, one.index_column == "frame" ? static_cast<long long>(one.index[0]) : frames, est);
-      *out << row << std::flush;
+      csv.append(row, frame_of(one, 0, frames), observed, est);
+      emit(row);
       ++frames;
       latency.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
+    if (in->bad()) throw Error(input_name + ": read error after line " + std::to_string(line_no));
     if (frames == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
-    if (!partial.empty()) {
-      out_file.close();
-      if (std::rename(partial.c_str(), out_path.c_str()) != 0) throw Error("cannot rename '" + partial + "' to '" + out_path + "'");
-      partial.clear();
-    }
+    // Streamed lines are out already (with sensors_observed 0 and confidence 0); the exit
+    // status still says the sequence had no data, and an --out file is not kept.
+    if (gate.frames_with_data() == 0) throw Error(no_data);
+    if (out_file) out_file->commit();
     if (!quiet) latency.report();
     return 0;
   } catch (const po::error& e) {
     std::cerr << "manitrack-track: " << e.what() << "\n" << options << "\n";
     return 2;
   } catch (const std::exception& e) {
-    if (!partial.empty()) std::remove(partial.c_str());
     std::cerr << "manitrack-track: " << e.what() << "\n";
     return 1;
   }

@@ -14,6 +14,7 @@
 
 #include "manitrack/baselines/baselines.hpp"
 #include "manitrack/data/dataset.hpp"
+#include "manitrack/engine/io.hpp"
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/model_file.hpp"
@@ -61,12 +62,14 @@ int main(int argc, char** argv) {
       ("set", po::value(&sets)->composing(), "override a config value, e.g. --set tracker.particles=800 (repeatable)")
       ("out,o", po::value(&out), "model file to write (written to a temporary file, then renamed)")
       ("quiet,q", po::bool_switch(&quiet), "no progress or summary");
+  io::install_signal_cleanup();  // an interrupted run leaves no temporary model file behind
   try {
     po::variables_map vm;
     po::store(po::parse_command_line(argc, argv, options), vm);
     po::notify(vm);
     if (vm.count("help")) {
       std::cout << options << "\n";
+      io::finish_stdout();
       return 0;
     }
     if (out.empty()) throw po::error("--out is required");

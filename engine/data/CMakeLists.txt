@@ -15,7 +15,7 @@ target_include_directories(manitrack_data PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 find_package(Threads REQUIRED)
-target_link_libraries(manitrack_data PUBLIC manitrack::sdk Eigen3::Eigen PRIVATE Threads::Threads)
+target_link_libraries(manitrack_data PUBLIC manitrack::sdk manitrack::io Eigen3::Eigen PRIVATE Threads::Threads)
 target_compile_features(manitrack_data PUBLIC cxx_std_17)
 set_target_properties(manitrack_data PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Default data root: ../shared/data beside the source tree ($MANITRACK_DATA overrides).

@@ -7,7 +7,7 @@ add_library(manitrack_scoring STATIC
   src/scoreboard.cpp)
 add_library(manitrack::scoring ALIAS manitrack_scoring)
 target_include_directories(manitrack_scoring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(manitrack_scoring PUBLIC manitrack::sdk Eigen3::Eigen PRIVATE Boost::filesystem)
+target_link_libraries(manitrack_scoring PUBLIC manitrack::sdk Eigen3::Eigen PRIVATE manitrack::io Boost::filesystem)
 set_target_properties(manitrack_scoring PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # manitrack_evaluation: running Estimators over folds (run.hpp, with the data side's

@@ -243,10 +243,12 @@ std::vector<ParameterSpec> LaplacianEigenmaps::parameters() {
 }
 
 LaplacianEigenmaps::LaplacianEigenmaps(const ParameterValues& values) {
-  const auto k = values.get_int("k");
-  const auto d_x = values.get_int("d_x");
-  const auto excl = values.get_int("temporal_exclusion");
-  const auto sub = values.get_int("subsample");
+  // Range-checked as the int they are stored in (a 64-bit check then a narrowing cast let
+  // subsample = 4294967296 through as 0: a division by zero).
+  const auto k = values.get_int_as<int>("k", 1, 100000);
+  const auto d_x = values.get_int_as<int>("d_x", 1, 1000);
+  const auto excl = values.get_int_as<int>("temporal_exclusion", 0);
+  const auto sub = values.get_int_as<int>("subsample", 1);
   t_ = values.get_real("t");
   connect_ = values.get_string("connect");
   normalisation_ = values.get_string("normalisation");

@@ -255,7 +255,7 @@ NadarayaWatson::Options NadarayaWatson::options_from(const ParameterValues& valu
   o.bandwidth = values.get_real("bandwidth");
   o.bandwidth_scale = values.get_real("bandwidth_scale");
   o.loo_max_points = values.get_int("loo_max_points");
-  o.loo_max_evaluations = values.get_int("loo_max_evaluations");
+  o.loo_max_evaluations = values.get_int_as<int>("loo_max_evaluations");  // NLopt's maxeval is an int
   o.loo_exclude_window = values.get_int("loo_exclude_window");
   o.truncation_radius = values.get_real("truncation_radius");
   o.grid_nodes_per_bandwidth = values.get_real("grid_nodes_per_bandwidth");

@@ -205,8 +205,8 @@ RbfRegression::Options RbfRegression::options_from(const ParameterValues& values
   o.width = values.get_real("width");
   o.ridge = values.get_real("ridge");
   o.validation_fraction = values.get_real("validation_fraction");
-  o.max_evaluations = values.get_int("max_evaluations");
-  o.kmeans_iterations = values.get_int("kmeans_iterations");
+  o.max_evaluations = values.get_int_as<int>("max_evaluations");  // NLopt's maxeval is an int
+  o.kmeans_iterations = values.get_int_as<int>("kmeans_iterations");
   o.grid_resolution = values.get_real("grid_resolution");
   o.grid_max_nodes = values.get_int("grid_max_nodes");
   const long long seed = values.get_int("seed");

@@ -88,7 +88,7 @@ TEST_CASE("syntax errors name file and line") {
   const Config crlf = Config::from_string("[plugins]\r\npath = a=b\r\n", "w.ini");
   CHECK(crlf.get("plugins", "path")->value == "a=b");
   CHECK(crlf.get("plugins", "path")->line == 2);
-  CHECK_THAT(error_of([] { Config::from_file("/nonexistent/x.ini"); }), Contains("cannot read config file '/nonexistent/x.ini'"));
+  CHECK_THAT(error_of([] { Config::from_file("/nonexistent/x.ini"); }), Contains("/nonexistent/x.ini: cannot open config file (No such file or directory)"));
 }
 
 TEST_CASE("per-activity sections override the role section, another plugin does not inherit") {

@@ -520,3 +520,44 @@ TEST_CASE("readout_bayes on a model without a pooled readout says how to train o
   o.pose_estimate = "readout";  // the per-activity readouts serve this one
   CHECK_NOTHROW(compound.set_options(o));
 }
+
+// Issue 13 reproducers: integers are range-checked in the type they are stored in, and a
+// checksum-valid model file with a NaN in a stored matrix is refused.
+#include "manitrack/engine/particle_filter.hpp"
+#include "manitrack/sdk/plugin.hpp"
+
+TEST_CASE("integer parameters are range-checked as the int they are stored in", "[model][hardening]") {
+  // particles = 2^32 + 1 used to become 1 after a 64-bit check and a cast to int.
+  CHECK_THROWS_WITH(TrackerOptions::from(resolve_parameters(TrackerOptions::parameters(), {{"particles", "4294967297"}},
+                                                            "[tracker] in x.ini")),
+                    Catch::Contains("parameter 'particles' in [tracker] in x.ini: expected an integer in [") &&
+                        Catch::Contains("2147483647], found 4294967297"));
+  // subsample = 2^32 became 0: SIGFPE in the Laplacian Eigenmaps fit.
+  for (const char* v : {"4294967296", "4294967297", "0"}) {
+    INFO(v);
+    CHECK_THROWS_WITH(registry().create<Embedder>("laplacian_eigenmaps", {{"subsample", v}}, "[embedder] in x.ini"),
+                      Catch::Contains("'subsample'") && Catch::Contains("[1, 2147483647]"));
+  }
+  CHECK(registry().create<Embedder>("laplacian_eigenmaps", {{"subsample", "3"}}, "[embedder]") != nullptr);
+  // Seeds are unsigned: a negative one is refused, not wrapped.
+  CHECK_THROWS_WITH(fold_options(resolve_parameters(data_section().parameters, {{"noise_seed", "-1"}}, "[data]")),
+                    Catch::Contains("'noise_seed'") && Catch::Contains("found -1"));
+}
+
+TEST_CASE("a checksum-valid model file with a non-finite number is refused", "[model][hardening]") {
+  ModelFile m;
+  m.method = "compound";
+  m.activities = {"a"};
+  m.estimator.plugin = "compound";
+  Eigen::MatrixXd sigma = Eigen::MatrixXd::Identity(2, 2);
+  m.estimator.put("activity.0.sigma_x", sigma);
+  CHECK_NOTHROW(parse_model(serialize_model(m), "good.mtm"));
+  sigma(1, 0) = std::numeric_limits<double>::quiet_NaN();
+  m.estimator.put("activity.0.sigma_x", sigma);
+  CHECK_THROWS_WITH(parse_model(serialize_model(m), "nan.mtm"),
+                    Catch::Contains("model file 'nan.mtm' is corrupt") && Catch::Contains("'activity.0.sigma_x'") &&
+                        Catch::Contains("non-finite") && Catch::Contains("row 1, column 0"));
+  m.estimator.put("activity.0.sigma_x", Eigen::MatrixXd::Identity(2, 2));
+  m.estimator.put("bandwidth", std::numeric_limits<double>::infinity());
+  CHECK_THROWS_WITH(parse_model(serialize_model(m), "inf.mtm"), Catch::Contains("'bandwidth'") && Catch::Contains("not finite"));
+}

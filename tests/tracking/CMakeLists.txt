@@ -9,7 +9,7 @@ if(TARGET manitrack-train AND TARGET manitrack-track)
   manitrack_add_test(test_apps
     SOURCES test_apps.cpp
     LIBRARIES manitrack::tracking manitrack::model manitrack::data)
-  add_dependencies(test_apps manitrack-train manitrack-track)
+  add_dependencies(test_apps manitrack-train manitrack-track manitrack-plugins)
   foreach(_plugin laplacian_eigenmaps nadaraya_watson gaussian_kde random_walk)
     if(TARGET ${_plugin})
       add_dependencies(test_apps ${_plugin})

@@ -123,7 +123,7 @@ TEST_CASE("manitrack-track writes one estimate per frame, in a file or streamed"
   CHECK(r.out.empty());  // the estimates went to the file
   const auto rows = lines(slurp(ws.dir / "est.csv"));
   REQUIRE(rows.size() == 121);
-  CHECK(rows[0] == "frame,activity,activity_id,confidence,reinitialised,x.0,x.1,y.0,y.1,y.2,y.3,y.4,y.5");
+  CHECK(rows[0] == "frame,activity,activity_id,confidence,reinitialised,sensors_observed,x.0,x.1,y.0,y.1,y.2,y.3,y.4,y.5");
   int correct = 0;
   for (int t = 20; t < 120; ++t) {
     if (t >= 60 && t < 80) continue;  // the standing lead-in and the rise of the second activity
@@ -182,7 +182,10 @@ TEST_CASE("manitrack-track refuses bad input with a clear error and no output fi
     CHECK_THAT(attempt(csv, stream), Catch::Contains("in.csv:5:") && Catch::Contains("expected"));
     csv = good;
     csv.replace(csv.find("\n2,") + 3, 1, "x");  // not a number
-    CHECK_THAT(attempt(csv, stream), Catch::Contains("in.csv:4:") && Catch::Contains("number"));
+    // An error in the file is about the file: it does not blame the sensor set (issue 13, #10).
+    const std::string not_a_number = attempt(csv, stream);
+    CHECK_THAT(not_a_number, Catch::Contains("in.csv:4:") && Catch::Contains("number"));
+    CHECK_THAT(not_a_number, !Catch::Contains("trained for"));
     csv = good;
     csv.replace(csv.find("b.pitch"), 7, "c.pitch");  // unknown sensor name
     CHECK_THAT(attempt(csv, stream), Catch::Contains("unknown sensor 'c'") &&
@@ -257,4 +260,178 @@ TEST_CASE("manitrack-train trains on real BVH files from a manifest and manitrac
   int wave = 0;
   for (std::size_t i = 1; i < rows.size(); ++i) wave += rows[i].find(",wave-right-hand,") != std::string::npos;
   CHECK(wave > 0.6 * (rows.size() - 1));
+}
+
+// ---- issue 13: hardened inputs, honest outputs (each failed before its fix)
+
+namespace {
+
+std::vector<std::string> cells(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream in(line);
+  for (std::string c; std::getline(in, c, ',');) out.push_back(c);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("manitrack-track: write errors on stdout are an error, not exit 0", "[apps][hardening]") {
+  if (!fs::exists("/dev/full")) {
+    WARN("no /dev/full: skipping");
+    return;
+  }
+  Workspace ws;
+  const fs::path model = synthetic_model(ws.dir);
+  write(ws.dir / "in.csv", sensor_csv(synthetic_set::test_stream(20)));
+  for (const char* mode : {"", " --stream"}) {
+    INFO(mode);
+    const std::string cmd = kBin + "manitrack-track --model '" + model.string() + "' --sensors '" +
+                            (ws.dir / "in.csv").string() + "'" + mode + " > /dev/full 2> '" +
+                            (ws.dir / "err.txt").string() + "'";
+    const int raw = std::system(cmd.c_str());
+    CHECK(WIFEXITED(raw));
+    CHECK(WEXITSTATUS(raw) == 1);
+    CHECK_THAT(slurp(ws.dir / "err.txt"), Catch::Contains("writing to standard output failed (No space left on device)"));
+  }
+}
+
+TEST_CASE("manitrack-track: SIGTERM during --stream --out removes the temporary file", "[apps][hardening]") {
+  Workspace ws;
+  const fs::path model = synthetic_model(ws.dir);
+  const std::string rows = sensor_csv(synthetic_set::test_stream(5));
+  write(ws.dir / "rows.csv", rows);
+  // The tracker reads a FIFO that stays open: it has written its header to est.csv.tmp-<pid>
+  // and waits for more frames when the signal comes.
+  const std::string d = ws.dir.string();
+  write(ws.dir / "term.sh",
+        "cd '" + d + "' || exit 9\n"
+        "mkfifo fifo\n" +
+        kBin + "manitrack-track --model '" + model.string() + "' --sensors fifo --stream --out est.csv 2> err.txt &\n"
+        "pid=$!\n"
+        "exec 3> fifo\n"
+        "cat rows.csv >&3\n"
+        "for i in $(seq 200); do ls est.csv.tmp-* > /dev/null 2>&1 && break; sleep 0.05; done\n"
+        "ls est.csv.tmp-* > seen.txt 2>&1\n"
+        "kill -TERM $pid\n"
+        "wait $pid\n"
+        "echo $? > status.txt\n"
+        "exec 3>&-\n");
+  const int raw = std::system(("bash '" + d + "/term.sh'").c_str());
+  CHECK(WIFEXITED(raw));
+  CHECK_THAT(slurp(ws.dir / "seen.txt"), Catch::Contains("est.csv.tmp-"));  // it was there while running
+  CHECK(slurp(ws.dir / "status.txt") == "143\n");  // ended by SIGTERM (128 + 15), as before
+  for (const auto& e : fs::directory_iterator(ws.dir)) {
+    CHECK(e.path().filename().string().find("est.csv") == std::string::npos);
+  }
+}
+
+TEST_CASE("manitrack-track refuses directories as model or sensor file, saying so", "[apps][hardening]") {
+  Workspace ws;
+  const fs::path model = synthetic_model(ws.dir);
+  write(ws.dir / "in.csv", sensor_csv(synthetic_set::test_stream(5)));
+  Result r = run(kBin + "manitrack-track --model '" + ws.dir.string() + "' --sensors '" + (ws.dir / "in.csv").string() + "'",
+                 ws.dir);
+  CHECK(r.status == 1);
+  CHECK_THAT(r.err, Catch::Contains(ws.dir.string() + ": is a directory, expected a model file (Is a directory)"));
+  for (const char* mode : {"", " --stream"}) {
+    Result s = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" + ws.dir.string() + "'" + mode,
+                   ws.dir);
+    CHECK(s.status == 1);
+    CHECK_THAT(s.err, Catch::Contains("is a directory, expected a sensor CSV"));
+  }
+}
+
+TEST_CASE("manitrack-track keeps frame numbers exactly and refuses non-integers", "[apps][hardening]") {
+  Workspace ws;
+  const fs::path model = synthetic_model(ws.dir);
+  const std::string head = "frame,a.pitch,a.roll,b.pitch,b.roll\n";
+  for (const char* mode : {"", " --stream"}) {
+    INFO(mode);
+    write(ws.dir / "in.csv", head + "9223372036854775807,1,2,3,4\n-3,1,2,3,4\n");
+    Result r = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" + (ws.dir / "in.csv").string() +
+                       "'" + mode,
+                   ws.dir);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto out = lines(r.out);
+    REQUIRE(out.size() == 3);
+    CHECK(cells(out[1])[0] == "9223372036854775807");
+    CHECK(cells(out[2])[0] == "-3");
+    for (const char* bad : {"1.5", "1e30"}) {
+      write(ws.dir / "in.csv", head + bad + ",1,2,3,4\n");
+      Result b = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" +
+                         (ws.dir / "in.csv").string() + "'" + mode,
+                     ws.dir);
+      CHECK(b.status == 1);
+      CHECK_THAT(b.err, Catch::Contains("in.csv:2:1: expected a frame number"));
+    }
+  }
+}
+
+TEST_CASE("manitrack-track says how many sensors each frame had, and no data is no confidence", "[apps][hardening]") {
+  Workspace ws;
+  const fs::path model = synthetic_model(ws.dir);
+  // 30 good frames, then 40 frames without any sensor, then 10 with sensor a only.
+  std::string text = sensor_csv(synthetic_set::test_stream(15));  // 30 frames
+  for (int t = 30; t < 70; ++t) text += std::to_string(t) + ",,,nan,\n";
+  const auto last = lines(sensor_csv(synthetic_set::test_stream(5)));
+  for (int t = 70; t < 80; ++t) {
+    auto c = cells(last[static_cast<std::size_t>(t - 69)]);
+    text += std::to_string(t) + "," + c[1] + "," + c[2] + ",,\n";
+  }
+  write(ws.dir / "gaps.csv", text);
+  for (const char* mode : {"", " --stream"}) {
+    INFO(mode);
+    Result r = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" +
+                       (ws.dir / "gaps.csv").string() + "'" + mode,
+                   ws.dir);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto out = lines(r.out);
+    REQUIRE(out.size() == 81);
+    const auto header = cells(out[0]);
+    REQUIRE(header[5] == "sensors_observed");
+    auto at = [&](int t, int column) { return cells(out[static_cast<std::size_t>(t + 1)])[static_cast<std::size_t>(column)]; };
+    CHECK(at(0, 5) == "2");
+    CHECK(at(29, 5) == "2");
+    CHECK(at(30, 5) == "0");
+    CHECK(at(75, 5) == "1");
+    // Without data the estimate goes on (the dynamics' prediction) with a confidence halving
+    // every 15 frames from the last observed frame's.
+    const double c29 = std::stod(at(29, 3));
+    CHECK(std::stod(at(44, 3)) == Approx(c29 / 2).epsilon(1e-5));
+    CHECK(std::stod(at(59, 3)) == Approx(c29 / 4).epsilon(1e-5));
+    CHECK_FALSE(at(50, 1).empty());
+    for (int t = 0; t < 80; ++t) CHECK(out[static_cast<std::size_t>(t + 1)].find("nan") == std::string::npos);
+  }
+  // A sequence without any data is refused (in a stream: flagged by confidence 0 and exit 1).
+  std::string none = "frame,a.pitch,a.roll,b.pitch,b.roll\n";
+  for (int t = 0; t < 20; ++t) none += std::to_string(t) + ",,,,\n";
+  write(ws.dir / "none.csv", none);
+  Result n = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" + (ws.dir / "none.csv").string() +
+                     "' --out '" + (ws.dir / "est.csv").string() + "'",
+                 ws.dir);
+  CHECK(n.status == 1);
+  CHECK_THAT(n.err, Catch::Contains("none.csv: no sensor has a value in any frame"));
+  CHECK_FALSE(fs::exists(ws.dir / "est.csv"));
+  Result ns = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" + (ws.dir / "none.csv").string() +
+                      "' --stream",
+                  ws.dir);
+  CHECK(ns.status == 1);
+  CHECK_THAT(ns.err, Catch::Contains("no sensor has a value in any frame"));
+  const auto streamed = lines(ns.out);
+  REQUIRE(streamed.size() == 21);
+  for (std::size_t i = 1; i < streamed.size(); ++i) CHECK(std::stod(cells(streamed[i])[3]) == 0.0);
+}
+
+TEST_CASE("manitrack-train and manitrack-plugins refuse a directory as --config", "[apps][hardening]") {
+  Workspace ws;
+  Result p = run(kBin + "manitrack-plugins --config '" + ws.dir.string() + "'", ws.dir);
+  CHECK(p.status != 0);
+  CHECK_THAT(p.err, Catch::Contains("is a directory, expected a config file"));
+  Result t = run(kBin + "manitrack-train --config '" + ws.dir.string() + "' --split bandai-10/take-6 --out '" +
+                     (ws.dir / "m.mtm").string() + "'",
+                 ws.dir);
+  CHECK(t.status != 0);
+  CHECK_THAT(t.err, Catch::Contains("is a directory, expected a config file"));
 }

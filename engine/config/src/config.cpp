@@ -9,6 +9,7 @@
 #include <boost/program_options/options_description.hpp>
 #include <boost/program_options/parsers.hpp>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::engine {
@@ -93,12 +94,7 @@ std::string location(const ConfigEntry& entry) {
 // ---------------------------------------------------------------------------- parsing
 
 Config Config::from_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error("cannot read config file '" + path + "' (does it exist and is it readable?)");
-  std::ostringstream text;
-  text << in.rdbuf();
-  Config config = from_string(text.str(), path);
-  return config;
+  return from_string(io::read_file(path, "config file"), path);
 }
 
 Config Config::from_string(const std::string& text, const std::string& name) {

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::data {
@@ -141,12 +142,22 @@ bool parse_channel(const std::string& w, Channel& c) {
   return false;
 }
 
-void parse_joint_body(Cursor& cur, BvhFile& out, int self) {
-  cur.expect("{");
-  cur.expect("OFFSET");
-  for (int k = 0; k < 3; ++k) out.joints[self].offset[k] = cur.number("an OFFSET coordinate");
-  // CHANNELS is optional in principle (a joint without channels is rigid).
-  for (;;) {
+// Parses the body of joint `root` ("{ OFFSET ... CHANNELS ... JOINT ... End Site ... }") and
+// every joint nested in it. Iterative, with the open joints on an explicit stack: the nesting
+// depth of a file is bounded by its size only, never by the call stack (a recursive descent
+// overflowed it at ~20,000 nested JOINT blocks).
+void parse_joint_body(Cursor& cur, BvhFile& out, int root) {
+  std::vector<int> open;  // joints whose '}' has not been read yet, innermost last
+  auto begin_joint = [&](int self) {
+    cur.expect("{");
+    cur.expect("OFFSET");
+    for (int k = 0; k < 3; ++k) out.joints[self].offset[k] = cur.number("an OFFSET coordinate");
+    open.push_back(self);
+  };
+  begin_joint(root);
+  while (!open.empty()) {
+    const int self = open.back();
+    // CHANNELS is optional in principle (a joint without channels is rigid).
     const int line = cur.line_;
     const std::string w = cur.word();
     if (w == "CHANNELS") {
@@ -170,7 +181,7 @@ void parse_joint_body(Cursor& cur, BvhFile& out, int self) {
       if (j.name.empty()) cur.fail("expected a joint name after JOINT");
       j.parent = self;
       out.joints.push_back(j);
-      parse_joint_body(cur, out, static_cast<int>(out.joints.size()) - 1);
+      begin_joint(static_cast<int>(out.joints.size()) - 1);
     } else if (w == "End") {
       cur.expect("Site");
       cur.expect("{");
@@ -181,7 +192,7 @@ void parse_joint_body(Cursor& cur, BvhFile& out, int self) {
       out.joints[self].has_end_site = true;
       out.joints[self].end_site = e;
     } else if (w == "}") {
-      return;
+      open.pop_back();
     } else {
       cur.line_ = std::max(cur.line_, line);
       cur.fail("expected CHANNELS, JOINT, End Site or '}' in joint '" + out.joints[self].name + "', found " +
@@ -217,8 +228,21 @@ BvhFile parse_bvh(const std::string& text, const std::string& path) {
   cur.expect("Time:");
   out.frame_time = cur.number("the frame time in seconds after 'Frame Time:'");
   if (!(out.frame_time > 0)) cur.fail("frame time must be positive");
+  if (out.frame_time > kMaxBvhFrameTime) {
+    cur.fail("frame time " + std::to_string(out.frame_time) + " s is above the limit of " +
+             std::to_string(kMaxBvhFrameTime) + " s (" + std::to_string(1 / kMaxBvhFrameTime) +
+             " frames per second); motion capture runs at 24-240 fps (0.0333333 for 30 fps)");
+  }
 
   const int c = out.channel_count;
+  // Every frame line holds c numbers and a line end, at least 2c bytes (1 when c = 0): a
+  // 'Frames:' count that cannot fit in the rest of the file is refused before any allocation.
+  const std::size_t rest = static_cast<std::size_t>(cur.end_ - cur.p_);
+  const std::size_t min_line = c > 0 ? 2 * static_cast<std::size_t>(c) : 1;
+  if (static_cast<unsigned long>(n_frames) > rest / min_line + 1) {
+    cur.fail("'Frames: " + std::to_string(n_frames) + "' cannot fit in the remaining " + std::to_string(rest) +
+             " bytes of the file (" + std::to_string(c) + " values per frame line; file truncated?)");
+  }
   // Parse row-major into a buffer (the file order), then copy into the column-major matrix.
   std::vector<double> buf(static_cast<std::size_t>(n_frames) * static_cast<std::size_t>(c));
   // Frame lines: exactly c numbers per line.
@@ -297,15 +321,7 @@ BvhFile parse_bvh(const std::string& text, const std::string& path) {
 }
 
 BvhFile read_bvh(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open BVH file (" + std::strerror(errno) + ")");
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  in.seekg(0, std::ios::beg);
-  std::string text(static_cast<std::size_t>(size > 0 ? size : 0), '\0');
-  if (size > 0) in.read(text.data(), size);
-  if (!in) throw Error(path + ": read error");
-  return parse_bvh(text, path);
+  return parse_bvh(io::read_file(path, "BVH file"), path);
 }
 
 }  // namespace manitrack::data

@@ -1,6 +1,7 @@
 #include "manitrack/data/dataset.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +11,7 @@
 #include <thread>
 
 #include "manitrack/data/bvh.hpp"
+#include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 
 #ifndef MANITRACK_DEFAULT_DATA_DIR
@@ -215,8 +217,11 @@ MotionFile load_motion_file(const std::string& path, const LoadOptions& options)
 }
 
 std::vector<ManifestEntry> read_manifest(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open manifest");
+  return parse_manifest(io::read_file(path, "manifest CSV"), path);
+}
+
+std::vector<ManifestEntry> parse_manifest(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   std::string line;
   int ln = 0;
   std::vector<std::string> header;
@@ -246,13 +251,20 @@ std::vector<ManifestEntry> read_manifest(const std::string& path) {
     if (header.size() == 6) {
       for (int k : {4, 5}) {
         if (cells[k].empty()) continue;
-        char* end = nullptr;
-        const long v = std::strtol(cells[k].c_str(), &end, 10);
-        if (*end != '\0' || v < 0) {
+        // Parsed in the type it is stored in; out of range (or a sign, blanks, a fraction) is an error.
+        Eigen::Index v = -1;
+        const char* cell_begin = cells[k].data();
+        const char* cell_end = cell_begin + cells[k].size();
+        const auto [ptr, ec] = std::from_chars(cell_begin, cell_end, v);
+        if (ec != std::errc() || ptr != cell_end || v < 0) {
           throw Error(path + ":" + std::to_string(ln) + ":" + std::to_string(k + 1) + ": expected a frame index (integer >= 0) in column '" +
                       header[k] + "', found '" + cells[k] + "'");
         }
         (k == 4 ? e.first : e.last) = v;
+      }
+      if (e.last >= 0 && e.first > e.last) {
+        throw Error(path + ":" + std::to_string(ln) + ":5: the frame range " + std::to_string(e.first) + ".." +
+                    std::to_string(e.last) + " is empty (first must not exceed last)");
       }
     }
     fs::path f(e.file);

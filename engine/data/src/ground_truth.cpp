@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::data {
@@ -27,10 +28,7 @@ std::vector<std::string> split_line(const std::string& line) {
 }
 
 void write_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path + ": cannot write (" + std::strerror(errno) + ")");
-  out << text;
-  if (!out) throw Error(path + ": write error");
+  io::write_file_atomically(path, text);
 }
 
 void put(std::string& out, double v) {
@@ -57,8 +55,7 @@ std::string format_table(const NumericTable& t) {
 }
 
 NumericTable read_table(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
+  std::istringstream in(io::read_file(path, "ground-truth CSV"));
   NumericTable t;
   std::string line;
   int ln = 0;
@@ -136,8 +133,7 @@ GroundTruth read_ground_truth(const std::string& dir) {
   GroundTruth g;
   {
     const std::string path = dir + "/activity.csv";
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
+    std::istringstream in(io::read_file(path, "ground-truth CSV"));
     std::string line;
     int ln = 0;
     while (std::getline(in, line)) {

@@ -167,7 +167,16 @@ Motion resample(const Motion& motion, double target_fps) {
   const double duration = static_cast<double>(N - 1) / motion.fps;
   // Tolerance of 1e-3 frames so that e.g. 317 frames at 120.00005 fps -> 30 fps keeps the
   // last exact multiple (frame 316).
-  const Eigen::Index n = static_cast<Eigen::Index>(std::floor(duration * target_fps + 1e-3)) + 1;
+  const double frames_out = std::floor(duration * target_fps + 1e-3) + 1;
+  // Bounded output: upsampling multiplies memory; beyond kMaxUpsampling the input is not a
+  // motion-capture rate (a 'Frame Time: 1000' file would ask for millions of frames).
+  if (frames_out > kMaxUpsampling * static_cast<double>(N) + 1) {
+    throw Error("resample: " + std::to_string(N) + " frames at " + std::to_string(motion.fps) + " fps to " +
+                std::to_string(target_fps) + " fps would give " + std::to_string(frames_out) +
+                " frames, more than " + std::to_string(static_cast<int>(kMaxUpsampling)) +
+                " times the input (the limit of upsampling); check the file's frame time");
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(frames_out);
   out.rotations.resize(n, 4 * J);
   out.translations.resize(n, 3 * J);
   for (Eigen::Index k = 0; k < n; ++k) {

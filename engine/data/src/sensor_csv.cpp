@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
 #include "manitrack/data/rotation.hpp"
+#include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::data {
@@ -103,7 +105,7 @@ SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
     if (std::find(sensor_names.begin(), sensor_names.end(), sensor) == sensor_names.end()) {
       std::string known;
       for (const auto& s : sensor_names) known += (known.empty() ? "" : ", ") + s;
-      throw Error(where(path, header_line, column) + "unknown sensor '" + sensor + "'; expected one of: " + known);
+      throw SensorSetMismatch(where(path, header_line, column) + "unknown sensor '" + sensor + "'; expected one of: " + known);
     }
     Group g;
     int slot;
@@ -133,8 +135,8 @@ SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
   for (const auto& s : sensor_names) {
     auto it = by_sensor.find(s);
     if (it == by_sensor.end()) {
-      throw Error(where(path, header_line, 1) + "sensor '" + s + "' has no columns (expected " + s + ".pitch," + s +
-                  ".roll or its quaternion/gravity columns)");
+      throw SensorSetMismatch(where(path, header_line, 1) + "sensor '" + s + "' has no columns (expected " + s +
+                              ".pitch," + s + ".roll or its quaternion/gravity columns)");
     }
     const int need = it->second.group == Group::PitchRoll ? 2 : it->second.group == Group::Gravity ? 3 : 4;
     for (int k = 0; k < need; ++k) {
@@ -148,6 +150,7 @@ SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
   const int S = static_cast<int>(sensor_names.size());
   const int w = observation_width(kind);
   out.index.resize(N);
+  if (out.index_column == "frame") out.frames.resize(static_cast<std::size_t>(N));
   out.observations.resize(N, w * S);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> cells(header.size());
@@ -158,10 +161,30 @@ SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
       throw Error(where(path, ln, static_cast<int>(std::min(raw.size(), header.size())) + 1) + "expected " +
                   std::to_string(header.size()) + " cells as in the header, found " + std::to_string(raw.size()));
     }
+    {
+      // The frame cell is parsed as the integer it is stored as (a double would turn
+      // 9223372036854775807 into -9223372036854775808 on output and 1.5 into 1).
+      const std::string& cell = raw[0];
+      if (cell.empty() || lower(cell) == "nan") throw Error(where(path, ln, 1) + "the " + out.index_column + " cell must not be empty");
+      if (out.index_column == "frame") {
+        long long f = 0;
+        const char* b = cell.data();
+        const char* e = b + cell.size();
+        const auto [ptr, ec] = std::from_chars(b, e, f);
+        if (ec != std::errc() || ptr != e) {
+          throw Error(where(path, ln, 1) + "expected a frame number (an integer in [" +
+                      std::to_string(std::numeric_limits<long long>::min()) + ", " +
+                      std::to_string(std::numeric_limits<long long>::max()) + "]) in column '" + header[0] +
+                      "', found '" + cell + "'" +
+                      (ec == std::errc::result_out_of_range ? " (out of range)" : "") +
+                      "; use a 'time' column for times in seconds");
+        }
+        out.frames[static_cast<std::size_t>(r)] = f;
+      }
+    }
     for (std::size_t c = 0; c < raw.size(); ++c) {
       const std::string& cell = raw[c];
       if (cell.empty() || lower(cell) == "nan") {
-        if (c == 0) throw Error(where(path, ln, 1) + "the " + out.index_column + " cell must not be empty");
         cells[c] = nan;
         continue;
       }
@@ -183,9 +206,25 @@ SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
       bool have_g = false;
       if (sc.group == Group::PitchRoll) {
         pr << cells[sc.col[0]], cells[sc.col[1]];
+        // The documented ranges (docs/formats.md "Sensor conventions"); a value outside is not
+        // an angle of this convention, and 1e100 degrees would turn every later estimate to NaN.
+        if (std::abs(pr[0]) > kMaxPitchDeg) {
+          throw Error(where(path, ln, sc.col[0] + 1) + "pitch of sensor '" + sensor_names[i] +
+                      "' must be in [-90, 90] degrees, found " + raw[sc.col[0]] +
+                      " (leave the cell empty for a missing value)");
+        }
+        if (std::abs(pr[1]) > kMaxRollDeg) {
+          throw Error(where(path, ln, sc.col[1] + 1) + "roll of sensor '" + sensor_names[i] +
+                      "' must be in [-180, 180] degrees, found " + raw[sc.col[1]] +
+                      " (leave the cell empty for a missing value)");
+        }
       } else if (sc.group == Group::Gravity) {
         g << cells[sc.col[0]], cells[sc.col[1]], cells[sc.col[2]];
         if (g.allFinite()) {
+          if (!std::isfinite(g.norm())) {
+            throw Error(where(path, ln, sc.col[0] + 1) + "gravity vector of sensor '" + sensor_names[i] +
+                        "' is too large to normalise (its length overflows)");
+          }
           if (g.norm() < 1e-9) throw Error(where(path, ln, sc.col[0] + 1) + "gravity vector of sensor '" + sensor_names[i] + "' is zero");
           g.normalize();
         } else {
@@ -195,6 +234,10 @@ SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
       } else {
         Eigen::Quaterniond q(cells[sc.col[0]], cells[sc.col[1]], cells[sc.col[2]], cells[sc.col[3]]);
         if (q.coeffs().allFinite()) {
+          if (!std::isfinite(q.norm())) {
+            throw Error(where(path, ln, sc.col[0] + 1) + "quaternion of sensor '" + sensor_names[i] +
+                        "' is too large to normalise (its length overflows)");
+          }
           if (q.norm() < 1e-9) throw Error(where(path, ln, sc.col[0] + 1) + "quaternion of sensor '" + sensor_names[i] + "' is zero");
           q.normalize();
           // Sensor -> Z-up world; gravity in the sensor frame = q^T (0, 0, -1).
@@ -218,11 +261,7 @@ SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
 }
 
 SensorStream read_sensor_csv(const std::string& path, const std::vector<std::string>& sensor_names, Observation kind) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open sensor CSV (" + std::strerror(errno) + ")");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_sensor_csv(ss.str(), path, sensor_names, kind);
+  return parse_sensor_csv(io::read_file(path, "sensor CSV"), path, sensor_names, kind);
 }
 
 namespace {
@@ -262,10 +301,7 @@ std::string format_sensor_csv(const SensorStream& s) {
 }
 
 void write_sensor_csv(const std::string& path, const SensorStream& s) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path + ": cannot write sensor CSV (" + std::strerror(errno) + ")");
-  out << format_sensor_csv(s);
-  if (!out) throw Error(path + ": write error");
+  io::write_file_atomically(path, format_sensor_csv(s));
 }
 
 std::string format_quaternion_csv(const std::vector<std::string>& names, const Eigen::MatrixXd& q_yup) {

@@ -7,6 +7,7 @@
 
 #include <boost/filesystem.hpp>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::evaluation {
@@ -319,25 +320,12 @@ void write_report_files(const Report& report, const std::string& directory) {
   fs::create_directories(directory, ec);
   if (ec)
     throw Error("evaluation: cannot create the output directory '" + directory + "': " + ec.message() + ".");
+  // Each file through a temporary that is renamed when complete (checked writes; removed on
+  // failure and on SIGINT/SIGTERM), so a failed run never leaves a half-written table.
   const auto write_one = [&](const std::string& name, void (*writer)(const Report&, std::ostream&)) {
-    const fs::path final_path = fs::path(directory) / name;
-    const fs::path temp_path = fs::path(directory) / ("." + name + ".tmp");
-    {
-      std::ofstream file(temp_path.string(), std::ios::binary | std::ios::trunc);
-      if (!file)
-        throw Error("evaluation: cannot write '" + temp_path.string() + "' (check the --out directory).");
-      writer(report, file);
-      file.flush();
-      if (!file) {
-        file.close();
-        fs::remove(temp_path, ec);
-        throw Error("evaluation: writing '" + temp_path.string() + "' failed (disk full?).");
-      }
-    }
-    fs::rename(temp_path, final_path, ec);
-    if (ec)
-      throw Error("evaluation: cannot rename '" + temp_path.string() + "' to '" + final_path.string() +
-                  "': " + ec.message() + ".");
+    std::ostringstream text;
+    writer(report, text);
+    io::write_file_atomically((fs::path(directory) / name).string(), text.str());
   };
   write_one("table.md", &write_markdown);
   write_one("activities.csv", &write_activities_csv);

@@ -2,11 +2,13 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/version.hpp"
@@ -111,7 +113,12 @@ struct Reader {
       const auto tag = pod<std::uint8_t>(what);
       switch (tag) {
         case 0: ar.entries()[key] = pod<std::int64_t>(what); break;
-        case 1: ar.entries()[key] = pod<double>(what); break;
+        case 1: {
+          const double v = pod<double>(what);
+          if (!std::isfinite(v)) fail("number '" + key + "' in " + what + " is not finite (NaN or infinite)");
+          ar.entries()[key] = v;
+          break;
+        }
         case 2: ar.entries()[key] = str(what); break;
         case 3: {
           const auto rows = pod<std::int64_t>(what);
@@ -124,6 +131,16 @@ struct Reader {
           need(n_bytes, what);
           Eigen::MatrixXd m(rows, cols);
           std::memcpy(m.data(), bytes.data() + pos, n_bytes);
+          // A checksum proves the bytes are the ones written, not that they are numbers: a NaN
+          // in a stored matrix would reach every output. Nothing this engine saves is NaN.
+          for (Eigen::Index c = 0; c < m.cols(); ++c) {
+            for (Eigen::Index r = 0; r < m.rows(); ++r) {
+              if (!std::isfinite(m(r, c))) {
+                fail("matrix '" + key + "' in " + what + " holds a non-finite value (NaN or infinite) at row " +
+                     std::to_string(r) + ", column " + std::to_string(c));
+              }
+            }
+          }
           pos += n_bytes;
           ar.entries()[key] = std::move(m);
           break;
@@ -240,36 +257,13 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
   return model;
 }
 
-void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error("cannot write '" + tmp + "' (for '" + path + "'): " + std::strerror(errno));
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw Error("writing '" + tmp + "' failed (disk full?); '" + path + "' is unchanged");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw Error("cannot rename '" + tmp + "' to '" + path + "': " + why);
-  }
-}
+void write_file_atomically(const std::string& path, const std::string& text) { io::write_file_atomically(path, text); }
 
 void write_model_file(const std::string& path, const ModelFile& model) {
-  write_file_atomically(path, serialize_model(model));
+  io::write_file_atomically(path, serialize_model(model));
 }
 
-ModelFile read_model_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot open model file '" + path + "': " + std::strerror(errno));
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  return parse_model(buf.str(), path);
-}
+ModelFile read_model_file(const std::string& path) { return parse_model(io::read_file(path, "model file"), path); }
 
 std::unique_ptr<Estimator> load_estimator(const ModelFile& model, const PluginRegistry& registry) {
   const MethodEntry& entry = find_method(model.method);

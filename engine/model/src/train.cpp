@@ -358,11 +358,11 @@ SectionSpec train_section() {
 TrainOptions TrainOptions::from(const ParameterValues& v) {
   TrainOptions o;
   o.standing_activities = split_list(v.get_string("standing_activities"));
-  o.standing_lead_frames = static_cast<int>(v.get_int("standing_lead_frames"));
-  o.frame_step = static_cast<int>(v.get_int("frame_step"));
+  o.standing_lead_frames = v.get_int_as<int>("standing_lead_frames");
+  o.frame_step = v.get_int_as<int>("frame_step");
   o.readout_latent = v.get_string("readout_inputs") == "latent+sensors";
   o.readout_pooled = v.get_string("readout_bandwidth") == "pooled";
-  o.readout_frame_step = static_cast<int>(v.get_int("readout_frame_step"));
+  o.readout_frame_step = v.get_int_as<int>("readout_frame_step");
   if (o.readout_frame_step < 1) throw Error("[train] readout_frame_step: expected at least 1");
   if (o.readout_pooled && o.readout_latent) {
     throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
@@ -393,12 +393,12 @@ data::FoldOptions fold_options(const ParameterValues& v) {
   data::FoldOptions o;
   o.observation = data::parse_observation(v.get_string("observation"));
   o.noise.enabled = v.get_bool("noise");
-  o.noise.seed = static_cast<std::uint64_t>(v.get_int("noise_seed"));
+  o.noise.seed = v.get_int_as<std::uint64_t>("noise_seed");
   o.noise.angle_sd_deg = v.get_real("noise_angle_sd");
   o.noise.mounting_sd_deg = v.get_real("noise_mounting_sd");
   o.fps = v.get_real("fps");
-  o.frame_step = static_cast<int>(v.get_int("frame_step"));
-  o.order_seed = static_cast<std::uint64_t>(v.get_int("order_seed"));
+  o.frame_step = v.get_int_as<int>("frame_step");
+  o.order_seed = v.get_int_as<std::uint64_t>("order_seed");
   if (o.frame_step < 1) throw Error("[data] frame_step: expected at least 1, found " + std::to_string(o.frame_step));
   return o;
 }

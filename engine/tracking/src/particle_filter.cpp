@@ -61,7 +61,7 @@ std::vector<ParameterSpec> TrackerOptions::parameters() {
 
 TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   TrackerOptions o;
-  o.particles = static_cast<int>(v.get_int("particles"));
+  o.particles = v.get_int_as<int>("particles");
   o.sensor_weight = v.get_real("sensor_weight");
   o.sensor_covariance = v.get_string("sensor_covariance");
   o.sensor_covariance_scale = v.get_real("sensor_covariance_scale");
@@ -73,7 +73,7 @@ TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   o.switch_covariance_scale = v.get_real("switch_covariance_scale");
   o.switch_floor = v.get_real("switch_floor");
   o.top_fraction = v.get_real("top_fraction");
-  o.switch_grid = static_cast<int>(v.get_int("switch_grid"));
+  o.switch_grid = v.get_int_as<int>("switch_grid");
   o.pose_estimate = v.get_string("pose_estimate");
   o.readout_min_mass = v.get_real("readout_min_mass");
   o.readout_prior_blend = v.get_real("readout_prior_blend");

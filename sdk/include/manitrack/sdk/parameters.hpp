@@ -2,10 +2,13 @@
 #pragma once
 
 #include <cstddef>
+#include <limits>
 #include <map>
+#include <type_traits>
 #include <string>
 #include <vector>
 
+#include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/export.hpp"
 
 namespace manitrack {
@@ -45,6 +48,25 @@ class MANITRACK_SDK_API ParameterValues {
   bool has(const std::string& name) const;
   std::string get_string(const std::string& name) const;
   long long get_int(const std::string& name) const;
+  // get_int range-checked in the type the value is stored in, and returned as that type:
+  // an `int` parameter given 4294967297 is an error, never 1 (a narrowing cast would wrap it).
+  // Throws manitrack::Error naming the parameter, the context and the accepted range.
+  template <class T>
+  T get_int_as(const std::string& name, T min = std::numeric_limits<T>::min(),
+               T max = std::numeric_limits<T>::max()) const {
+    static_assert(std::is_integral_v<T>, "get_int_as needs an integer type");
+    const long long v = get_int(name);
+    const bool below = std::is_signed_v<T> ? v < static_cast<long long>(min)
+                                           : (v < 0 || static_cast<unsigned long long>(v) < static_cast<unsigned long long>(min));
+    const bool above = std::is_signed_v<T> ? v > static_cast<long long>(max)
+                                           : (v >= 0 && static_cast<unsigned long long>(v) > static_cast<unsigned long long>(max));
+    if (below || above) {
+      throw Error("parameter '" + name + "'" + (context().empty() ? "" : " in " + context()) +
+                  ": expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], found " +
+                  std::to_string(v));
+    }
+    return static_cast<T>(v);
+  }
   double get_real(const std::string& name) const;
   bool get_bool(const std::string& name) const;
 

@@ -43,6 +43,10 @@ struct BvhFile {
   double fps() const { return frame_time > 0 ? 1.0 / frame_time : 0.0; }
 };
 
+// Longest accepted 'Frame Time:' in seconds (1 fps). Longer frame times are not motion capture,
+// and resampling them to 30 fps would multiply the frame count (and memory) by 30 or more.
+constexpr double kMaxBvhFrameTime = 1.0;
+
 // Reads and parses a file. Throws manitrack::Error (file cannot be opened, or malformed).
 BvhFile read_bvh(const std::string& path);
 

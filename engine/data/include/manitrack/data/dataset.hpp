@@ -66,6 +66,8 @@ struct ManifestEntry {
   Eigen::Index first = 0, last = -1;
 };
 std::vector<ManifestEntry> read_manifest(const std::string& path);
+// The same on text in memory; `path` names it in messages and anchors relative file names.
+std::vector<ManifestEntry> parse_manifest(const std::string& text, const std::string& path);
 std::vector<MotionFile> load_manifest(const std::string& path, const LoadOptions& options = {});
 
 // Options of a fold (and of recordings built from files).

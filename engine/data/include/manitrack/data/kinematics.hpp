@@ -57,7 +57,9 @@ Motion select_frames(const Motion& motion, Eigen::Index first, Eigen::Index last
 
 // Resamples to `target_fps` by interpolation at t_k = k / target_fps over the original
 // duration: rotations by slerp (shorter arc), translations linearly. Equal rates return
-// a copy. Used for CMU (120 fps) -> 30 fps.
+// a copy. Used for CMU (120 fps) -> 30 fps. Upsampling is bounded: an output of more than
+// kMaxUpsampling times the input's frames (+1) is a manitrack::Error naming both rates.
+constexpr double kMaxUpsampling = 10.0;
 Motion resample(const Motion& motion, double target_fps);
 
 }  // namespace manitrack::data

@@ -21,12 +21,14 @@
 #include <Eigen/Core>
 
 #include "manitrack/data/sensors.hpp"
+#include "manitrack/sdk/error.hpp"
 
 namespace manitrack::data {
 
 struct SensorStream {
   std::string index_column;        // "frame" or "time"
   Eigen::VectorXd index;           // per frame: the frame index or the time in seconds
+  std::vector<long long> frames;   // index_column "frame": the frame cells as read (exact integers)
   Eigen::MatrixXd observations;    // N x (width * S) in the expected sensor order, NaN = missing
   Observation kind = Observation::PitchRoll;
   std::vector<std::string> sensors;
@@ -35,6 +37,19 @@ struct SensorStream {
 // Reads `path`, converting every sensor group to `kind` for the sensors named in
 // `sensor_names` (in that order). Throws on: missing file, empty file, missing or bad
 // header, unknown sensor or column, incomplete group, wrong cell count, non-number.
+// Accepted angle ranges (the conventions' [-90, 90] and (-180, 180], with 1e-6 degrees of slack
+// for values written with 9 significant digits). Outside: an Error naming file:line:column.
+constexpr double kMaxPitchDeg = 90.0 + 1e-6;
+constexpr double kMaxRollDeg = 180.0 + 1e-6;
+
+// Thrown (a manitrack::Error) when the header does not name the expected sensor set (an
+// unknown sensor, an expected sensor without columns): the one error where naming the set a
+// model was trained for helps. Every other error is about the file itself.
+class SensorSetMismatch : public Error {
+ public:
+  using Error::Error;
+};
+
 SensorStream read_sensor_csv(const std::string& path, const std::vector<std::string>& sensor_names,
                              Observation kind);
 SensorStream parse_sensor_csv(const std::string& text, const std::string& path,

@@ -1,0 +1,230 @@
+#include "manitrack/engine/io.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <mutex>
+
+#include "manitrack/sdk/error.hpp"
+
+namespace manitrack::io {
+namespace {
+
+std::string reason(int err) { return std::strerror(err); }
+
+std::string article(const std::string& what) {
+  return (!what.empty() && std::strchr("aeiouAEIOU", what[0])) ? "an " + what : "a " + what;
+}
+
+// Refuses what cannot be a readable input file, with the reason.
+void check_input_path(const std::string& path, const std::string& what) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    const int err = errno;
+    throw Error(path + ": cannot open " + what + " (" + reason(err) + ")");
+  }
+  if (S_ISDIR(st.st_mode)) {
+    throw Error(path + ": is a directory, expected " + article(what) + " (" + reason(EISDIR) + ")");
+  }
+  if (!S_ISREG(st.st_mode) && !S_ISFIFO(st.st_mode) && !S_ISCHR(st.st_mode)) {
+    throw Error(path + ": is not a regular file, expected " + article(what));
+  }
+}
+
+std::string read_fd(int fd, const std::string& name, const std::string& what) {
+  std::string out;
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n > 0) {
+      out.append(buf, static_cast<std::size_t>(n));
+    } else if (n == 0) {
+      return out;
+    } else if (errno != EINTR) {
+      const int err = errno;
+      throw Error(name + ": read error in " + what + " after " + std::to_string(out.size()) + " bytes (" +
+                  reason(err) + ")");
+    }
+  }
+}
+
+// Temporary files of live AtomicOutputs, in plain arrays the signal handler can read without
+// allocating or locking (async-signal-safe: only unlink, signal and raise are called there).
+constexpr int kSlots = 64;
+constexpr std::size_t kPathMax = 4096;
+char g_temp_paths[kSlots][kPathMax];
+volatile std::sig_atomic_t g_slot_used[kSlots];
+std::mutex g_slot_mutex;
+
+int claim_slot(const std::string& path) {
+  if (path.size() + 1 > kPathMax) return -1;  // too long to remember; the destructor still removes it
+  std::lock_guard<std::mutex> lock(g_slot_mutex);
+  for (int i = 0; i < kSlots; ++i) {
+    if (!g_slot_used[i]) {
+      std::memcpy(g_temp_paths[i], path.c_str(), path.size() + 1);
+      g_slot_used[i] = 1;
+      return i;
+    }
+  }
+  return -1;
+}
+
+void release_slot(int slot) {
+  if (slot < 0) return;
+  std::lock_guard<std::mutex> lock(g_slot_mutex);
+  g_slot_used[slot] = 0;
+}
+
+extern "C" void remove_temporaries_and_reraise(int sig) {
+  for (int i = 0; i < kSlots; ++i) {
+    if (g_slot_used[i]) ::unlink(g_temp_paths[i]);
+  }
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+}  // namespace
+
+std::string read_file(const std::string& path, const std::string& what) {
+  check_input_path(path, what);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    throw Error(path + ": cannot open " + what + " (" + reason(err) + ")");
+  }
+  try {
+    std::string text = read_fd(fd, path, what);
+    ::close(fd);
+    return text;
+  } catch (...) {
+    ::close(fd);
+    throw;
+  }
+}
+
+std::string read_stdin() {
+  std::cin.sync_with_stdio(true);
+  return read_fd(STDIN_FILENO, "<stdin>", "standard input");
+}
+
+void open_input(std::ifstream& in, const std::string& path, const std::string& what) {
+  check_input_path(path, what);
+  errno = 0;
+  in.open(path, std::ios::binary);
+  if (!in) {
+    const int err = errno ? errno : EACCES;
+    throw Error(path + ": cannot open " + what + " (" + reason(err) + ")");
+  }
+}
+
+void install_signal_cleanup() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+      struct sigaction sa {};
+      sa.sa_handler = remove_temporaries_and_reraise;
+      sigemptyset(&sa.sa_mask);
+      sa.sa_flags = 0;
+      ::sigaction(sig, &sa, nullptr);
+    }
+  });
+}
+
+AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
+  temp_ = path_ + ".tmp-" + std::to_string(::getpid());
+  slot_ = claim_slot(temp_);
+  errno = 0;
+  out_.open(temp_, std::ios::binary | std::ios::trunc);
+  if (!out_) {
+    const int err = errno;
+    release_slot(slot_);
+    slot_ = -1;
+    throw Error("cannot write '" + temp_ + "' (for '" + path_ + "'): " + reason(err ? err : EACCES));
+  }
+}
+
+AtomicOutput::~AtomicOutput() {
+  if (!committed_) {
+    if (out_.is_open()) out_.close();
+    std::remove(temp_.c_str());
+  }
+  release_slot(slot_);
+}
+
+void AtomicOutput::write(const std::string& text) {
+  errno = 0;
+  out_.write(text.data(), static_cast<std::streamsize>(text.size()));
+  if (!out_) {
+    const int err = errno;
+    throw Error("writing '" + temp_ + "' failed (" + (err ? reason(err) : std::string("disk full?")) + "); '" +
+                path_ + "' is unchanged");
+  }
+}
+
+void AtomicOutput::flush() {
+  errno = 0;
+  out_.flush();
+  if (!out_) {
+    const int err = errno;
+    throw Error("writing '" + temp_ + "' failed (" + (err ? reason(err) : std::string("disk full?")) + "); '" +
+                path_ + "' is unchanged");
+  }
+}
+
+void AtomicOutput::commit() {
+  flush();
+  errno = 0;
+  out_.close();
+  if (out_.fail()) {
+    const int err = errno;
+    throw Error("closing '" + temp_ + "' failed (" + (err ? reason(err) : std::string("disk full?")) + "); '" +
+                path_ + "' is unchanged");
+  }
+  if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
+    const int err = errno;
+    throw Error("cannot rename '" + temp_ + "' to '" + path_ + "': " + reason(err));
+  }
+  committed_ = true;
+}
+
+void write_file_atomically(const std::string& path, const std::string& text) {
+  AtomicOutput out(path);
+  out.write(text);
+  out.commit();
+}
+
+namespace {
+[[noreturn]] void stdout_failed(int err) {
+  throw Error(std::string("writing to standard output failed (") + (err ? reason(err) : std::string("I/O error")) +
+              "); the output is incomplete");
+}
+}  // namespace
+
+void write_stdout(const std::string& text) {
+  finish_stdout();  // whatever std::cout holds goes first
+  errno = 0;
+  const std::size_t n = std::fwrite(text.data(), 1, text.size(), stdout);
+  if (n != text.size()) stdout_failed(errno);
+  if (std::fflush(stdout) != 0) stdout_failed(errno);
+}
+
+void finish_stdout() {
+  errno = 0;
+  std::cout.flush();
+  int err = errno;
+  bool failed = !std::cout;
+  errno = 0;
+  if (std::fflush(stdout) != 0) {
+    failed = true;
+    if (!err) err = errno;
+  }
+  if (failed || std::ferror(stdout)) stdout_failed(err);
+}
+
+}  // namespace manitrack::io
