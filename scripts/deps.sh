@@ -5,7 +5,8 @@
 # libnlopt-dev (bandwidth tuning); libboost-dev (Boost.DLL plugin loading, header-only)
 # libboost-program-options-dev (INI + command lines) libboost-filesystem-dev (Boost.DLL paths);
 # libspectra-dev (sparse eigensolver); libnanoflann-dev (kd-trees); catch2 (tests);
-# libbenchmark-dev (bench/); python3-sklearn python3-scipy python3-statsmodels (test oracles).
+# libbenchmark-dev (bench/); python3-sklearn python3-scipy python3-statsmodels (test oracles);
+# clang-14 libclang-rt-14-dev (libFuzzer + sanitizers for scripts/fuzz.sh).
 MANITRACK_DEB_PACKAGES=(
   cmake ninja-build g++ ccache
   libeigen3-dev libnlopt-cxx-dev libnlopt-dev
@@ -13,6 +14,7 @@ MANITRACK_DEB_PACKAGES=(
   libspectra-dev libnanoflann-dev
   catch2 libbenchmark-dev
   python3-sklearn python3-scipy python3-statsmodels
+  clang-14 libclang-rt-14-dev
 )
 
 # Prints the packages of MANITRACK_DEB_PACKAGES that are not installed.

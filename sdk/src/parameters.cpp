@@ -131,7 +131,10 @@ ParameterValues resolve_parameters(const std::vector<ParameterSpec>& specs,
                                    const std::string& context) {
   std::map<std::string, std::string> out;
   for (const auto& s : specs) out[s.name] = s.default_value;
-  for (const auto& [name, value] : given) {
+  for (const auto& given_entry : given) {
+    // Plain references, not a structured binding: C++17 lambdas cannot capture bindings (clang).
+    const std::string& name = given_entry.first;
+    const std::string& value = given_entry.second;
     auto it = std::find_if(specs.begin(), specs.end(), [&](const ParameterSpec& s) { return s.name == name; });
     if (it == specs.end()) {
       std::string nearest;

@@ -183,3 +183,34 @@ TEST_CASE("AtomicOutput: checked writes, nothing left behind on failure", "[data
   CHECK_THAT(error_of([&] { manitrack::io::write_file_atomically((t.dir / "no" / "x").string(), "x"); }),
              Contains("No such file or directory"));
 }
+
+#include "manitrack/data/pose.hpp"
+#include "manitrack/sdk/archive.hpp"
+
+TEST_CASE("Body model state: parents and reference rotations are checked before use", "[data][hardening]") {
+  // Found by fuzz_model: a stored parent index of 1e300 was cast to int (undefined), a zero
+  // reference quaternion decoded to NaN rotations.
+  auto archive = [](double parent, double ref_w) {
+    manitrack::StateArchive ar;
+    ar.put("body.format", 1);
+    ar.put("body.skeleton.names", "a\nb");
+    Eigen::MatrixXd parents(2, 1);
+    parents << -1, parent;
+    ar.put("body.skeleton.parents", parents);
+    ar.put("body.skeleton.offsets", Eigen::MatrixXd::Zero(2, 3).eval());
+    ar.put("body.skeleton.end_sites", Eigen::MatrixXd::Zero(2, 3).eval());
+    ar.put("body.skeleton.mm_per_unit", 10.0);
+    ar.put("body.joint_set", "a\nb");
+    Eigen::MatrixXd ref = Eigen::MatrixXd::Zero(1, 8);
+    ref(0, 0) = 1;
+    ref(0, 4) = ref_w;
+    ar.put("body.reference", ref);
+    return ar;
+  };
+  CHECK_NOTHROW(BodyModel::load(archive(0, 1)));
+  for (double bad : {1e300, -2.0, 0.5, 1.0}) {
+    INFO(bad);
+    CHECK_THAT(error_of([&] { BodyModel::load(archive(bad, 1)); }), Contains("must have an earlier joint as parent"));
+  }
+  CHECK_THAT(error_of([&] { BodyModel::load(archive(0, 0)); }), Contains("is not a unit quaternion"));
+}

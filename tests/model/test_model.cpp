@@ -551,7 +551,15 @@ TEST_CASE("a checksum-valid model file with a non-finite number is refused", "[m
   m.estimator.plugin = "compound";
   Eigen::MatrixXd sigma = Eigen::MatrixXd::Identity(2, 2);
   m.estimator.put("activity.0.sigma_x", sigma);
-  CHECK_NOTHROW(parse_model(serialize_model(m), "good.mtm"));
+  m.estimator.put("empty", Eigen::MatrixXd(0, 3));  // found by fuzz_model: memcpy from an empty matrix's null data()
+  CHECK(parse_model(serialize_model(m), "good.mtm").estimator.get_matrix("empty").cols() == 3);
+  {
+    // 0 x 2^60 holds no bytes but was looped over column by column (found by fuzz_model as a
+    // hang): each dimension is bounded by the file size.
+    ModelFile wide = m;
+    wide.estimator.put("wide", Eigen::MatrixXd(0, Eigen::Index(1) << 60));
+    CHECK_THROWS_WITH(parse_model(serialize_model(wide), "wide.mtm"), Catch::Contains("implausible matrix size 0 x"));
+  }
   sigma(1, 0) = std::numeric_limits<double>::quiet_NaN();
   m.estimator.put("activity.0.sigma_x", sigma);
   CHECK_THROWS_WITH(parse_model(serialize_model(m), "nan.mtm"),

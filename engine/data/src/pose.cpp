@@ -291,13 +291,18 @@ BodyModel BodyModel::load(const StateArchive& ar, const std::string& prefix) {
   s->end_sites = ar.get_matrix(prefix + "skeleton.end_sites");
   s->mm_per_unit = ar.get_real(prefix + "skeleton.mm_per_unit");
   const Eigen::Index J = static_cast<Eigen::Index>(s->names.size());
-  if (parents.rows() != J || s->offsets.rows() != J || s->offsets.cols() != 3 || s->end_sites.rows() != J) {
+  if (J < 1 || parents.rows() != J || parents.cols() != 1 || s->offsets.rows() != J || s->offsets.cols() != 3 ||
+      s->end_sites.rows() != J || s->end_sites.cols() != 3) {
     throw Error("body model entries '" + prefix + "skeleton.*' have inconsistent sizes (corrupt model file)");
   }
   for (Eigen::Index j = 0; j < J; ++j) {
-    const int p = static_cast<int>(parents(j, 0));
-    if (p >= j) throw Error("body model entry '" + prefix + "skeleton.parents': parent must precede child");
-    s->parents.push_back(p);
+    // Checked as a double before the cast: a stored 1e300 must not become an arbitrary int.
+    const double stored = parents(j, 0);
+    if (!(stored >= -1 && stored < static_cast<double>(j)) || stored != std::floor(stored) || (j == 0) != (stored == -1)) {
+      throw Error("body model entry '" + prefix + "skeleton.parents': joint " + std::to_string(j) +
+                  " must have an earlier joint as parent (the first joint: -1), found " + std::to_string(stored));
+    }
+    s->parents.push_back(static_cast<int>(stored));
   }
   BodyModel b;
   b.skeleton_ = std::move(s);
@@ -306,6 +311,14 @@ BodyModel BodyModel::load(const StateArchive& ar, const std::string& prefix) {
   b.reference_ = ar.get_matrix(prefix + "reference");
   if (b.reference_.rows() != 1 || b.reference_.cols() != 4 * J) {
     throw Error("body model entry '" + prefix + "reference' must be 1 x " + std::to_string(4 * J));
+  }
+  for (Eigen::Index j = 0; j < J; ++j) {
+    // The writer stores unit quaternions; anything else would decode to NaN rotations.
+    const double norm = b.reference_.block(0, 4 * j, 1, 4).norm();
+    if (!(std::abs(norm - 1.0) < 1e-6)) {
+      throw Error("body model entry '" + prefix + "reference': joint " + std::to_string(j) +
+                  " is not a unit quaternion (norm " + std::to_string(norm) + "; corrupt model file)");
+    }
   }
   return b;
 }

@@ -123,22 +123,24 @@ struct Reader {
         case 3: {
           const auto rows = pod<std::int64_t>(what);
           const auto cols = pod<std::int64_t>(what);
-          if (rows < 0 || cols < 0 || (rows > 0 && static_cast<std::uint64_t>(cols) > bytes.size() / 8 / rows)) {
+          // Each dimension is bounded by the file size even for an empty matrix (0 x 2^60 holds
+          // no bytes, but every loop over its columns would run forever: found by fuzz_model).
+          if (rows < 0 || cols < 0 || static_cast<std::uint64_t>(rows) > bytes.size() ||
+              static_cast<std::uint64_t>(cols) > bytes.size() ||
+              (rows > 0 && static_cast<std::uint64_t>(cols) > bytes.size() / 8 / rows)) {
             fail("implausible matrix size " + std::to_string(rows) + " x " + std::to_string(cols) + " for '" + key +
                  "'");
           }
           const std::size_t n_bytes = sizeof(double) * static_cast<std::size_t>(rows * cols);
           need(n_bytes, what);
           Eigen::MatrixXd m(rows, cols);
-          std::memcpy(m.data(), bytes.data() + pos, n_bytes);
+          if (n_bytes > 0) std::memcpy(m.data(), bytes.data() + pos, n_bytes);  // an empty matrix has no data()
           // A checksum proves the bytes are the ones written, not that they are numbers: a NaN
           // in a stored matrix would reach every output. Nothing this engine saves is NaN.
-          for (Eigen::Index c = 0; c < m.cols(); ++c) {
-            for (Eigen::Index r = 0; r < m.rows(); ++r) {
-              if (!std::isfinite(m(r, c))) {
-                fail("matrix '" + key + "' in " + what + " holds a non-finite value (NaN or infinite) at row " +
-                     std::to_string(r) + ", column " + std::to_string(c));
-              }
+          for (Eigen::Index i = 0; i < m.size(); ++i) {
+            if (!std::isfinite(m.data()[i])) {
+              fail("matrix '" + key + "' in " + what + " holds a non-finite value (NaN or infinite) at row " +
+                   std::to_string(i % rows) + ", column " + std::to_string(i / rows));
             }
           }
           pos += n_bytes;
