@@ -109,7 +109,6 @@ std::string read_file(const std::string& path, const std::string& what) {
 }
 
 std::string read_stdin() {
-  std::cin.sync_with_stdio(true);
   return read_fd(STDIN_FILENO, "<stdin>", "standard input");
 }
 
