@@ -2,11 +2,13 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 
+#include "manitrack/engine/io.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/version.hpp"
@@ -111,19 +113,36 @@ struct Reader {
       const auto tag = pod<std::uint8_t>(what);
       switch (tag) {
         case 0: ar.entries()[key] = pod<std::int64_t>(what); break;
-        case 1: ar.entries()[key] = pod<double>(what); break;
+        case 1: {
+          const double v = pod<double>(what);
+          if (!std::isfinite(v)) fail("number '" + key + "' in " + what + " is not finite (NaN or infinite)");
+          ar.entries()[key] = v;
+          break;
+        }
         case 2: ar.entries()[key] = str(what); break;
         case 3: {
           const auto rows = pod<std::int64_t>(what);
           const auto cols = pod<std::int64_t>(what);
-          if (rows < 0 || cols < 0 || (rows > 0 && static_cast<std::uint64_t>(cols) > bytes.size() / 8 / rows)) {
+          // Each dimension is bounded by the file size even for an empty matrix (0 x 2^60 holds
+          // no bytes, but every loop over its columns would run forever: found by fuzz_model).
+          if (rows < 0 || cols < 0 || static_cast<std::uint64_t>(rows) > bytes.size() ||
+              static_cast<std::uint64_t>(cols) > bytes.size() ||
+              (rows > 0 && static_cast<std::uint64_t>(cols) > bytes.size() / 8 / rows)) {
             fail("implausible matrix size " + std::to_string(rows) + " x " + std::to_string(cols) + " for '" + key +
                  "'");
           }
           const std::size_t n_bytes = sizeof(double) * static_cast<std::size_t>(rows * cols);
           need(n_bytes, what);
           Eigen::MatrixXd m(rows, cols);
-          std::memcpy(m.data(), bytes.data() + pos, n_bytes);
+          if (n_bytes > 0) std::memcpy(m.data(), bytes.data() + pos, n_bytes);  // an empty matrix has no data()
+          // A checksum proves the bytes are the ones written, not that they are numbers: a NaN
+          // in a stored matrix would reach every output. Nothing this engine saves is NaN.
+          for (Eigen::Index i = 0; i < m.size(); ++i) {
+            if (!std::isfinite(m.data()[i])) {
+              fail("matrix '" + key + "' in " + what + " holds a non-finite value (NaN or infinite) at row " +
+                   std::to_string(i % rows) + ", column " + std::to_string(i / rows));
+            }
+          }
           pos += n_bytes;
           ar.entries()[key] = std::move(m);
           break;
@@ -242,36 +261,13 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
   return model;
 }
 
-void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error("cannot write '" + tmp + "' (for '" + path + "'): " + std::strerror(errno));
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw Error("writing '" + tmp + "' failed (disk full?); '" + path + "' is unchanged");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw Error("cannot rename '" + tmp + "' to '" + path + "': " + why);
-  }
-}
+void write_file_atomically(const std::string& path, const std::string& text) { io::write_file_atomically(path, text); }
 
 void write_model_file(const std::string& path, const ModelFile& model) {
-  write_file_atomically(path, serialize_model(model));
+  io::write_file_atomically(path, serialize_model(model));
 }
 
-ModelFile read_model_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot open model file '" + path + "': " + std::strerror(errno));
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  return parse_model(buf.str(), path);
-}
+ModelFile read_model_file(const std::string& path) { return parse_model(io::read_file(path, "model file"), path); }
 
 std::unique_ptr<Estimator> load_estimator(const ModelFile& model, const PluginRegistry& registry) {
   const MethodEntry& entry = find_method(model.method);
