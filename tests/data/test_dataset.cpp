@@ -15,7 +15,10 @@ using namespace manitrack::data;
 using Catch::Matchers::Contains;
 
 TEST_CASE("Splits and folds are listed by name", "[data][dataset]") {
-  CHECK(list_splits().size() == 5);
+  CHECK(list_splits().size() == 6);
+  const auto inner_style = list_folds("bandai-10/inner-style");
+  CHECK(inner_style.size() == 42);  // S != T of 7 styles
+  CHECK(std::find(inner_style.begin(), inner_style.end(), "bandai-10/inner-style-normal.elderly") != inner_style.end());
   const auto inner = list_folds("bandai-10/inner");
   CHECK(inner.size() == 30);  // K != J in 1..6
   CHECK(std::find(inner.begin(), inner.end(), "bandai-10/inner-6.5") != inner.end());
@@ -87,6 +90,26 @@ TEST_CASE("bandai-10/inner-6.5: take 6 left out, take 5 tested, takes 1-4 traine
   REQUIRE(f.test.size() == 7);
   for (const TestSequence& t : f.test)
     for (const std::string& part : t.parts) CHECK(part.find("_005") != std::string::npos);
+}
+
+TEST_CASE("bandai-10/inner-style-normal.elderly: normal left out, elderly tested, five styles trained", "[data][dataset][real]") {
+  const std::string root = test_data::real_data_root();
+  if (root.empty()) {
+    WARN("real data not found: skipped");
+    return;
+  }
+  FoldOptions o;
+  o.root = root;
+  o.frame_step = 3;  // quick
+  const Fold f = load_fold("bandai-10/inner-style-normal.elderly", o);
+  CHECK(f.train.size() == 300);
+  for (const Recording& r : f.train) {
+    CHECK(r.subject != "normal");
+    CHECK(r.subject != "elderly");
+  }
+  REQUIRE(f.test.size() == 6);
+  for (const TestSequence& t : f.test)
+    for (const std::string& part : t.parts) CHECK(part.find("_elderly_") != std::string::npos);
 }
 
 TEST_CASE("bandai-10/take-6: 350 train recordings, 7 test sequences of 10 activities", "[data][dataset][real]") {

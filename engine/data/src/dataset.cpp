@@ -387,7 +387,8 @@ TestSequence concatenate(const std::vector<const Recording*>& parts, const std::
 }
 
 std::vector<std::string> list_splits() {
-  return {"bandai-10/take", "bandai-10/style", "bandai-10/inner", "bandai-d1/style", "cmu-walk/subject"};
+  return {"bandai-10/take", "bandai-10/style", "bandai-10/inner", "bandai-10/inner-style", "bandai-d1/style",
+          "cmu-walk/subject"};
 }
 
 std::vector<std::string> list_folds(const std::string& split_name) {
@@ -396,6 +397,12 @@ std::vector<std::string> list_folds(const std::string& split_name) {
     for (int k = 1; k <= 6; ++k) out.push_back("bandai-10/take-" + std::to_string(k));
   } else if (split_name == "bandai-10/style") {
     for (const auto& s : kBandai10Styles) out.push_back("bandai-10/style-" + s);
+  } else if (split_name == "bandai-10/inner-style") {
+    // Inner cross-validation of the style folds: inner-style-S.T leaves style S out entirely and
+    // tests on style T, training on the other five.
+    for (const auto& s : kBandai10Styles)
+      for (const auto& t : kBandai10Styles)
+        if (s != t) out.push_back("bandai-10/inner-style-" + s + "." + t);
   } else if (split_name == "bandai-10/inner") {
     // Inner cross-validation of the take folds: inner-K.J leaves take K out entirely (the outer
     // test take) and tests on take J, training on the other four.
@@ -435,7 +442,11 @@ Fold load_fold(const std::string& fold_name, const FoldOptions& options) {
   Fold fold;
   fold.name = fold_name;
   const std::size_t slash = fold_name.find('/');
-  const std::size_t dash = fold_name.find('-', slash == std::string::npos ? 0 : slash);
+  // The split name ends at the first '-' after the '/' ("bandai-10/take-6"), except for the one
+  // split whose kind has a dash itself ("bandai-10/inner-style-normal.elderly").
+  const std::string two_word = "bandai-10/inner-style-";
+  const std::size_t dash = fold_name.rfind(two_word, 0) == 0 ? two_word.size() - 1
+                                                             : fold_name.find('-', slash == std::string::npos ? 0 : slash);
   if (slash == std::string::npos || dash == std::string::npos) {
     throw Error("fold name '" + fold_name + "' is not '<split>/<kind>-<value>', e.g. 'bandai-10/take-6'; list them with list_folds");
   }
@@ -457,22 +468,27 @@ Fold load_fold(const std::string& fold_name, const FoldOptions& options) {
     fold.activities = kBandai10Activities;
     const std::string dir = root + "/bandai-namco/dataset-2/data/";
     const bool inner = split_name == "bandai-10/inner";
+    const bool inner_style = split_name == "bandai-10/inner-style";
     const bool by_take = split_name == "bandai-10/take" || inner;
-    // inner-K.J: take K is left out, take J is the test take.
-    const std::string left_out = inner ? value.substr(0, value.find('.')) : std::string();
+    // inner-K.J: take K is left out, take J is the test take; inner-style-S.T: style S is left
+    // out, style T is the test style.
+    const std::string left_out = inner || inner_style ? value.substr(0, value.find('.')) : std::string();
     const std::string test_take = inner ? value.substr(value.find('.') + 1) : value;
+    const std::string test_style = inner_style ? value.substr(value.find('.') + 1) : value;
     std::map<std::string, std::vector<std::size_t>> test_by_group;
     for (const auto& style : kBandai10Styles) {
       for (const auto& act : kBandai10Activities) {
         for (int k = 1; k <= 6; ++k) {
           if (inner && std::to_string(k) == left_out) continue;
+          if (inner_style && style == left_out) continue;
           const std::string p = dir + "dataset-2_" + act + "_" + style + "_" + take_str(k) + ".bvh";
           require_file(p, fold_name);
-          const bool test = by_take ? std::to_string(k) == test_take : style == value;
+          const bool test = by_take ? std::to_string(k) == test_take : style == test_style;
           paths.push_back(p);
           is_test.push_back(test);
           if (test) {
-            const std::string g = by_take ? "take-" + test_take + "/" + style : "style-" + value + "/take-" + std::to_string(k);
+            const std::string g =
+                by_take ? "take-" + test_take + "/" + style : "style-" + test_style + "/take-" + std::to_string(k);
             test_by_group[g].push_back(paths.size() - 1);
           }
         }
