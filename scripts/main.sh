@@ -3,7 +3,7 @@
 #   1. train the default compound model on bandai-10 fold take-6 (takes 1-5 train),
 #   2. synthesise the fold's noisy held-out test sequences (virtual sensors + ground truth),
 #   3. track one of them with manitrack-track (per-frame CSV and the motion as BVH),
-#   4. evaluate default (online and offline) against the baselines on the whole fold and print the table,
+#   4. evaluate default and temporal against the baselines on the whole fold and print the table,
 #   5. write the HTML report of the tracked sequence (with the evaluation).
 # Outputs go to out/main/ (MANITRACK_OUT to change). Data: ../shared/data or $MANITRACK_DATA.
 set -euo pipefail
@@ -29,10 +29,11 @@ echo "== 3/5 track $(basename "$sequence")"
 "$bin/manitrack-track" --model "$out/model.mtm" --sensors "$sequence/sensors.csv" --out "$out/estimate.csv" \
   --bvh "$out/estimate.bvh" --mass "$out/mass.csv"
 
-echo "== 4/5 evaluate default (online and offline) against the baselines on $fold (noisy)"
-# The strongest causal baseline: kNN on [s_t, s_t-4, s_t-8] with an activity HMM (docs/evaluation.md).
+echo "== 4/5 evaluate default and temporal against the baselines on $fold (noisy)"
+# temporal = default + observation history + activity HMM (share/configs/temporal.ini); the
+# strongest causal baseline: kNN on [s_t, s_t-4, s_t-8] with an activity HMM (docs/evaluation.md).
 "$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on --out "$out/evaluation" \
-  --methods "default,default[tracker.mode=offline],nearest_neighbour,direct_regression,temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm]"
+  --methods "default,temporal,nearest_neighbour,direct_regression,temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm]"
 
 echo "== 5/5 report of $(basename "$sequence")"
 "$bin/manitrack-report" --model "$out/model.mtm" --estimate "$out/estimate.csv" --truth "$sequence" --mass "$out/mass.csv" \
