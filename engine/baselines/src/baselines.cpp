@@ -11,23 +11,11 @@
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "text_lines.hpp"
 
 namespace manitrack::baselines {
 namespace {
 
-std::string join_lines(const std::vector<std::string>& items) {
-  std::string out;
-  for (std::size_t i = 0; i < items.size(); ++i) out += (i ? "\n" : "") + items[i];
-  return out;
-}
-
-std::vector<std::string> split_lines(const std::string& text) {
-  std::vector<std::string> out;
-  if (text.empty()) return out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) out.push_back(line);
-  return out;
-}
 
 // Training frames as archive matrices (the archive stores column-major MatrixXd).
 void put_frames(StateArchive& a, const SensorIndex::RowMatrix& sensors, const Eigen::MatrixXd& poses,

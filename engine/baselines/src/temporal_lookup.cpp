@@ -9,6 +9,7 @@
 
 #include "manitrack/baselines/baselines.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "text_lines.hpp"
 
 namespace manitrack::baselines {
 namespace {
@@ -20,18 +21,6 @@ std::string where(const engine::Config& config, const std::string& key) {
   return e ? engine::location(*e) + ": [temporal_lookup] " + key : "[temporal_lookup] " + key;
 }
 
-std::string join_lines(const std::vector<std::string>& items) {
-  std::string out;
-  for (std::size_t i = 0; i < items.size(); ++i) out += (i ? "\n" : "") + items[i];
-  return out;
-}
-
-std::vector<std::string> split_lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) out.push_back(line);
-  return out;
-}
 
 // log Σ_i exp(-d_i / 2h²) over the given squared distances.
 double log_kernel_sum(const double* squared, std::size_t n, double h) {
