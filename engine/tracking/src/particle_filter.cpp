@@ -583,6 +583,11 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   diag_.max_log_weight = top;
   diag_.effective_sample_size = 1.0 / weights_.squaredNorm();
 
+  if (use_hmm_) {  // the HMM decides: the top-k vote below would be unused work
+    decide_by_hmm(out);  // sets latent_est_, out.latent and the pose inputs
+    finish_pose(out.activity, out);
+    return;
+  }
   // Top-k particles by weight; ties broken by row so the result does not depend on the
   // standard library's nth_element.
   const Eigen::Index k =
@@ -603,11 +608,6 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   int best = 0;
   for (int m = 1; m < m_; ++m) {
     if (votes_[m] > votes_[best] || (votes_[m] == votes_[best] && vote_weight_[m] > vote_weight_[best])) best = m;
-  }
-  if (use_hmm_) {
-    decide_by_hmm(out);  // replaces the vote; sets latent_est_, out.latent and the pose inputs
-    finish_pose(out.activity, out);
-    return;
   }
   const ActivityModel& a = model_->manifolds[best];
   const Eigen::Index d = a.latent_dim;
