@@ -32,7 +32,7 @@ namespace fs = boost::filesystem;
 using namespace manitrack;
 
 int main(int argc, char** argv) {
-  std::string config_path, split, methods_list, noise, out_dir;
+  std::string config_path, split, methods_list, noise, out_dir, dropouts;
   std::vector<std::string> overrides, plugin_paths;
   std::uint64_t seed = 1;
   double idle_threshold = evaluation::IdleOptions{}.threshold_deg;
@@ -52,6 +52,9 @@ int main(int argc, char** argv) {
                                             "paper[tracker.smoothness_weight=0;dynamics.covariance=consecutive]; "
                                             "default: the --config alone")
       ("noise", po::value(&noise), "on|off: noisy or clean virtual sensors (default: the config's [data] noise)")
+      ("dropouts", po::value(&dropouts), "also score every method with sensor values missing, one extra column "
+                                        "per item: cells:P (each cell missing with probability P), "
+                                        "sensor:NAME, sensor:A+B, sensor:each (docs/evaluation.md)")
       ("set", po::value(&overrides)->composing(), "section.key=value override applied to every config (repeatable)")
       ("plugin-path", po::value(&plugin_paths)->composing(), engine::kPluginPathHelp)
       ("seed", po::value(&seed)->default_value(1), "seed of the trackers (sequence k of a fold runs with seed + k)")
@@ -98,6 +101,8 @@ int main(int argc, char** argv) {
     eval.jobs = jobs;
     eval.log = &std::cerr;
     eval.progress = isatty(STDERR_FILENO) != 0;
+    eval.sensor_names = evaluation::fold_sensor_names(eval.fold_options);
+    if (!dropouts.empty()) eval.dropouts = data::parse_dropouts(dropouts, eval.sensor_names, seed);
     std::ostringstream command;
     for (int i = 0; i < argc; ++i) command << (i ? " " : "") << (i == 0 ? "manitrack-evaluate" : argv[i]);
     eval.command = command.str();

@@ -11,6 +11,7 @@ add_library(manitrack_data STATIC
   src/dataset.cpp
   src/ground_truth.cpp
   src/history.cpp
+  src/dropout.cpp
   src/pose_bvh.cpp)
 add_library(manitrack::data ALIAS manitrack_data)
 target_include_directories(manitrack_data PUBLIC

@@ -202,3 +202,47 @@ TEST_CASE("the literal switching prior is clamped to a probability", "[tracking]
   CHECK(est.pose.allFinite());
   CHECK(pf.diagnostics().switched <= 200);
 }
+
+TEST_CASE("a missing sensor value is imputed for the readout by the filter's predictive mean", "[tracking]") {
+  // Readout = the observation itself (y = s, no latent input); f_{x->y} of activity 0 is shifted
+  // by +10, so the two ways of handling a missing value give different poses: impute reads out
+  // (x_hat-ish, 0) from s = (imputed, 0); fallback reports f_{x->y}(x_hat) = (x_hat + 10, 0).
+  auto model = synthetic::two_activity_model(0.05);
+  for (auto& a : model->manifolds) {
+    a.pose_readout = std::make_shared<synthetic::LinearMap>(Eigen::Matrix2d::Identity(), Eigen::RowVector2d::Zero());
+  }
+  Eigen::MatrixXd shift_map = Eigen::MatrixXd::Zero(1, 2);
+  shift_map(0, 0) = 1.0;
+  model->manifolds[0].pose_regressor = std::make_shared<synthetic::LinearMap>(shift_map, Eigen::RowVector2d(10.0, 0.0));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto run = [&](const std::string& missing) {
+    TrackerOptions o = tuned();
+    o.pose_estimate = "readout";
+    o.missing_values = missing;
+    ParticleFilter pf(model, o);
+    pf.reset(9);
+    FrameEstimate est;
+    for (int t = 0; t <= 20; ++t) {
+      pf.step(Eigen::Vector2d(0.8 * t / 20.0, 0.0), est);
+      // Complete frames: the readout of s itself, in both modes.
+      REQUIRE(est.pose[0] == Approx(0.8 * t / 20.0).margin(1e-12));
+    }
+    pf.step(Eigen::Vector2d(nan, 0.0), est);
+    return est;
+  };
+  const FrameEstimate imputed = run("impute");
+  const FrameEstimate fallback = run("fallback");
+  INFO("imputed pose " << imputed.pose.transpose() << ", fallback " << fallback.pose.transpose());
+  CHECK(imputed.activity == 0);
+  CHECK(imputed.pose[0] == Approx(0.8).margin(0.12));  // the predictive mean of s_0 near x = 0.8
+  CHECK(imputed.pose[1] == Approx(0.0).margin(1e-12));  // the observed value is read as is
+  CHECK(fallback.pose[0] == Approx(fallback.latent[0] + 10.0).margin(1e-9));
+  // Not every particle predicts the same s_0: the imputed value is a weighted mean, not x_hat.
+  CHECK(imputed.pose[0] != Approx(imputed.latent[0]).margin(1e-12));
+}
+
+TEST_CASE("[tracker] missing_values accepts impute or fallback only", "[tracking]") {
+  TrackerOptions o = tuned();
+  o.missing_values = "zero";
+  CHECK_THROWS_WITH(ParticleFilter(synthetic::two_activity_model(), o), Catch::Contains("missing_values"));
+}

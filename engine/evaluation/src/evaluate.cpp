@@ -118,14 +118,18 @@ Report evaluate(const std::vector<MethodSpec>& methods, const EvaluateOptions& o
   report.sensors = options.sensors_label;
   report.command = options.command;
   report.idle = options.idle;
-  for (const MethodSpec& m : methods) {
-    MethodScores scores;
-    scores.label = m.label;
-    scores.method = m.method;
-    scores.config = m.config_path;
-    scores.folds.resize(options.folds.size());
-    report.methods.push_back(std::move(scores));
-  }
+  // Columns: every method on the plain test data, then every method per dropout scenario.
+  const std::size_t scenarios = options.dropouts.size();
+  for (std::size_t j = 0; j <= scenarios; ++j)
+    for (const MethodSpec& m : methods) {
+      MethodScores scores;
+      scores.label = j == 0 ? m.label : m.label + " | " + options.dropouts[j - 1].label;
+      scores.method = m.method;
+      scores.config = m.config_path;
+      scores.folds.resize(options.folds.size());
+      report.methods.push_back(std::move(scores));
+    }
+  const int width = data::observation_width(options.fold_options.observation);
 
   Log log(options.log, options.progress && options.jobs <= 1);
   std::atomic<std::size_t> next_fold{0};
@@ -148,6 +152,15 @@ Report evaluate(const std::vector<MethodSpec>& methods, const EvaluateOptions& o
              " frames), y0 from " + std::to_string(y0.used.size()) + " clips, loaded in " +
              format_seconds(seconds_since(start)));
     const engine::TrainingSet set = engine::TrainingSet::from_fold(fold);
+    // The test sequences of each dropout scenario (training data stay complete).
+    std::vector<data::Fold> dropped(scenarios);
+    for (std::size_t j = 0; j < scenarios; ++j) {
+      dropped[j].name = fold.name;
+      dropped[j].activities = fold.activities;
+      dropped[j].test = fold.test;
+      for (std::size_t k = 0; k < dropped[j].test.size(); ++k)
+        data::apply_dropout(dropped[j].test[k].frames.sensors, options.dropouts[j], options.sensor_names, width, k);
+    }
 
     for (std::size_t m = 0; m < methods.size(); ++m) {
       const MethodSpec& spec = methods[m];
@@ -178,15 +191,28 @@ Report evaluate(const std::vector<MethodSpec>& methods, const EvaluateOptions& o
                                       log.progress(tag + ": test frame " + std::to_string(done) + "/" +
                                                    std::to_string(total));
                                     });
-      const Summary s = board.summary();
-      char line[256];
-      std::snprintf(line, sizeof line,
-                    ": trained in %.1f s; %lld frames at %.0f frames/s: e_ang %.2f deg, e_dist %.1f mm, "
-                    "class. non-idle %.1f%% (merged %.1f%%)",
-                    train_seconds, s.frames, s.frames_per_second, s.e_ang, s.e_dist, 100 * s.class_nonidle,
-                    100 * s.merged_nonidle);
-      log.line(tag + line);
+      const auto summary_line = [&](const Scoreboard& b, const char* prefix) {
+        const Summary s = b.summary();
+        char line[256];
+        std::snprintf(line, sizeof line,
+                      "%s%lld frames at %.0f frames/s: e_ang %.2f deg, e_dist %.1f mm, "
+                      "class. non-idle %.1f%% (merged %.1f%%)",
+                      prefix, s.frames, s.frames_per_second, s.e_ang, s.e_dist, 100 * s.class_nonidle,
+                      100 * s.merged_nonidle);
+        return std::string(line);
+      };
+      log.line(tag + ": trained in " + format_seconds(train_seconds) + "; " + summary_line(board, ""));
       report.methods[m].folds[f] = FoldScores{fold_name, std::move(board), train_seconds};
+      for (std::size_t j = 0; j < scenarios; ++j) {
+        const std::string dtag = tag + " | " + options.dropouts[j].label;
+        Scoreboard dboard = score_fold(dropped[j], *estimator, y0.pose, options.idle, options.merged_groups,
+                                       options.seed, [&](Eigen::Index done, Eigen::Index total) {
+                                         log.progress(dtag + ": test frame " + std::to_string(done) + "/" +
+                                                      std::to_string(total));
+                                       });
+        log.line(dtag + ": " + summary_line(dboard, ""));
+        report.methods[(j + 1) * methods.size() + m].folds[f] = FoldScores{fold_name, std::move(dboard), train_seconds};
+      }
     }
   };
 
@@ -216,6 +242,14 @@ Report evaluate(const std::vector<MethodSpec>& methods, const EvaluateOptions& o
   }
   if (first_error) std::rethrow_exception(first_error);
   return report;
+}
+
+std::vector<std::string> fold_sensor_names(const data::FoldOptions& options, const std::string& source) {
+  const std::vector<data::SensorSpec>& specs =
+      options.sensors.empty() ? data::skeleton_profile(source).sensors : options.sensors;
+  std::vector<std::string> names;
+  for (const auto& s : specs) names.push_back(s.name);
+  return names;
 }
 
 }  // namespace manitrack::evaluation

@@ -52,6 +52,10 @@ std::vector<ParameterSpec> TrackerOptions::parameters() {
        {"latent", "readout", "readout_mixture", "readout_bayes"}},
       {"pose_smoothing", T::Real, "0",
        "output pose = b * previous output + (1 - b) * this frame's pose (causal exponential smoothing; paper: 0)", {}},
+      {"missing_values", T::String, "impute",
+       "a frame with missing sensor values: impute = the readouts see each missing value as the filter's "
+       "posterior predictive mean; fallback = the pose is f_x->y(x_hat) (before 0.4). pose_estimate = latent "
+       "ignores it", {"impute", "fallback"}},
       {"readout_prior_blend", T::Real, "0",
        "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled regression)", {}},
       {"readout_min_mass", T::Real, "0.01",
@@ -93,6 +97,7 @@ TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   o.readout_min_mass = v.get_real("readout_min_mass");
   o.readout_prior_blend = v.get_real("readout_prior_blend");
   o.pose_smoothing = v.get_real("pose_smoothing");
+  o.missing_values = v.get_string("missing_values");
   o.activity_model = v.get_string("activity_model");
   o.hmm_stay = v.get_real("hmm_stay");
   o.hmm_evidence_weight = v.get_real("hmm_evidence_weight");
@@ -126,6 +131,7 @@ ParameterValues TrackerOptions::to_values() const {
   m["readout_min_mass"] = real(readout_min_mass);
   m["readout_prior_blend"] = real(readout_prior_blend);
   m["pose_smoothing"] = real(pose_smoothing);
+  m["missing_values"] = missing_values;
   m["activity_model"] = activity_model;
   m["hmm_stay"] = real(hmm_stay);
   m["hmm_evidence_weight"] = real(hmm_evidence_weight);
@@ -164,6 +170,8 @@ void TrackerOptions::validate() const {
                 pose_estimate + "'");
   }
   if (!(pose_smoothing >= 0 && pose_smoothing < 1)) fail("pose_smoothing", "a factor in [0, 1)", pose_smoothing);
+  if (missing_values != "impute" && missing_values != "fallback")
+    throw Error("[tracker] missing_values: expected impute or fallback, found '" + missing_values + "'");
   if (!(readout_prior_blend >= 0 && readout_prior_blend <= 1)) {
     fail("readout_prior_blend", "a fraction in [0, 1]", readout_prior_blend);
   }
@@ -227,6 +235,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     history_ = data::HistoryBuffer(model_->readout_history, ds_);
     feature_.resize(history_.feature_dim());
   }
+  impute_ = options_.missing_values == "impute";
   use_hmm_ = options_.activity_model == "hmm";
   if (use_hmm_) {
     if (model_->pooled_group_rows.size() != m_ || !(model_->pooled_group_rows.array() > 0).all())
@@ -304,6 +313,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   vote_weight_.assign(m_, 0.0);
   obs_.setZero(ds_);
   obs_mask_.setZero(ds_);
+  completed_.setZero(ds_);
   previous_pose_.setZero(dy_);
   latent_est_.setZero(dx_);
   readout_in_.setZero(1, dx_ + ds_);
@@ -582,6 +592,8 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   weights_ /= total;
   diag_.max_log_weight = top;
   diag_.effective_sample_size = 1.0 / weights_.squaredNorm();
+  impute_missing();
+  if (pose_output_ == PoseOutput::Bayes) history_.push(completed_, feature_);
 
   if (use_hmm_) {  // the HMM decides: the top-k vote below would be unused work
     decide_by_hmm(out);  // sets latent_est_, out.latent and the pose inputs
@@ -635,6 +647,24 @@ void ParticleFilter::estimate(FrameEstimate& out) {
   finish_pose(best, out);
 }
 
+// A sensor value that is missing (a dropout) is replaced, for the readouts only, by what the
+// filter expects it to be: the posterior predictive mean of that column over every particle,
+// Σ_p w_p f_{x→s}(x_p), where the weights already hold the values that were observed (and the
+// dynamics, so a value missing for a whole sequence follows the tracked motion). The readouts
+// are kernel regressions on the complete observation; without this, a frame with one missing
+// cell had to fall back to f_{x→y}(x̂) (docs/results.md, dropouts). The sensor likelihood
+// itself never sees an imputed value (obs_mask_ keeps the truth).
+void ParticleFilter::impute_missing() {
+  frame_missing_ = obs_mask_.minCoeff() == 0.0;
+  for (Eigen::Index j = 0; j < ds_; ++j) completed_[j] = obs_mask_[j] > 0 ? obs_[j] : std::nan("");
+  if (!frame_missing_ || pose_output_ == PoseOutput::Latent || !impute_) return;
+  for (Eigen::Index j = 0; j < ds_; ++j) {
+    if (obs_mask_[j] > 0) continue;
+    completed_[j] = pred_s_.col(j).dot(weights_);
+    obs_[j] = completed_[j];
+  }
+}
+
 void ParticleFilter::finish_pose(int best, FrameEstimate& out) {
   const ActivityModel& a = model_->manifolds[best];
   const Eigen::Index d = a.latent_dim;
@@ -644,7 +674,7 @@ void ParticleFilter::finish_pose(int best, FrameEstimate& out) {
   // f_{x→y}(x̂) (obs_mask_ is all 1 for a complete frame).
   if (use_hmm_ && frame_.complete) {
     combine_groups(hmm_.belief(), frame_, out.pose);
-  } else if (pose_output_ != PoseOutput::Latent && obs_mask_.minCoeff() > 0 && !use_hmm_) {
+  } else if (pose_output_ != PoseOutput::Latent && completed_.allFinite() && !use_hmm_) {
     read_out_pose(best, yq);
   } else {
     Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
@@ -668,7 +698,6 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   }
   diag_.switched = 0;
   diag_.reinitialised = false;
-  if (pose_output_ == PoseOutput::Bayes) history_.push(s, feature_);
   if (!started_) {
     initialise();
     started_ = true;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "manitrack/data/dataset.hpp"
+#include "manitrack/data/dropout.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/evaluation/report.hpp"
@@ -54,7 +55,15 @@ struct EvaluateOptions {
   bool progress = false;             // in-place progress lines on `log` (it is a terminal)
   std::string command;               // recorded in the report
   std::string split;                 // recorded in the report
+  // Dropout scenarios (data/dropout.hpp): each trained method is also scored on the test
+  // sequences with these cells missing, as extra report columns "<label> | <dropout>" after the
+  // plain columns (all methods of one scenario together). The same cells for every method.
+  std::vector<data::Dropout> dropouts;
+  std::vector<std::string> sensor_names;  // the sensor set's names, in column order (for dropouts)
 };
+
+// The sensor names of a fold built with `options` (its sensors, else the source's default six).
+std::vector<std::string> fold_sensor_names(const data::FoldOptions& options, const std::string& source = "bandai-2");
 
 // Runs the protocol. Methods must be registered in the method table (the app calls
 // register_compound_methods() and baselines::register_baseline_methods()).

@@ -114,6 +114,10 @@ struct TrackerOptions {
   // Causal exponential smoothing of the output pose: ŷ_t ← b ŷ_{t-1} + (1 - b) ŷ_t, b in [0, 1).
   // Trades white sensor noise for lag. 0 = none (paper).
   double pose_smoothing = 0;
+  // A frame with missing sensor values (pose_estimate != latent): "impute" gives the readouts
+  // each missing value as the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p);
+  // "fallback" reports f_{x→y}(x̂) for the frame (the behaviour before 0.4).
+  std::string missing_values = "impute";
   // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
   // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
   // probability hmm_stay per frame, and its evidence at frame t is
@@ -245,6 +249,13 @@ class ParticleFilter {
   std::vector<int> votes_;
   std::vector<double> vote_weight_;
   Eigen::ArrayXd obs_, obs_mask_;        // ds: observed value (0 if missing), 1/0 mask
+  // The frame's observation as the readouts see it: observed values, and each missing value
+  // imputed by the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p) (pose_estimate !=
+  // latent; see impute_missing()). Missing stays NaN with pose_estimate = latent.
+  Eigen::VectorXd completed_;
+  bool impute_ = true;          // options_.missing_values == "impute"
+  bool frame_missing_ = false;  // some value of this frame was missing (before imputation)
+  void impute_missing();
   Eigen::VectorXd latent_est_;
   enum class PoseOutput { Latent, Readout, Mixture, Bayes };  // [tracker] pose_estimate
   PoseOutput pose_output_ = PoseOutput::Latent;
