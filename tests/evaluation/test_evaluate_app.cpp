@@ -75,3 +75,39 @@ TEST_CASE("manitrack-evaluate refuses an unknown method and writes nothing") {
   CHECK(!fs::exists(dir));
   fs::remove(log);
 }
+
+TEST_CASE("manitrack-evaluate --dropouts adds one column per item and method, with missing data costing") {
+  if (!have_data()) {
+    WARN("bandai-10 data not found (set MANITRACK_DATA); skipped");
+    return;
+  }
+  const fs::path dir = fs::temp_directory_path() / fs::unique_path("manitrack-evaluate-%%%%%%%%");
+  const fs::path log = dir.string() + ".log";
+  const int rc = run("--split bandai-10/take-6 --set data.frame_step=10 --noise on --methods nearest_neighbour "
+                     "--dropouts cells:0.3,sensor:left_shin+right_shin --out " + dir.string(),
+                     log);
+  INFO(slurp(log));
+  REQUIRE(rc == 0);
+  // Columns: the plain one, then one per dropout item; losing data costs accuracy.
+  const std::string check = std::string("/usr/bin/python3 -c \"import json; r=json.load(open('") +
+                            (dir / "report.json").string() +
+                            "')); m=r['methods']; l=[x['label'] for x in m];"
+                            " assert l==['nearest_neighbour','nearest_neighbour | cells 30%',"
+                            "'nearest_neighbour | no left_shin+right_shin'], l;"
+                            " e=[x['summary']['e_dist_mm'] for x in m]; assert e[1]>e[0] and e[2]>e[0], e\"";
+  CHECK(std::system(check.c_str()) == 0);
+  fs::remove_all(dir);
+  fs::remove(log);
+}
+
+TEST_CASE("manitrack-evaluate refuses a bad --dropouts item before training, naming it") {
+  const fs::path dir = fs::temp_directory_path() / fs::unique_path("manitrack-evaluate-%%%%%%%%");
+  const fs::path log = dir.string() + ".log";
+  CHECK(run("--split bandai-10/take-6 --methods nearest_neighbour --dropouts sensor:head --out " + dir.string(), log) != 0);
+  const std::string text = slurp(log);
+  CHECK(text.find("dropout item 'sensor:head'") != std::string::npos);
+  CHECK(text.find("left_shin") != std::string::npos);  // the sensors it knows
+  CHECK(text.find("training") == std::string::npos);
+  CHECK(!fs::exists(dir));
+  fs::remove(log);
+}
