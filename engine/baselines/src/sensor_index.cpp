@@ -55,43 +55,79 @@ SensorIndex::SensorIndex(RowMatrix points) : points_(std::move(points)) {
     throw Error("nearest-neighbour index: training points must be finite (rows with missing sensor values are "
                 "dropped before indexing).");
   full_mask_ = (std::uint64_t{1} << points_.cols()) - 1;
-  trees_[full_mask_] = std::make_unique<Tree>(points_, full_mask_);
+  full_tree_ = std::make_shared<const Tree>(points_, full_mask_);
+  const std::size_t bytes_per_tree = static_cast<std::size_t>(points_.rows()) *
+                                     static_cast<std::size_t>(points_.cols()) * sizeof(double);
+  max_trees_ = std::max<std::size_t>(4, kCacheBytes / std::max<std::size_t>(1, bytes_per_tree));
 }
 
 SensorIndex::~SensorIndex() = default;
 
 std::size_t SensorIndex::trees_built() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return trees_.size();
+  return built_;
 }
 
-const SensorIndex::Tree& SensorIndex::tree_for(std::uint64_t mask) const {
+std::size_t SensorIndex::trees_cached() const {
   std::lock_guard<std::mutex> lock(mutex_);
+  return 1 + trees_.size();
+}
+
+std::shared_ptr<const SensorIndex::Tree> SensorIndex::tree_for(std::uint64_t mask) const {
+  if (mask == full_mask_) return full_tree_;
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++clock_;
   auto it = trees_.find(mask);
-  if (it == trees_.end()) it = trees_.emplace(mask, std::make_unique<Tree>(points_, mask)).first;
-  return *it->second;  // trees are never erased, so the reference stays valid after unlock
+  if (it != trees_.end()) {
+    it->second.second = clock_;
+    return it->second.first;  // shared: an eviction by another thread cannot free it under us
+  }
+  if (seen_.size() >= kMaxPatterns) seen_.clear();
+  if (++seen_[mask] < kBuildAfter) return nullptr;
+  seen_.erase(mask);
+  if (trees_.size() >= max_trees_) {
+    auto oldest = trees_.begin();
+    for (auto t = trees_.begin(); t != trees_.end(); ++t)
+      if (t->second.second < oldest->second.second) oldest = t;
+    trees_.erase(oldest);
+  }
+  auto tree = std::make_shared<const Tree>(points_, mask);
+  ++built_;
+  trees_.emplace(mask, std::make_pair(tree, clock_));
+  return tree;
+}
+
+std::size_t SensorIndex::scan(const double* query, std::uint64_t mask, std::size_t k, Eigen::Index* rows,
+                              double* squared_distances) const {
+  std::vector<Eigen::Index> columns;
+  for (Eigen::Index d = 0; d < points_.cols(); ++d)
+    if (mask >> d & 1u) columns.push_back(d);
+  const Eigen::Index n = points_.rows();
+  std::vector<std::pair<double, Eigen::Index>> all(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double* row = points_.row(i).data();
+    double d2 = 0;
+    for (const Eigen::Index c : columns) {
+      const double e = row[c] - query[c];
+      d2 += e * e;
+    }
+    all[static_cast<std::size_t>(i)] = {d2, i};
+  }
+  k = std::min<std::size_t>(k, all.size());
+  std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
+  for (std::size_t i = 0; i < k; ++i) {
+    rows[i] = all[i].second;
+    if (squared_distances) squared_distances[i] = all[i].first;
+  }
+  return k;
 }
 
 Eigen::Index SensorIndex::nearest(const double* query, double* squared_distance) const {
-  std::uint64_t mask = 0;
-  for (Eigen::Index d = 0; d < points_.cols(); ++d)
-    if (!std::isnan(query[d])) mask |= std::uint64_t{1} << d;
-  if (mask == 0) {
-    if (squared_distance) *squared_distance = std::nan("");
-    return -1;
-  }
-  const Tree& tree = tree_for(mask);
-  double projected[64];
-  const double* point = query;
-  if (mask != full_mask_) {
-    for (std::size_t c = 0; c < tree.columns.size(); ++c) projected[c] = query[tree.columns[c]];
-    point = projected;
-  }
-  std::size_t index = 0;
-  double distance = 0;
-  tree.tree->knnSearch(point, 1, &index, &distance);
+  Eigen::Index row = -1;
+  double distance = std::nan("");
+  nearest_k(query, 1, &row, &distance);
   if (squared_distance) *squared_distance = distance;
-  return static_cast<Eigen::Index>(index);
+  return row;
 }
 
 std::size_t SensorIndex::nearest_k(const double* query, std::size_t k, Eigen::Index* rows,
@@ -101,16 +137,21 @@ std::size_t SensorIndex::nearest_k(const double* query, std::size_t k, Eigen::In
     if (!std::isnan(query[d])) mask |= std::uint64_t{1} << d;
   k = std::min<std::size_t>(k, static_cast<std::size_t>(points_.rows()));
   if (mask == 0 || k == 0) return 0;
-  const Tree& tree = tree_for(mask);
+  const std::shared_ptr<const Tree> tree = tree_for(mask);
+  if (!tree) return scan(query, mask, k, rows, squared_distances);
   double projected[64];
   const double* point = query;
   if (mask != full_mask_) {
-    for (std::size_t c = 0; c < tree.columns.size(); ++c) projected[c] = query[tree.columns[c]];
+    for (std::size_t c = 0; c < tree->columns.size(); ++c) projected[c] = query[tree->columns[c]];
     point = projected;
   }
   std::vector<std::size_t> index(k);
-  const std::size_t found = tree.tree->knnSearch(point, k, index.data(), squared_distances);
-  for (std::size_t i = 0; i < found; ++i) rows[i] = static_cast<Eigen::Index>(index[i]);
+  std::vector<double> distance(k);
+  const std::size_t found = tree->tree->knnSearch(point, k, index.data(), distance.data());
+  for (std::size_t i = 0; i < found; ++i) {
+    rows[i] = static_cast<Eigen::Index>(index[i]);
+    if (squared_distances) squared_distances[i] = distance[i];
+  }
   return found;
 }
 
