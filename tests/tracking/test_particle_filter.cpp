@@ -246,3 +246,28 @@ TEST_CASE("[tracker] missing_values accepts impute or fallback only", "[tracking
   o.missing_values = "zero";
   CHECK_THROWS_WITH(ParticleFilter(synthetic::two_activity_model(), o), Catch::Contains("missing_values"));
 }
+
+TEST_CASE("missing_hold_frames keeps a value's last observation through a short gap only", "[tracking]") {
+  auto model = synthetic::two_activity_model(0.05);
+  for (auto& a : model->manifolds)
+    a.pose_readout = std::make_shared<synthetic::LinearMap>(Eigen::Matrix2d::Identity(), Eigen::RowVector2d::Zero());
+  TrackerOptions o = tuned();
+  o.pose_estimate = "readout";
+  o.missing_hold_frames = 2;
+  ParticleFilter pf(model, o);
+  pf.reset(9);
+  FrameEstimate est;
+  for (int t = 0; t <= 20; ++t) pf.step(Eigen::Vector2d(0.7 * t / 20.0, 0.0), est);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  pf.step(Eigen::Vector2d(nan, 0.0), est);
+  CHECK(est.pose[0] == 0.7);  // gap of 1 frame: the last observed value, exactly
+  pf.step(Eigen::Vector2d(nan, 0.0), est);
+  CHECK(est.pose[0] == 0.7);  // 2 frames
+  pf.step(Eigen::Vector2d(nan, 0.0), est);
+  CHECK(est.pose[0] != 0.7);  // 3 frames: the filter's predictive mean
+  CHECK(est.pose[0] == Approx(0.7).margin(0.15));
+  pf.step(Eigen::Vector2d(0.5, 0.0), est);
+  CHECK(est.pose[0] == 0.5);
+  o.missing_hold_frames = -1;
+  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("missing_hold_frames"));
+}

@@ -56,6 +56,9 @@ std::vector<ParameterSpec> TrackerOptions::parameters() {
        "a frame with missing sensor values: impute = the readouts see each missing value as the filter's "
        "posterior predictive mean; fallback = the pose is f_x->y(x_hat) (before 0.4). pose_estimate = latent "
        "ignores it", {"impute", "fallback"}},
+      {"missing_hold_frames", T::Int, "0",
+       "missing_values = impute: a value missing for at most this many frames keeps its last observed value "
+       "(0 = always the filter's predictive mean)", {}},
       {"readout_prior_blend", T::Real, "0",
        "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled regression)", {}},
       {"readout_min_mass", T::Real, "0.01",
@@ -98,6 +101,7 @@ TrackerOptions TrackerOptions::from(const ParameterValues& v) {
   o.readout_prior_blend = v.get_real("readout_prior_blend");
   o.pose_smoothing = v.get_real("pose_smoothing");
   o.missing_values = v.get_string("missing_values");
+  o.missing_hold_frames = v.get_int_as<int>("missing_hold_frames");
   o.activity_model = v.get_string("activity_model");
   o.hmm_stay = v.get_real("hmm_stay");
   o.hmm_evidence_weight = v.get_real("hmm_evidence_weight");
@@ -132,6 +136,7 @@ ParameterValues TrackerOptions::to_values() const {
   m["readout_prior_blend"] = real(readout_prior_blend);
   m["pose_smoothing"] = real(pose_smoothing);
   m["missing_values"] = missing_values;
+  m["missing_hold_frames"] = std::to_string(missing_hold_frames);
   m["activity_model"] = activity_model;
   m["hmm_stay"] = real(hmm_stay);
   m["hmm_evidence_weight"] = real(hmm_evidence_weight);
@@ -172,6 +177,7 @@ void TrackerOptions::validate() const {
   if (!(pose_smoothing >= 0 && pose_smoothing < 1)) fail("pose_smoothing", "a factor in [0, 1)", pose_smoothing);
   if (missing_values != "impute" && missing_values != "fallback")
     throw Error("[tracker] missing_values: expected impute or fallback, found '" + missing_values + "'");
+  if (missing_hold_frames < 0) fail("missing_hold_frames", "a number of frames >= 0", missing_hold_frames);
   if (!(readout_prior_blend >= 0 && readout_prior_blend <= 1)) {
     fail("readout_prior_blend", "a fraction in [0, 1]", readout_prior_blend);
   }
@@ -373,6 +379,8 @@ void ParticleFilter::reset(std::uint64_t seed) {
   diag_ = {};
   history_.reset();
   if (use_hmm_) hmm_.reset();
+  last_seen_.setZero(ds_);
+  missing_for_.setConstant(ds_, std::numeric_limits<int>::max() / 2);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -656,11 +664,21 @@ void ParticleFilter::estimate(FrameEstimate& out) {
 // itself never sees an imputed value (obs_mask_ keeps the truth).
 void ParticleFilter::impute_missing() {
   frame_missing_ = obs_mask_.minCoeff() == 0.0;
-  for (Eigen::Index j = 0; j < ds_; ++j) completed_[j] = obs_mask_[j] > 0 ? obs_[j] : std::nan("");
+  for (Eigen::Index j = 0; j < ds_; ++j) {
+    completed_[j] = obs_mask_[j] > 0 ? obs_[j] : std::nan("");
+    if (obs_mask_[j] > 0) {
+      last_seen_[j] = obs_[j];
+      missing_for_[j] = 0;
+    } else {
+      ++missing_for_[j];
+    }
+  }
   if (!frame_missing_ || pose_output_ == PoseOutput::Latent || !impute_) return;
   for (Eigen::Index j = 0; j < ds_; ++j) {
     if (obs_mask_[j] > 0) continue;
-    completed_[j] = pred_s_.col(j).dot(weights_);
+    // A short gap keeps the last value (sensors move little in a few frames at 30 fps); a
+    // longer one, or a sensor never seen, takes the filter's predictive mean.
+    completed_[j] = missing_for_[j] <= options_.missing_hold_frames ? last_seen_[j] : pred_s_.col(j).dot(weights_);
     obs_[j] = completed_[j];
   }
 }

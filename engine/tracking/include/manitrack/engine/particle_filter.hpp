@@ -118,6 +118,9 @@ struct TrackerOptions {
   // each missing value as the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p);
   // "fallback" reports f_{x→y}(x̂) for the frame (the behaviour before 0.4).
   std::string missing_values = "impute";
+  // impute: a value missing for at most this many consecutive frames keeps its last observed
+  // value instead (0 = always the predictive mean).
+  int missing_hold_frames = 0;
   // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
   // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
   // probability hmm_stay per frame, and its evidence at frame t is
@@ -254,7 +257,9 @@ class ParticleFilter {
   // latent; see impute_missing()). Missing stays NaN with pose_estimate = latent.
   Eigen::VectorXd completed_;
   bool impute_ = true;          // options_.missing_values == "impute"
-  bool frame_missing_ = false;  // some value of this frame was missing (before imputation)
+  bool frame_missing_ = false;
+  Eigen::VectorXd last_seen_;      // per column: the last observed value
+  Eigen::VectorXi missing_for_;    // per column: frames since it was last observed  // some value of this frame was missing (before imputation)
   void impute_missing();
   Eigen::VectorXd latent_est_;
   enum class PoseOutput { Latent, Readout, Mixture, Bayes };  // [tracker] pose_estimate
