@@ -186,6 +186,32 @@ TEST_CASE("AtomicOutput: checked writes, nothing left behind on failure", "[data
              Contains("No such file or directory"));
 }
 
+TEST_CASE("AtomicDirectory: a folder appears whole or not at all", "[data][hardening]") {
+  TempDir t;
+  const fs::path target = t.dir / "out";
+  {
+    manitrack::io::AtomicDirectory folder(target.string());
+    const fs::path tmp = folder.temporary_path();
+    CHECK(tmp.parent_path() == t.dir);
+    fs::create_directories(tmp / "a" / "b");
+    manitrack::io::write_file_atomically((tmp / "a" / "b" / "x.csv").string(), "x\n");
+    CHECK_FALSE(fs::exists(target));
+  }  // not committed: the temporary folder goes with its contents
+  CHECK(fs::is_empty(t.dir));
+  fs::create_directories(target);
+  manitrack::io::write_file_atomically((target / "old.csv").string(), "old\n");
+  {
+    manitrack::io::AtomicDirectory folder(target.string());
+    manitrack::io::write_file_atomically((fs::path(folder.temporary_path()) / "new.csv").string(), "new\n");
+    folder.commit();
+  }
+  CHECK(manitrack::io::read_file((target / "new.csv").string(), "CSV") == "new\n");
+  CHECK_FALSE(fs::exists(target / "old.csv"));  // replaced as a whole
+  int entries = 0;
+  for (const auto& e : fs::directory_iterator(t.dir)) entries += e.path() != target;
+  CHECK(entries == 0);
+}
+
 #include "manitrack/data/pose.hpp"
 #include "manitrack/sdk/archive.hpp"
 

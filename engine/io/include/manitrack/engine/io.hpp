@@ -7,7 +7,11 @@
 //    renamed over <path> only by commit(), so a failed run never replaces a good output. Every
 //    write is checked (disk full, I/O error: an Error with errno). The temporary file is
 //    removed by the destructor when commit() was not reached, and by the SIGINT/SIGTERM handler
-//    of install_signal_cleanup() when the process is interrupted.
+//    of install_signal_cleanup() when the process is interrupted. One AtomicOutput streams too
+//    (manitrack-track --stream --out: write + flush per line, commit at the end).
+//  * AtomicDirectory: the same for a folder of outputs (manitrack-synth): written into a
+//    temporary sibling folder, renamed over the target by commit(), removed with its contents
+//    by the destructor or the signal handler otherwise.
 //  * write_stdout / finish_stdout: writes to standard output whose failure (a closed pipe, a
 //    full disk, /dev/full) is an Error instead of a silent exit 0.
 #pragma once
@@ -27,7 +31,7 @@ std::string read_stdin();
 void open_input(std::ifstream& in, const std::string& path, const std::string& what);
 
 // Installs handlers for SIGINT, SIGTERM and SIGHUP that remove every temporary file of a
-// live AtomicOutput, then end the process with the signal's default action (so the exit
+// live AtomicOutput and every temporary folder of a live AtomicDirectory, then end the process with the signal's default action (so the exit
 // status still says "killed by signal"). Idempotent.
 void install_signal_cleanup();
 
@@ -52,6 +56,27 @@ class AtomicOutput {
   std::string path_, temp_;
   std::ofstream out_;
   int slot_ = -1;  // index in the signal handler's table of temporary files
+  bool committed_ = false;
+};
+
+// A folder written as a whole: files go into temporary_path() ("<parent>/.<name>.tmp-<n>",
+// created by the constructor, parents included); commit() replaces `path` (and whatever it
+// held) by it. Not committed: the temporary folder and its contents are removed (destructor,
+// or the SIGINT/SIGTERM handler of install_signal_cleanup()).
+class AtomicDirectory {
+ public:
+  explicit AtomicDirectory(std::string path);
+  ~AtomicDirectory();
+  AtomicDirectory(const AtomicDirectory&) = delete;
+  AtomicDirectory& operator=(const AtomicDirectory&) = delete;
+
+  const std::string& path() const { return path_; }
+  const std::string& temporary_path() const { return temp_; }
+  void commit();
+
+ private:
+  std::string path_, temp_;
+  int slot_ = -1;
   bool committed_ = false;
 };
 
