@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 
 #include "manitrack/data/rotation.hpp"
 #include "manitrack/data/sensor_csv.hpp"
@@ -108,6 +109,54 @@ TEST_CASE("Sensor CSV errors name file:line:column and what was expected", "[dat
 #include <filesystem>
 
 #include "manitrack/data/ground_truth.hpp"
+
+TEST_CASE("SensorCsvReader: the header once, then one frame at a time, as parse_sensor_csv", "[data][csv]") {
+  // Comments, blank lines (with spaces, CR) and a quaternion group: the incremental reader gives
+  // the same frames, bit for bit, as the whole-file parser, with each frame's true line number.
+  const std::string text =
+      "# recorded on the bench\n\nframe,la.qw,la.qx,la.qy,la.qz,ra.pitch,ra.roll\r\n"
+      "7,1,0,0,0,10,20\n  \t\n# a comment between frames\n8,0.9,0.1,0.2,0.3,,nan\r\n\r\n"
+      "9,0.7,-0.1,0.5,0.2,-30,170\n";
+  const SensorStream whole = parse_sensor_csv(text, "in.csv", kNames, Observation::PitchRoll);
+  std::istringstream in(text);
+  SensorCsvReader reader(in, "in.csv", kNames, Observation::PitchRoll);
+  CHECK(reader.index_column() == "frame");
+  CHECK(reader.line() == 3);  // the header's line
+  SensorFrame f;
+  std::vector<int> lines;
+  Eigen::Index t = 0;
+  while (reader.next(f)) {
+    REQUIRE(t < whole.observations.rows());
+    lines.push_back(f.line);
+    CHECK(f.frame == whole.frames[static_cast<std::size_t>(t)]);
+    CHECK(f.index == whole.index[t]);
+    for (Eigen::Index c = 0; c < whole.observations.cols(); ++c) {
+      const double a = f.observation[c], b = whole.observations(t, c);
+      CHECK(((std::isnan(a) && std::isnan(b)) || a == b));
+    }
+    ++t;
+  }
+  CHECK(t == 3);
+  CHECK(reader.frames_read() == 3);
+  CHECK(lines == std::vector<int>{4, 7, 9});
+
+  // Errors carry the true line number of the stream, not the line of a re-parsed snippet.
+  std::istringstream bad("frame,la.pitch,la.roll,ra.pitch,ra.roll\n0,1,2,3,4\n\n# c\n1,1,2,x,4\n");
+  SensorCsvReader r2(bad, "live", kNames, Observation::PitchRoll);
+  CHECK(r2.next(f));
+  try {
+    r2.next(f);
+    FAIL("expected an error");
+  } catch (const manitrack::Error& e) {
+    CHECK_THAT(e.what(), Contains("live:5:4: expected a number") && Contains("'ra.pitch', found 'x'"));
+  }
+  // An input without a header, and a header naming another sensor set.
+  std::istringstream empty("# nothing\n\n");
+  CHECK_THROWS_WITH(SensorCsvReader(empty, "e.csv", kNames, Observation::PitchRoll),
+                    Contains("e.csv:1:1: empty sensor CSV"));
+  std::istringstream other("\nframe,xx.pitch,xx.roll\n");
+  CHECK_THROWS_AS(SensorCsvReader(other, "o.csv", kNames, Observation::PitchRoll), SensorSetMismatch);
+}
 
 TEST_CASE("Ground-truth files round trip (activity, pose, rotations, positions)", "[data][csv]") {
   GroundTruth g;

@@ -15,6 +15,8 @@
 // Errors: manitrack::Error "<file>:<line>:<column>: " + what was expected.
 #pragma once
 
+#include <iosfwd>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -58,6 +60,48 @@ SensorStream read_sensor_csv(const std::string& path, const std::vector<std::str
                              Observation kind);
 SensorStream parse_sensor_csv(const std::string& text, const std::string& path,
                               const std::vector<std::string>& sensor_names, Observation kind);
+
+// One frame line of a sensor CSV, as SensorCsvReader reads it.
+struct SensorFrame {
+  double index = 0;            // the frame index or the time in seconds
+  long long frame = 0;         // index column "frame": the frame cell as read (exact integer)
+  Eigen::VectorXd observation; // width * S entries in the expected sensor order, NaN = missing
+  int line = 0;                // its line number in the file (1-based)
+};
+
+// The incremental reader for a live stream (manitrack-track --stream): the header once, at
+// construction, then one frame line per next(), with the same rules and messages as
+// parse_sensor_csv (blank and '#' lines skipped, true file:line:column in every error).
+// Throws SensorSetMismatch / manitrack::Error like parse_sensor_csv; an empty input (no header)
+// is an error; a read error of the stream is an Error naming the last line read.
+class SensorCsvReader {
+ public:
+  SensorCsvReader(std::istream& in, std::string path, const std::vector<std::string>& sensor_names,
+                  Observation kind);
+  ~SensorCsvReader();
+  SensorCsvReader(const SensorCsvReader&) = delete;
+  SensorCsvReader& operator=(const SensorCsvReader&) = delete;
+
+  // The next frame, false at the end of the input: read_line() then parse_line().
+  bool next(SensorFrame& frame);
+  // The two steps of next(), for a caller that times the work on a frame apart from the wait
+  // for it: read_line() reads up to the next frame line (false at the end), parse_line()
+  // parses that line into `frame` (throws with its file:line:column).
+  bool read_line();
+  void parse_line(SensorFrame& frame);
+  const std::string& index_column() const;  // "frame" or "time"
+  const std::string& path() const;
+  Eigen::Index width() const;               // entries of SensorFrame::observation
+  long long frames_read() const { return frames_; }
+  int line() const { return line_; }        // lines read so far
+
+ private:
+  struct Impl;
+  std::istream& in_;
+  std::unique_ptr<Impl> impl_;
+  int line_ = 0;
+  long long frames_ = 0;
+};
 
 // Writes a stream (index column `frame` or `time`, then the observation columns of `kind`).
 // NaN is written as an empty cell. Numbers with 9 significant digits.
