@@ -11,7 +11,8 @@ add_library(manitrack_data STATIC
   src/dataset.cpp
   src/ground_truth.cpp
   src/history.cpp
-  src/pose_bvh.cpp)
+  src/pose_bvh.cpp
+  src/synthesis.cpp)
 add_library(manitrack::data ALIAS manitrack_data)
 target_include_directories(manitrack_data PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

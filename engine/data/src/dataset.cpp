@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <map>
 #include <numeric>
@@ -547,6 +548,19 @@ Fold load_fold(const std::string& fold_name, const FoldOptions& options) {
     for (std::size_t i : idx) parts.push_back(&all[i]);
     fold.test.push_back(concatenate(parts, fold.activities, name));
   }
+  return fold;
+}
+
+Fold fold_from_manifest(const std::string& path, const FoldOptions& options) {
+  LoadOptions load;
+  load.fps = options.fps;
+  const std::vector<MotionFile> files = load_manifest(path, load);
+  Fold fold;
+  fold.name = path;
+  std::set<std::string> names;
+  for (const auto& f : files) names.insert(f.activity);
+  fold.activities.assign(names.begin(), names.end());
+  fold.train = make_recordings(files, options);
   return fold;
 }
 

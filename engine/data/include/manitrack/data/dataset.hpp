@@ -99,6 +99,9 @@ TestSequence concatenate(const std::vector<const Recording*>& parts, const std::
 std::vector<std::string> list_splits();
 // Folds of a split: list_folds("bandai-10/take") -> {"bandai-10/take-1", ..., "bandai-10/take-6"}.
 std::vector<std::string> list_folds(const std::string& split);
+// Every recording of a manifest as the training part of a fold (no test sequences), named
+// after the manifest; activities sorted by name (manitrack-train --manifest).
+Fold fold_from_manifest(const std::string& path, const FoldOptions& options);
 // Loads a fold by name (see the header comment). The BodyModel is fitted on the training
 // recordings only and shared by train and test; test sequences carry per-frame labels.
 Fold load_fold(const std::string& fold_name, const FoldOptions& options = {});
