@@ -4,9 +4,9 @@
 #include <iostream>
 #include <string>
 
-#include <boost/program_options.hpp>
-
+#include "manitrack/app/command_line.hpp"
 #include "manitrack/data/pose_bvh.hpp"
+#include "manitrack/engine/io.hpp"
 #include "manitrack/engine/model_file.hpp"
 #include "manitrack/report/motion_export.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -28,14 +28,7 @@ int main(int argc, char** argv) {
       ("csv,c", po::value(&csv_path), "estimate CSV or rotations.csv with <joint>.qw,.qx,.qy,.qz columns")
       ("out,o", po::value(&out_path), "BVH file to write (through a temporary file, renamed when complete)")
       ("fps", po::value(&fps), "frame rate of the motion (default: the model's training rate, [data] fps)");
-  try {
-    po::variables_map vm;
-    po::store(po::parse_command_line(argc, argv, options), vm);
-    po::notify(vm);
-    if (vm.count("help")) {
-      std::cout << options << "\n";
-      return 0;
-    }
+  return app::run_app("manitrack-bvh", options, argc, argv, [&](const po::variables_map& vm) {
     if (model_path.empty() || csv_path.empty() || out_path.empty()) throw po::error("--model, --csv and --out are required");
     const engine::ModelFile model = engine::read_model_file(model_path);
     const data::BodyModel& body = report::require_body(model, model_path);
@@ -43,15 +36,9 @@ int main(int argc, char** argv) {
     const double rate = vm.count("fps") ? fps : report::model_frame_rate(model, model_path);
     const Eigen::MatrixXd rotations = report::read_joint_rotations(report::read_csv_table(csv_path), body);
     if (rotations.rows() == 0) throw Error(csv_path + ": has a header but no frames");
-    engine::write_file_atomically(out_path, data::format_pose_bvh(body, rotations, rate,
-                                                                  "motion of " + csv_path + " on the skeleton of " + model_path));
+    io::write_file_atomically(out_path, data::format_pose_bvh(body, rotations, rate,
+                                                              "motion of " + csv_path + " on the skeleton of " + model_path));
     std::cerr << "wrote " << out_path << " (" << rotations.rows() << " frames at " << rate << " fps)\n";
     return 0;
-  } catch (const po::error& e) {
-    std::cerr << "manitrack-bvh: " << e.what() << "\n" << options << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "manitrack-bvh: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

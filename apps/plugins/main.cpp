@@ -5,9 +5,7 @@
 #include <string>
 #include <vector>
 
-#include <boost/program_options.hpp>
-
-#include "manitrack/engine/io.hpp"
+#include "manitrack/app/command_line.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
 
@@ -27,15 +25,7 @@ int main(int argc, char** argv) {
       ("plugin-path,p", po::value(&plugin_paths)->composing(), manitrack::engine::kPluginPathHelp)
       ("config,c", po::value(&config_file), "also search the directories of this config's [plugins] path")
       ("name,n", po::value(&name), "print the details of one plugin (exit status 1 if it is missing or broken)");
-  try {
-    po::variables_map vm;
-    po::store(po::parse_command_line(argc, argv, options), vm);
-    po::notify(vm);
-    if (vm.count("help")) {
-      std::cout << options << "\n";
-      manitrack::io::finish_stdout();
-      return 0;
-    }
+  return manitrack::app::run_app("manitrack-plugins", options, argc, argv, [&](const po::variables_map&) {
     const manitrack::engine::Config config =
         config_file.empty() ? manitrack::engine::Config() : manitrack::engine::Config::from_file(config_file);
     const manitrack::engine::PluginRegistry registry(manitrack::engine::registry_options(config, plugin_paths, &std::cerr));
@@ -44,13 +34,6 @@ int main(int argc, char** argv) {
     } else {
       std::cout << registry.report();
     }
-    manitrack::io::finish_stdout();  // a listing that did not arrive is a failure
-    return 0;
-  } catch (const po::error& e) {
-    std::cerr << "manitrack-plugins: " << e.what() << "\n" << options << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "manitrack-plugins: " << e.what() << "\n";
-    return 1;
-  }
+    return 0;  // run_app checks that the listing arrived (a failed write is an error)
+  });
 }

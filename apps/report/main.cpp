@@ -2,16 +2,12 @@
 // Logic: engine/report (html_report.hpp); this file parses options, reads, writes.
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 #include <string>
 
-#include <boost/program_options.hpp>
-
-#include "manitrack/engine/compound_estimator.hpp"
-#include "manitrack/engine/model_file.hpp"
-#include "manitrack/engine/registry.hpp"
+#include "manitrack/app/command_line.hpp"
+#include "manitrack/app/startup.hpp"
+#include "manitrack/engine/io.hpp"
 #include "manitrack/report/html_report.hpp"
 #include "manitrack/report/motion_export.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -41,19 +37,18 @@ int main(int argc, char** argv) {
        "draw each manifold's prior p(x) as contours (loads the model's plugins: a few seconds more)")
       ("title", po::value(&title), "heading of the page (default: the estimate's path)")
       ("fps", po::value(&fps), "playback rate at speed 1 (default: the model's training rate, [data] fps)");
-  try {
-    po::variables_map vm;
-    po::store(po::parse_command_line(argc, argv, options), vm);
-    po::notify(vm);
-    if (vm.count("help")) {
-      std::cout << options << "\n";
-      return 0;
-    }
+  return app::run_app("manitrack-report", options, argc, argv, [&](const po::variables_map& vm) {
     if (model_path.empty() || estimate_path.empty() || out_path.empty())
       throw po::error("--model, --estimate and --out are required");
     if (vm.count("fps") && !(fps > 0)) throw po::error("--fps must be positive");
     const auto t0 = std::chrono::steady_clock::now();
-    const engine::ModelFile model = engine::read_model_file(model_path);
+    app::ModelSession session;  // the estimator with its plugins only for the priors' densities
+    if (prior_contours) {
+      session = app::open_model(model_path, {}, {}, &std::cerr);
+    } else {
+      session.model = engine::read_model_file(model_path);
+    }
+    const engine::ModelFile& model = session.model;
     const double read_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     report::ReportOptions ro;
     ro.fps = vm.count("fps") ? fps : report::model_frame_rate(model, model_path);
@@ -63,11 +58,7 @@ int main(int argc, char** argv) {
     if (!evaluation.empty()) {
       std::string path = evaluation;
       if (path.size() < 5 || path.compare(path.size() - 5, 5, ".json") != 0) path += "/report.json";
-      std::ifstream in(path, std::ios::binary);
-      if (!in) throw Error(path + ": cannot open the evaluation's report.json (give manitrack-evaluate's --out folder)");
-      std::ostringstream buf;
-      buf << in.rdbuf();
-      ro.evaluation_json = buf.str();
+      ro.evaluation_json = io::read_file(path, "evaluation report.json (give manitrack-evaluate's --out folder)");
       const auto first = ro.evaluation_json.find_first_not_of(" \t\r\n");
       if (first == std::string::npos || ro.evaluation_json[first] != '{')
         throw Error(path + ": expected the JSON object manitrack-evaluate writes, found something else");
@@ -76,24 +67,16 @@ int main(int argc, char** argv) {
     report::SequenceView view =
         report::load_sequence_view(model, model_path, report::read_csv_table(estimate_path), truth_dir);
     if (!mass_path.empty()) report::add_particle_mass(view, report::read_csv_table(mass_path));
-    if (prior_contours) {  // the estimator with its plugins, for the priors' densities
+    if (prior_contours) {
       if (model.method != "compound")
         throw Error(model_path + ": --prior-contours needs a compound model, this one is '" + model.method + "'");
-      engine::register_compound_methods();
-      const engine::PluginRegistry registry;
-      report::add_prior_density(view, *engine::load_estimator(model, registry));
+      report::add_prior_density(view, *session.estimator);
     }
     const std::string html = report::build_report_html(view, ro);
-    engine::write_file_atomically(out_path, html);
+    io::write_file_atomically(out_path, html);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::fprintf(stderr, "wrote %s (%.1f MB, %zu frames) in %.2f s (%.2f s of it reading the model)\n", out_path.c_str(),
                  html.size() / 1e6, view.frame.size(), secs, read_secs);
     return 0;
-  } catch (const po::error& e) {
-    std::cerr << "manitrack-report: " << e.what() << "\n" << options << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "manitrack-report: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

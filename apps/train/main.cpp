@@ -1,49 +1,22 @@
 // manitrack-train: config + data (a named fold's training part, or a manifest) -> model file.
-// Logic lives in the engine (session.hpp, train.hpp); this file parses options and prints.
+// Start-up is engine/app (startup.hpp), training engine/model (session.hpp, train.hpp); this
+// file declares the options and prints the summary.
 #include <unistd.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
-#include <set>
 #include <string>
 #include <vector>
 
-#include <boost/program_options.hpp>
-
-#include "manitrack/baselines/baselines.hpp"
-#include "manitrack/data/dataset.hpp"
-#include "manitrack/engine/io.hpp"
-#include "manitrack/engine/compound_estimator.hpp"
-#include "manitrack/engine/config.hpp"
-#include "manitrack/engine/model_file.hpp"
-#include "manitrack/engine/registry.hpp"
+#include "manitrack/app/command_line.hpp"
+#include "manitrack/app/startup.hpp"
 #include "manitrack/engine/session.hpp"
 #include "manitrack/engine/train.hpp"
-#include "manitrack/sdk/error.hpp"
 
 namespace po = boost::program_options;
 using namespace manitrack;
 using namespace manitrack::engine;
-
-namespace {
-
-// A manifest as a fold without test sequences; activities sorted by name.
-data::Fold fold_from_manifest(const std::string& path, const data::FoldOptions& options) {
-  data::LoadOptions load;
-  load.fps = options.fps;
-  std::vector<data::MotionFile> files = data::load_manifest(path, load);
-  data::Fold fold;
-  fold.name = path;
-  std::set<std::string> names;
-  for (const auto& f : files) names.insert(f.activity);
-  fold.activities.assign(names.begin(), names.end());
-  fold.train = data::make_recordings(files, options);
-  return fold;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   std::string config_file, split, manifest, out;
@@ -63,43 +36,24 @@ int main(int argc, char** argv) {
       ("plugin-path,p", po::value(&plugin_paths)->composing(), kPluginPathHelp)
       ("out,o", po::value(&out), "model file to write (written to a temporary file, then renamed)")
       ("quiet,q", po::bool_switch(&quiet), "no progress or summary");
-  io::install_signal_cleanup();  // an interrupted run leaves no temporary model file behind
-  try {
-    po::variables_map vm;
-    po::store(po::parse_command_line(argc, argv, options), vm);
-    po::notify(vm);
-    if (vm.count("help")) {
-      std::cout << options << "\n";
-      io::finish_stdout();
-      return 0;
-    }
+  return app::run_app("manitrack-train", options, argc, argv, [&](const po::variables_map&) {
     if (out.empty()) throw po::error("--out is required");
     if (split.empty() == manifest.empty()) throw po::error("give exactly one of --split and --manifest");
     const auto t0 = std::chrono::steady_clock::now();
-
-    register_compound_methods();
-    baselines::register_baseline_methods();
-    Config config = load_config(config_file, sets, &std::cerr);
-    const PluginRegistry registry(registry_options(config, plugin_paths, &std::cerr));
-    // Every problem of the config at once, before any data are read.
-    validate_configs({{"", &config}}, registry);
-    const std::vector<SectionSpec> sections = config_sections(config, registry);
-    const std::string method = model_method(config);
-
-    const data::FoldOptions fold_opts = fold_options(section_values(config, data_section()));
-    const bool tty = !quiet && ::isatty(STDERR_FILENO);
+    const app::ConfigSession session = app::open_config(config_file, sets, plugin_paths, &std::cerr);
+    validate_configs({{"", &session.config}}, *session.registry);  // every problem at once, before any data
+    const std::vector<SectionSpec> sections = config_sections(session.config, *session.registry);
+    const std::string method = model_method(session.config);
+    const data::FoldOptions fold_opts = fold_options(section_values(session.config, data_section()));
     if (!quiet) std::cerr << "loading " << (split.empty() ? manifest : split) << "...\n";
-    data::Fold fold = split.empty() ? fold_from_manifest(manifest, fold_opts) : data::load_fold(split, fold_opts);
+    data::Fold fold = split.empty() ? data::fold_from_manifest(manifest, fold_opts) : data::load_fold(split, fold_opts);
     fold.test.clear();  // only the training part is used
     const TrainingSet set = training_set(fold, fold_opts);
     const SensorSetup sensors = sensor_setup(fold.train.front(), fold_opts);
-    validate(config, registry, sections, set.activities);  // per-activity sections name real activities
-    const std::string resolved = resolved_ini(config, registry, sections, set.activities);
-
-    TrainContext ctx{config, registry, quiet ? nullptr : &std::cerr, tty};
-    TrainedMethod trained = train_method(method, set, sensors, ctx, resolved);
-    write_model_file(out, trained.file);
-
+    validate(session.config, *session.registry, sections, set.activities);  // per-activity sections name real activities
+    const std::string resolved = resolved_ini(session.config, *session.registry, sections, set.activities);
+    TrainContext ctx{session.config, *session.registry, quiet ? nullptr : &std::cerr, !quiet && ::isatty(STDERR_FILENO)};
+    write_model_file(out, train_method(method, set, sensors, ctx, resolved).file);
     if (!quiet) {
       Eigen::Index frames = 0;
       for (const auto& r : set.recordings) frames += r.poses.rows();
@@ -109,11 +63,5 @@ int main(int argc, char** argv) {
                    static_cast<long long>(frames), sensors.columns.size(), secs);
     }
     return 0;
-  } catch (const po::error& e) {
-    std::cerr << "manitrack-train: " << e.what() << "\n" << options << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "manitrack-train: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

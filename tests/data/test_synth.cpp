@@ -1,6 +1,10 @@
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
+
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <filesystem>
 
 #include "helpers.hpp"
@@ -64,5 +68,43 @@ TEST_CASE("manitrack-synth writes readable sensors + truth, refuses to overwrite
     ++entries;
   }
   CHECK(entries == 2);  // wave, wave2
+  fs::remove_all(base);
+}
+
+TEST_CASE("manitrack-synth: SIGTERM while writing removes its temporary output folder", "[data][synth][real]") {
+  const std::string root = test_data::real_data_root();
+  if (root.empty()) {
+    WARN("real data not found: skipped");
+    return;
+  }
+  const fs::path base = fs::temp_directory_path() / ("manitrack_test_synth_term_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string bvh = root + "/bandai-namco/dataset-2/data/dataset-2_wave-right-hand_normal_003.bvh";
+  // The BVH comes through a FIFO: synth reads it once for the sequence, writes the sequence into
+  // its temporary folder, then (--quaternions) opens the FIFO again and blocks there, with the
+  // temporary folder and its files on disk, until the signal comes.
+  std::ofstream(base / "term.sh") << "cd '" << base.string() << "' || exit 9\n"
+      << "mkfifo in.bvh\n"
+      << MANITRACK_BINARY_DIR << "/bin/manitrack-synth --bvh in.bvh --quaternions --out out 2> err.txt &\n"
+      << "pid=$!\n"
+      << "cat '" << bvh << "' > in.bvh\n"
+      << "for i in $(seq 400); do ls .out.tmp-*/sensors.csv > /dev/null 2>&1 && break; sleep 0.05; done\n"
+      << "ls -a .out.tmp-* > seen.txt 2>&1\n"
+      << "kill -TERM $pid\n"
+      << "wait $pid\n"
+      << "echo $? > status.txt\n";
+  const int raw = std::system(("bash '" + (base / "term.sh").string() + "'").c_str());
+  CHECK(WIFEXITED(raw));
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  CHECK_THAT(slurp(base / "seen.txt"), Catch::Contains("sensors.csv"));  // it was there while running
+  CHECK(slurp(base / "status.txt") == "143\n");                           // ended by SIGTERM (128 + 15)
+  for (const auto& e : fs::directory_iterator(base)) {
+    INFO(e.path().string());
+    CHECK(e.path().filename().string().find("out") == std::string::npos);  // neither out nor .out.tmp-*
+  }
   fs::remove_all(base);
 }

@@ -324,6 +324,28 @@ TEST_CASE("train and evaluate report every config problem at once, before readin
   CHECK_FALSE(fs::exists(ws.dir / "out"));
 }
 
+TEST_CASE("track --set reports every problem at once, each at its --set item, before any sensor data", "[apps]") {
+  Workspace ws;
+  const fs::path model = synthetic_model(ws.dir);
+  // A sensor file that does not exist: reaching the data would fail differently.
+  Result t = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" + (ws.dir / "none.csv").string() +
+                     "' --set tracker.partciles=3 --set tracker.particles=many --set embedder.k=4 --set tracker.mode=",
+                 ws.dir);
+  CHECK(t.status == 1);
+  CHECK_THAT(t.err, Catch::Contains("--set tracker.partciles=3: unknown key 'partciles' in [tracker]; did you mean 'particles'?"));
+  CHECK_THAT(t.err, Catch::Contains("--set tracker.particles=many: bad value for 'particles' in [tracker]"));
+  CHECK_THAT(t.err, Catch::Contains("--set embedder.k=4: expected tracker.<key>=<value> (only the [tracker] can change "
+                                    "after training)"));
+  CHECK_THAT(t.err, !Catch::Contains("none.csv"));
+  // The same with valid values runs: an empty value is the declared default.
+  write(ws.dir / "in.csv", sensor_csv(synthetic_set::test_stream(10)));
+  Result ok = run(kBin + "manitrack-track --model '" + model.string() + "' --sensors '" + (ws.dir / "in.csv").string() +
+                      "' --set tracker.particles=60 --set tracker.mode= -q",
+                  ws.dir);
+  CHECK(ok.status == 0);
+  CHECK(lines(ok.out).size() == lines(slurp(ws.dir / "in.csv")).size());  // a header and one line per frame
+}
+
 // ---- issue 13: hardened inputs, honest outputs (each failed before its fix)
 
 namespace {

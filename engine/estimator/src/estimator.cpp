@@ -26,6 +26,10 @@ MethodTable& table() {
 
 Estimator::~Estimator() = default;
 
+void Estimator::set_runtime_options(const ParameterValues&) {
+  throw Error("method '" + method() + "' has no options that can change after training");
+}
+
 void Estimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::uint64_t seed,
                                   std::vector<FrameEstimate>& out) {
   out.resize(static_cast<std::size_t>(sensors.rows()));

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <thread>
 
-#include <boost/filesystem.hpp>
+#include <filesystem>
 
 #include "manitrack/engine/compound_model.hpp"
 #include "manitrack/engine/estimator.hpp"
@@ -20,7 +20,7 @@
 namespace manitrack::evaluation {
 namespace {
 
-namespace fs = boost::filesystem;
+namespace fs = std::filesystem;
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

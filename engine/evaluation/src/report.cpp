@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include <boost/filesystem.hpp>
+#include <filesystem>
 
 #include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -315,8 +315,8 @@ void write_brief(const Report& report, std::ostream& out) {
 }
 
 void write_report_files(const Report& report, const std::string& directory) {
-  namespace fs = boost::filesystem;
-  boost::system::error_code ec;
+  namespace fs = std::filesystem;
+  std::error_code ec;
   fs::create_directories(directory, ec);
   if (ec)
     throw Error("evaluation: cannot create the output directory '" + directory + "': " + ec.message() + ".");

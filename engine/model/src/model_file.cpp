@@ -261,8 +261,6 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
   return model;
 }
 
-void write_file_atomically(const std::string& path, const std::string& text) { io::write_file_atomically(path, text); }
-
 void write_model_file(const std::string& path, const ModelFile& model) {
   io::write_file_atomically(path, serialize_model(model));
 }

@@ -152,6 +152,14 @@ void CompoundEstimator::set_options(const TrackerOptions& options) {
   filter_ = std::make_unique<ParticleFilter>(model_, options);
 }
 
+Estimator::RuntimeOptions CompoundEstimator::runtime_options() const {
+  return {"tracker", TrackerOptions::parameters(), options().to_values().values()};
+}
+
+void CompoundEstimator::set_runtime_options(const ParameterValues& values) {
+  set_options(TrackerOptions::from(values));
+}
+
 bool CompoundEstimator::causal() const { return filter_->options().mode != "offline"; }
 
 void CompoundEstimator::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,6 +28,7 @@
 
 #include "manitrack/data/contract.hpp"
 #include "manitrack/sdk/archive.hpp"
+#include "manitrack/sdk/parameters.hpp"
 
 namespace manitrack::engine {
 
@@ -86,6 +88,19 @@ class Estimator {
   // estimate per row.
   virtual void estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::uint64_t seed,
                                  std::vector<FrameEstimate>& out);
+  // Run-time options: the one section of a trained method whose values may change without
+  // retraining (the compound tracker's [tracker]; manitrack-track --set tracker.key=value).
+  // Empty name = the method has none (the baselines). `values` are the current ones, every
+  // declared key present.
+  struct RuntimeOptions {
+    std::string section;                  // "tracker"
+    std::vector<ParameterSpec> parameters;
+    std::map<std::string, std::string> values;
+  };
+  virtual RuntimeOptions runtime_options() const { return {}; }
+  // Replaces them with `values` (resolved against runtime_options().parameters: every key
+  // present, each checked); the next reset() starts with them. The default throws.
+  virtual void set_runtime_options(const ParameterValues& values);
   // Fitted state; the method's `load` function restores it. Use put_nested() to store
   // plugin states inside it.
   virtual void save(StateArchive& archive) const = 0;

@@ -69,8 +69,4 @@ ModelFile parse_model(const std::string& bytes, const std::string& name);
 // method, see estimator.hpp).
 std::unique_ptr<Estimator> load_estimator(const ModelFile& model, const PluginRegistry& registry);
 
-// Writes `text` to `path` through a temporary file renamed into place (shared by the apps'
-// outputs: no partial file survives a failure).
-void write_file_atomically(const std::string& path, const std::string& text);
-
 }  // namespace manitrack::engine

@@ -70,8 +70,12 @@ class CompoundEstimator final : public Estimator {
                          std::vector<FrameEstimate>& out) override;
   void save(StateArchive& archive) const override;
 
-  // Replaces the tracker options (e.g. manitrack-track --set tracker.k=v, ablations) without
-  // retraining; the next reset() starts with them.
+  // [tracker], through the Estimator interface (manitrack-track --set tracker.key=value).
+  RuntimeOptions runtime_options() const override;
+  void set_runtime_options(const ParameterValues& values) override;
+
+  // Replaces the tracker options (e.g. ablations) without retraining; the next reset() starts
+  // with them.
   void set_options(const TrackerOptions& options);
   const TrackerOptions& options() const { return filter_->options(); }
   const CompoundModel& model() const { return *model_; }
