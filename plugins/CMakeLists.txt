@@ -1,8 +1,9 @@
-# Every sub-folder with a CMakeLists.txt is one component (one plugin, one app, ...).
-file(GLOB _children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
-list(SORT _children)
-foreach(_child IN LISTS _children)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_child}/CMakeLists.txt)
-    add_subdirectory(${_child})
-  endif()
-endforeach()
+# One plugin per folder (common/ holds code two plugins share, no plugin).
+add_subdirectory(common)
+add_subdirectory(gaussian_kde)
+add_subdirectory(laplacian_eigenmaps)
+add_subdirectory(motion_field)
+add_subdirectory(nadaraya_watson)
+add_subdirectory(pca)
+add_subdirectory(random_walk)
+add_subdirectory(rbf_regression)

@@ -6,8 +6,6 @@ set_target_properties(bench_density PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJEC
 
 # Real-data study (needs ../shared/data and the data library): LE on Bandai poses, then
 # the KDE grid accuracy on that embedding. A plain timing app, not run by CTest.
-if(TARGET manitrack_data)
-  add_executable(study_real_data study_real_data.cpp)
-  target_link_libraries(study_real_data PRIVATE gaussian_kde_impl laplacian_eigenmaps_impl manitrack_data)
-  set_target_properties(study_real_data PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
-endif()
+add_executable(study_real_data study_real_data.cpp)
+target_link_libraries(study_real_data PRIVATE gaussian_kde_impl laplacian_eigenmaps_impl manitrack_data)
+set_target_properties(study_real_data PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

@@ -13,8 +13,6 @@ target_link_libraries(regression_study PRIVATE nadaraya_watson_impl rbf_regressi
 set_target_properties(regression_study PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 
 # Real-data study: needs the data library and the Laplacian Eigenmaps plugin's class.
-if(TARGET manitrack_data AND TARGET laplacian_eigenmaps_impl)
-  add_executable(regression_real_study regression_real_study.cpp)
-  target_link_libraries(regression_real_study PRIVATE nadaraya_watson_impl laplacian_eigenmaps_impl manitrack::data)
-  set_target_properties(regression_real_study PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
-endif()
+add_executable(regression_real_study regression_real_study.cpp)
+target_link_libraries(regression_real_study PRIVATE nadaraya_watson_impl laplacian_eigenmaps_impl manitrack::data)
+set_target_properties(regression_real_study PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

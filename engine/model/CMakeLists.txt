@@ -1,8 +1,4 @@
 # manitrack_model: the compound motion model (training, save/load) and the model file.
-if(NOT TARGET manitrack::data OR NOT TARGET manitrack::config)
-  message(STATUS "engine/model: skipped until manitrack::data and manitrack::config exist")
-  return()
-endif()
 add_library(manitrack_model STATIC
   src/compound_model.cpp
   src/model_file.cpp

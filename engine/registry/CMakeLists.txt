@@ -4,10 +4,12 @@ add_library(manitrack_registry STATIC
   src/report.cpp)
 add_library(manitrack::registry ALIAS manitrack_registry)
 target_include_directories(manitrack_registry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# Boost.DLL is header-only but uses Boost.Filesystem for paths; dlerror() needs libdl.
+# Boost.DLL is header-only; BOOST_DLL_USE_STD_FS makes it use std::filesystem (the one
+# filesystem library of the project) instead of Boost.Filesystem. dlerror() needs libdl.
 target_link_libraries(manitrack_registry
   PUBLIC manitrack::sdk
-  PRIVATE Boost::boost Boost::filesystem ${CMAKE_DL_LIBS})
+  PRIVATE Boost::boost ${CMAKE_DL_LIBS})
+target_compile_definitions(manitrack_registry PRIVATE BOOST_DLL_USE_STD_FS)
 set_target_properties(manitrack_registry PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # The installed plugin directory relative to the installed apps ("../lib/manitrack/plugins"):
 # the registry resolves it from the running executable, so nothing absolute (neither this

@@ -1,9 +1,5 @@
 # manitrack_tracking: the switching particle filter and the compound / global-manifold
 # estimators (registered in the method table by register_compound_methods()).
-if(NOT TARGET manitrack::model)
-  message(STATUS "engine/tracking: skipped until manitrack::model exists")
-  return()
-endif()
 find_package(nanoflann REQUIRED)
 add_library(manitrack_tracking STATIC
   src/particle_filter.cpp

@@ -7,12 +7,14 @@
 #include <fstream>
 #include <sstream>
 
-#include <boost/filesystem.hpp>
+#include <unistd.h>
+
+#include <filesystem>
 
 #include "manitrack/data/dataset.hpp"
 #include "manitrack/sdk/error.hpp"
 
-namespace fs = boost::filesystem;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -44,7 +46,7 @@ TEST_CASE("manitrack-evaluate writes a parseable report for several columns") {
     WARN("bandai-10 data not found (set MANITRACK_DATA); skipped");
     return;
   }
-  const fs::path dir = fs::temp_directory_path() / fs::unique_path("manitrack-evaluate-%%%%%%%%");
+  const fs::path dir = fs::temp_directory_path() / ("manitrack-evaluate-" + std::to_string(::getpid()) + "-" + std::to_string(__LINE__));
   const fs::path log = dir.string() + ".log";
   const int rc = run("--split bandai-10/take-6 --set data.frame_step=10 --noise on "
                      "--methods nearest_neighbour,nearest_neighbour[data.noise_seed=2] --out " + dir.string(),
@@ -63,7 +65,7 @@ TEST_CASE("manitrack-evaluate writes a parseable report for several columns") {
 }
 
 TEST_CASE("manitrack-evaluate refuses an unknown method and writes nothing") {
-  const fs::path dir = fs::temp_directory_path() / fs::unique_path("manitrack-evaluate-%%%%%%%%");
+  const fs::path dir = fs::temp_directory_path() / ("manitrack-evaluate-" + std::to_string(::getpid()) + "-" + std::to_string(__LINE__));
   const fs::path log = dir.string() + ".log";
   CHECK(run("--split bandai-10/take-6 --methods nearest_neighbor --out " + dir.string(), log) != 0);
   const std::string text = slurp(log);

@@ -7,12 +7,14 @@
 #include <fstream>
 #include <sstream>
 
-#include <boost/filesystem.hpp>
+#include <unistd.h>
+
+#include <filesystem>
 
 #include "manitrack/evaluation/report.hpp"
 
 using namespace manitrack::evaluation;
-namespace fs = boost::filesystem;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -61,7 +63,7 @@ int python(const std::string& script, const fs::path& dir) {
 }  // namespace
 
 TEST_CASE("report files are written, parseable and agree with the scoreboard") {
-  const fs::path dir = fs::temp_directory_path() / fs::unique_path("manitrack-eval-%%%%%%%%");
+  const fs::path dir = fs::temp_directory_path() / ("manitrack-eval-" + std::to_string(::getpid()));
   const Report report = sample_report();
   write_report_files(report, dir.string());
   for (const char* name : {"table.md", "activities.csv", "confusion.csv", "report.json"})

@@ -1,7 +1,3 @@
-if(NOT TARGET manitrack::report OR NOT TARGET manitrack-report)
-  message(STATUS "tests/report: skipped until manitrack::report and manitrack-report exist")
-  return()
-endif()
 manitrack_add_test(test_report
   SOURCES test_report.cpp
   LIBRARIES manitrack::report manitrack::tracking manitrack::model manitrack::data)
