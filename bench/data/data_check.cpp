@@ -1,4 +1,4 @@
-// Cross-check of the data side against method.md "Measured on bandai-10": the
+// Cross-check of the data side against the reference of docs/results.md section 1: the
 // nearest-neighbour baseline (closest training sensor vector -> its pose and activity) on
 // bandai-10/take-6, clean and noisy, pitch/roll (or --gravity). If sensors, metrics or the
 // split differed from the reference implementation's, these figures would not land near

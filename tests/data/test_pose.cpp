@@ -112,7 +112,7 @@ TEST_CASE("Pose vector and positions ignore heading and root translation", "[dat
   CHECK((b.encode(tilted) - y).leftCols(2).cwiseAbs().maxCoeff() > 0.1);
 }
 
-TEST_CASE("e_ang and e_dist follow method.md", "[data][metrics]") {
+TEST_CASE("e_ang and e_dist follow docs/method.md", "[data][metrics]") {
   auto s = toy_skeleton();
   const Motion m = random_motion(s, 40, 0.3, 3);
   const BodyModel b = BodyModel::fit(s, kSet, {&m});

@@ -67,7 +67,7 @@ TEST_CASE("the filter finds a known activity switch within 12 frames", "[trackin
 }
 
 TEST_CASE("the literal smoothness term locks the filter onto the first activity", "[tracking]") {
-  // method.md: with the smoothness term at weight 1 against a tight Σ_y the filter does not
+  // docs/method.md "Departures from the paper": with the smoothness term at weight 1 against a tight Σ_y the filter does not
   // leave its manifold. Here Σ_y is made tight (like 60 pose dims against 2 sensors would).
   const int half = 60;
   auto seq = synthetic::two_activity_sequence(half, 0.05, 7);

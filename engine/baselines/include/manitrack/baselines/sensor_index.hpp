@@ -10,7 +10,7 @@
 // (~N log N, tens of milliseconds for N = 70,000) per distinct dropout pattern.
 //
 // Distances are plain Euclidean in the units of the observation (degrees for pitch/roll):
-// no wrap-around at +-180 deg roll, as in the reference implementation method.md quotes;
+// no wrap-around at +-180 deg roll, as in the reference implementation docs/results.md section 1 quotes;
 // the sensor mounting keeps the neutral pose far from that cut.
 //
 // Thread safety: const methods may be called concurrently (the tree cache is locked).

@@ -1,4 +1,4 @@
-// Pose errors, exactly as method.md defines them; per-frame values (the caller averages
+// Pose errors, exactly as docs/method.md "Metrics" defines them; per-frame values (the caller averages
 // over frames, activities or sequences).
 //
 // e_ang (degrees): per joint of the BodyModel's joint set (all K joints, the pelvis

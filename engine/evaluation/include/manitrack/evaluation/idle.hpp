@@ -2,7 +2,7 @@
 // person stands still in the intermediate (standing) pose before and after the activity. No
 // single-frame classifier can tell which activity such a frame belongs to.
 //
-// Definition (method.md leaves it open; measured on bandai-10 in docs/evaluation.md). Within
+// Definition (the paper leaves it open, docs/method.md "Metrics"; measured on bandai-10 in docs/evaluation.md). Within
 // each constituent recording of a test sequence, with e_ang the data side's per-joint
 // geodesic angle (degrees per joint, the Table 1 metric) on TRUE poses:
 //   * the leading run of frames t with e_ang(y_t, y_first) < threshold_deg is idle, provided

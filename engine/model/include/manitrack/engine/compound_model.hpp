@@ -1,4 +1,4 @@
-// The compound motion model (method.md "Learning"): one low-dimensional manifold per
+// The compound motion model (docs/method.md "Learning"): one low-dimensional manifold per
 // activity with its mappings, prior and dynamics, plus the switching prior that lets the
 // tracker move between manifolds near the standing pose.
 //
@@ -65,7 +65,7 @@ struct ActivityModel {
   std::vector<ComponentRecord> components;  // the five roles in the order above, then pose_readout if any
 
   Eigen::VectorXd var_x;           // diagonal of Σ^α_x: variance of X^α per latent dim
-  Eigen::VectorXd var_s_data;      // diagonal of Σ^α_s as in method.md: variance of S^α per column
+  Eigen::VectorXd var_s_data;      // diagonal of Σ^α_s as in docs/method.md "Covariances": variance of S^α per column
   Eigen::VectorXd var_s_residual;  // variance of S^α - f_{x→s}(X^α) per column
   Eigen::VectorXd var_y;           // diagonal of Σ^α_y: variance of Y^α per column
 
@@ -121,7 +121,7 @@ struct CompoundModel {
 // STARTS standing. A recording starts standing when its mean frame-to-frame pose change over
 // those frames is at most `max_lead_speed_ratio` times the median of that figure over all
 // recordings (bandai-10's walk clips start mid-stride and move several times faster than a
-// standing lead-in; method.md "What was learned there"). When `activities` is not empty,
+// standing lead-in; docs/method.md "The standing pose y0 and the switching prior"). When `activities` is not empty,
 // only recordings of those activities are used instead of the automatic test. Used by the
 // switching prior and by the evaluator's idle-frame detection, so both agree on y0.
 struct StandingPoseOptions {
