@@ -15,7 +15,6 @@
 
 #include "manitrack/app/command_line.hpp"
 #include "manitrack/app/startup.hpp"
-#include "manitrack/engine/train.hpp"
 #include "manitrack/evaluation/idle_report.hpp"
 #include "manitrack/evaluation/method_list.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -26,7 +25,9 @@ using namespace manitrack;
 int main(int argc, char** argv) {
   std::string config_path, split, methods_list, noise, out_dir;
   std::vector<std::string> overrides, plugin_paths;
-  evaluation::EvaluateOptions eval;
+  std::uint64_t seed = 1;
+  evaluation::IdleOptions idle;
+  int jobs = 1;
   po::options_description options("manitrack-evaluate options");
   options.add_options()
       ("help,h", "print this help")
@@ -43,29 +44,22 @@ int main(int argc, char** argv) {
       ("noise", po::value(&noise), "on|off: noisy or clean virtual sensors (default: the config's [data] noise)")
       ("set", po::value(&overrides)->composing(), "section.key=value override applied to every config (repeatable)")
       ("plugin-path", po::value(&plugin_paths)->composing(), engine::kPluginPathHelp)
-      ("seed", po::value(&eval.seed)->default_value(1), "seed of the trackers (sequence k of a fold runs with seed + k)")
-      ("idle-threshold", po::value(&eval.idle.threshold_deg)->default_value(eval.idle.threshold_deg),
+      ("seed", po::value(&seed)->default_value(1), "seed of the trackers (sequence k of a fold runs with seed + k)")
+      ("idle-threshold", po::value(&idle.threshold_deg)->default_value(idle.threshold_deg),
        "leading (trailing) frames within this many degrees per joint of their recording's first (last) frame "
        "are idle (0 = none); docs/evaluation.md")
-      ("idle-gate", po::value(&eval.idle.standing_gate_deg)->default_value(eval.idle.standing_gate_deg),
+      ("idle-gate", po::value(&idle.standing_gate_deg)->default_value(idle.standing_gate_deg),
        "...provided that first (last) frame is within this many degrees per joint of the standing pose y0")
       ("idle-report", "print how many test frames each idle threshold marks, and the distance of each "
                       "recording's first/last frame to the standing pose, then exit (no training)")
-      ("jobs", po::value(&eval.jobs)->default_value(1), "folds evaluated in parallel (each holds its fold in memory)")
+      ("jobs", po::value(&jobs)->default_value(1), "folds evaluated in parallel (each holds its fold in memory)")
       ("out", po::value(&out_dir)->required(), "directory for table.md, activities.csv, confusion.csv, report.json");
   return app::run_app("manitrack-evaluate", options, argc, argv, [&](const po::variables_map& vm) {
     const app::ConfigSession session = app::open_config(config_path, overrides, plugin_paths, &std::cerr);
-    eval.split = split;
-    eval.folds = evaluation::expand_folds(split);
-    eval.fold_options = engine::fold_options(engine::section_values(session.config, engine::data_section()));
-    if (!noise.empty()) {
-      if (noise != "on" && noise != "off") throw Error("--noise: expected 'on' or 'off', found '" + noise + "'.");
-      eval.fold_options.noise.enabled = noise == "on";
-    }
-    eval.sensors_label = eval.fold_options.noise.enabled ? "noisy" : "clean";
-    const auto train = engine::TrainOptions::from(engine::section_values(session.config, engine::train_section()));
-    eval.standing_activities = train.standing_activities;
-    eval.standing_lead_frames = train.standing_lead_frames;
+    evaluation::EvaluateOptions eval = evaluation::evaluate_options(session.config, split, noise);
+    eval.seed = seed;
+    eval.idle = idle;
+    eval.jobs = jobs;
     eval.log = &std::cerr;
     eval.progress = isatty(STDERR_FILENO) != 0;
     eval.command = "manitrack-evaluate";

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "manitrack/engine/train.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::evaluation {
@@ -59,6 +60,22 @@ std::vector<MethodSpec> parse_method_list(const std::string& methods_list, const
     methods.push_back(std::move(spec));
   }
   return methods;
+}
+
+EvaluateOptions evaluate_options(const engine::Config& base, const std::string& split, const std::string& noise) {
+  EvaluateOptions eval;
+  eval.split = split;
+  eval.folds = expand_folds(split);
+  eval.fold_options = engine::fold_options(engine::section_values(base, engine::data_section()));
+  if (!noise.empty()) {
+    if (noise != "on" && noise != "off") throw Error("--noise: expected 'on' or 'off', found '" + noise + "'.");
+    eval.fold_options.noise.enabled = noise == "on";
+  }
+  eval.sensors_label = eval.fold_options.noise.enabled ? "noisy" : "clean";
+  const engine::TrainOptions train = engine::TrainOptions::from(engine::section_values(base, engine::train_section()));
+  eval.standing_activities = train.standing_activities;
+  eval.standing_lead_frames = train.standing_lead_frames;
+  return eval;
 }
 
 }  // namespace manitrack::evaluation

@@ -1,4 +1,7 @@
-// The --methods grammar of manitrack-evaluate (docs/evaluation.md): the columns of a report.
+// What manitrack-evaluate's command line means, apart from its options' declarations: the
+// --methods grammar (the columns of a report) and the evaluation options a base config gives.
+//
+// The --methods grammar (docs/evaluation.md):
 //
 //   list  := item ("," item)*          commas inside [ ] do not separate items
 //   item  := name | name "[" assignment (";" assignment)* "]"
@@ -28,5 +31,10 @@ std::string configs_folder(const std::string& config_path);
 // item with text after its ']', or an item that is neither a config nor a method.
 std::vector<MethodSpec> parse_method_list(const std::string& methods_list, const std::string& config_path,
                                           const engine::Config& base, const std::vector<std::string>& overrides);
+
+// The options every column shares, from the base config: the data ([data], with --noise
+// "on" / "off" over its noise; "" keeps it), the standing pose ([train] standing_*), the split
+// and its folds. Throws manitrack::Error on another --noise value or an unknown split.
+EvaluateOptions evaluate_options(const engine::Config& base, const std::string& split, const std::string& noise);
 
 }  // namespace manitrack::evaluation
