@@ -26,6 +26,7 @@
 #include "manitrack/report/motion_export.hpp"
 #include "manitrack/report/particle_mass.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "latency.hpp"
 
 namespace po = boost::program_options;
 using namespace manitrack;
@@ -56,18 +57,6 @@ void apply_tracker_overrides(Estimator& estimator, const std::vector<std::string
   }
   compound->set_options(TrackerOptions::from(resolve_parameters(TrackerOptions::parameters(), given, "--set")));
 }
-
-struct Latency {
-  std::vector<double> ms;
-  void report() const {
-    if (ms.empty()) return;
-    std::vector<double> s = ms;
-    std::sort(s.begin(), s.end());
-    auto q = [&](double p) { return s[std::min(s.size() - 1, static_cast<std::size_t>(p * (s.size() - 1) + 0.5))]; };
-    std::fprintf(stderr, "latency per frame over %zu frames: median %.3f ms, p99 %.3f ms, max %.3f ms\n", s.size(),
-                 q(0.5), q(0.99), s.back());
-  }
-};
 
 }  // namespace
 
@@ -232,12 +221,13 @@ int main(int argc, char** argv) {
     if (header.empty()) throw Error(input_name + ":1:1: empty sensor CSV; expected a header line 'frame,<sensor>.pitch,...'");
     parse(header + "\n");
     emit(csv.header());
-    Latency latency;
+    track::LatencyHistogram latency, cpu;  // wall and CPU time per frame, in constant memory (latency.hpp)
     std::string row;
     long long frames = 0;
     while (std::getline(*in, line)) {
       ++line_no;
       const auto t0 = std::chrono::steady_clock::now();
+      const double cpu0 = track::thread_cpu_ms();
       if (!line.empty() && line.back() == '\r') line.pop_back();
       const auto first = line.find_first_not_of(" \t");
       if (first == std::string::npos || line[first] == '#') continue;
@@ -259,7 +249,8 @@ int main(int argc, char** argv) {
       csv.append(row, frame_of(one, 0, frames), observed, est);
       emit(row);
       ++frames;
-      latency.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      latency.add(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      cpu.add(track::thread_cpu_ms() - cpu0);
     }
     if (in->bad()) throw Error(input_name + ": read error after line " + std::to_string(line_no));
     if (frames == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
@@ -269,7 +260,10 @@ int main(int argc, char** argv) {
     if (motion) io::write_file_atomically(bvh_path, motion->bvh_text());
     if (mass) io::write_file_atomically(mass_path, mass->csv());
     if (out_file) out_file->commit();
-    if (!quiet) latency.report();
+    if (!quiet) {
+      latency.report(stderr, "latency per frame");
+      cpu.report(stderr, "CPU time per frame");
+    }
     return 0;
   } catch (const po::error& e) {
     std::cerr << "manitrack-track: " << e.what() << "\n" << options << "\n";
