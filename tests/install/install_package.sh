@@ -9,7 +9,8 @@
 #     model (four real BVH files when the data are present), manitrack-synth and
 #     manitrack-track track a held-out take.
 #  3. The SDK example, copied from P/share/manitrack/examples, is built against P with no
-#     build type (the SDK package makes it Release), a model is trained with it through
+#     build type (the SDK package makes it Release), its conformance tests pass (the installed
+#     manitrack-plugin-check and the header-only checks), a model is trained with it through
 #     --plugin-path, tracked with NO path option (the model remembers where its plugins came
 #     from), then the example is installed into P and listed and used with no path option.
 set -euo pipefail
@@ -29,7 +30,7 @@ cd "$WORK"
 
 # 1. Install and inspect.
 cmake --install "$BUILD" --prefix "$P" > "$WORK/install.log" || { cat "$WORK/install.log"; fail "cmake --install"; }
-for f in bin/manitrack-plugins bin/manitrack-train bin/manitrack-track bin/manitrack-evaluate bin/manitrack-synth \
+for f in bin/manitrack-plugins bin/manitrack-plugin-check bin/manitrack-train bin/manitrack-track bin/manitrack-evaluate bin/manitrack-synth \
          lib/libmanitrack_sdk.so.0 lib/manitrack/plugins/liblaplacian_eigenmaps.so \
          share/manitrack/configs/default.ini share/manitrack/docs/plugins.md share/manitrack/docs/README.md \
          share/manitrack/examples/pca_embedder/CMakeLists.txt include/manitrack/sdk.hpp; do
@@ -101,6 +102,11 @@ cmake --build example-build > example-build.log 2>&1 || { cat example-build.log;
 grep -q -- "-O3" example-build/compile_commands.json 2> /dev/null || grep -rq -- "-O3" example-build/build.ninja \
   || fail "the example was not compiled with -O3"
 bash "$CHECK_RUNPATH" example-build/libexample_pca.so || fail "the example plugin has an empty or relative RUNPATH entry"
+# The example's own tests: the SDK's conformance checks from its test program, and the installed
+# manitrack-plugin-check (found in P/bin through CMAKE_PREFIX_PATH) on the library it built.
+run ctest --test-dir example-build --output-on-failure > example-ctest.log 2>&1 || { cat example-ctest.log; fail "the example's conformance tests"; }
+grep -q "100% tests passed, 0 tests failed out of 2" example-ctest.log \
+  || { cat example-ctest.log; fail "the example's two conformance tests did not both run (manitrack-plugin-check in $P/bin?)"; }
 if [ "$have_data" = 1 ]; then
   run "$P/bin/manitrack-train" --config "$P/share/manitrack/configs/default.ini" --manifest manifest.csv "${SMALL[@]}" \
       --set embedder.plugin=example_pca --plugin-path example-build --quiet --out pca.mtm 2> train-pca.err \

@@ -16,8 +16,9 @@ add_test(NAME sdk_example
     -DCOMPILER_LAUNCHER=${MANITRACK_CCACHE}
     -DLOADER=$<TARGET_FILE:test_sdk_example_load>
     -DLISTER=$<TARGET_FILE:manitrack-plugins>
+    -DCHECKER=$<TARGET_FILE:manitrack-plugin-check>
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_example.cmake)
 # Cold builds of the example take ~10 s in Release, minutes under ASan on a loaded machine.
 set_tests_properties(sdk_example PROPERTIES TIMEOUT 900)
-# The SDK library, the loader and the lister must exist before the test runs.
-add_dependencies(test_sdk_example_load manitrack_sdk manitrack-plugins)
+# The SDK library, the loader, the lister and the checker must exist before the test runs.
+add_dependencies(test_sdk_example_load manitrack_sdk manitrack-plugins manitrack-plugin-check)

@@ -36,7 +36,7 @@ if(COMPILER_LAUNCHER)
 endif()
 run(${CMAKE_COMMAND} -S ${EXAMPLE_SOURCE_DIR} -B ${build} -G ${GENERATOR} -DCMAKE_BUILD_TYPE=Release
     -DCMAKE_CXX_COMPILER=${CXX_COMPILER} ${launcher} -DCMAKE_PREFIX_PATH=${prefix}
-    -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF)
+    -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF -DMANITRACK_PLUGIN_CHECK=${CHECKER})
 file(STRINGS ${build}/CMakeCache.txt sdk_dir REGEX "^manitrack-sdk_DIR")
 string(FIND "${sdk_dir}" "${prefix}" at)
 if(at EQUAL -1)
@@ -56,4 +56,15 @@ string(FIND "${RUN_OUTPUT}" "example_pca  [embedder]  version 1.0.0" listed)
 if(listed EQUAL -1)
   message(FATAL_ERROR "sdk_example: manitrack-plugins did not describe example_pca:\n${RUN_OUTPUT}")
 endif()
-message(STATUS "sdk_example: installed, built out of tree, loaded and listed example_pca")
+
+# 4. The example's own tests: the SDK's conformance checks, from its test program (header-only)
+#    and by manitrack-plugin-check on the library (this build's checker; the SDK component has no apps).
+run(${CMAKE_CTEST_COMMAND} --test-dir ${build} --output-on-failure)
+message(STATUS "${RUN_OUTPUT}")
+foreach(expected "example_pca_conformance [.]+ +Passed" "example_pca_plugin_check [.]+ +Passed"
+                 "100% tests passed, 0 tests failed out of 2")
+  if(NOT RUN_OUTPUT MATCHES "${expected}")
+    message(FATAL_ERROR "sdk_example: the example's conformance tests did not pass (no '${expected}'):\n${RUN_OUTPUT}")
+  endif()
+endforeach()
+message(STATUS "sdk_example: installed, built out of tree, loaded, listed and conformance-checked example_pca")
