@@ -914,9 +914,11 @@ inline ConformanceReport check_plugin(const std::string& name, PluginKind kind, 
   }
   const std::vector<std::string> names = driver->output_names();
   auto output_name = [&](std::size_t i) { return i < names.size() ? names[i] : "output " + std::to_string(i); };
-  const std::vector<Eigen::MatrixXd> reference = driver->outputs(*fitted, options.seed);
-
+  // The reference outputs of the fitted object; computed inside a check, since a const call
+  // may throw (then every later check that needs them fails on its own call too).
+  std::vector<Eigen::MatrixXd> reference;
   run("pure_const", [&] {
+    reference = driver->outputs(*fitted, options.seed);
     const auto again = driver->outputs(*fitted, options.seed);
     for (std::size_t i = 0; i < reference.size(); ++i) {
       require_identical(reference[i], again[i], output_name(i) + " called twice with the same input");
