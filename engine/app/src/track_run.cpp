@@ -1,5 +1,7 @@
 #include "manitrack/app/track_run.hpp"
 
+#include "manitrack/app/latency.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -26,18 +28,6 @@ std::string join(const std::vector<std::string>& v) {
   for (const auto& x : v) s += (s.empty() ? "" : ",") + x;
   return s;
 }
-
-struct Latency {
-  std::vector<double> ms;
-  void report() const {
-    if (ms.empty()) return;
-    std::vector<double> s = ms;
-    std::sort(s.begin(), s.end());
-    auto q = [&](double p) { return s[std::min(s.size() - 1, static_cast<std::size_t>(p * (s.size() - 1) + 0.5))]; };
-    std::fprintf(stderr, "latency per frame over %zu frames: median %.3f ms, p99 %.3f ms, max %.3f ms\n", s.size(),
-                 q(0.5), q(0.99), s.back());
-  }
-};
 
 // The optional outputs beside the estimates (--bvh, --mass), fed frame by frame and written
 // at the end.
@@ -164,12 +154,13 @@ void track_stream(const engine::ModelFile& model, engine::Estimator& estimator, 
     return data::SensorCsvReader(*in, input_name, names, model.sensors.observation);
   });
   emit(csv.header());
-  Latency latency;
+  LatencyHistogram latency, cpu;  // wall and CPU time per frame, in constant memory (latency.hpp)
   std::string row;
   data::SensorFrame frame;
   engine::FrameEstimate est;
   while (reader.read_line()) {
     const auto t0 = std::chrono::steady_clock::now();  // the work on a frame, not the wait for it
+    const double cpu0 = thread_cpu_ms();
     reader.parse_line(frame);
     estimator.step(frame.observation, est);
     const int observed = gate.apply(frame.observation, est);
@@ -178,7 +169,8 @@ void track_stream(const engine::ModelFile& model, engine::Estimator& estimator, 
     row.clear();
     csv.append(row, number, observed, est);
     emit(row);
-    latency.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    latency.add(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    cpu.add(thread_cpu_ms() - cpu0);
   }
   if (reader.frames_read() == 0) throw Error(input_name + ": the sensor CSV has a header but no frames");
   // Streamed lines are out already (with sensors_observed 0 and confidence 0); the exit
@@ -186,7 +178,10 @@ void track_stream(const engine::ModelFile& model, engine::Estimator& estimator, 
   if (gate.frames_with_data() == 0) throw Error(no_data_message(input_name));
   side.write();
   if (out_file) out_file->commit();
-  if (!r.quiet) latency.report();
+  if (!r.quiet) {
+    latency.report(stderr, "latency per frame");
+    cpu.report(stderr, "CPU time per frame");
+  }
 }
 
 }  // namespace
