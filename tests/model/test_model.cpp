@@ -128,6 +128,72 @@ TEST_CASE("a model file round trip gives bit-identical tracking", "[model]") {
   }
 }
 
+// The structure of share/configs/default.ini on the synthetic set: gridded regressions, a
+// tabulated switching prior, per-activity readouts on every 2nd frame and the pooled readout.
+const std::vector<std::string> kDefaultLike = {
+    "pose_regressor.evaluation=grid", "sensor_regressor.evaluation=grid", "pose_readout.plugin=nadaraya_watson",
+    "pose_readout.bandwidth_rule=scott", "pose_readout.bandwidth_mode=scalar", "train.readout_inputs=sensors",
+    "train.readout_bandwidth=pooled", "train.readout_frame_step=2", "tracker.switch_grid=16",
+    "tracker.pose_estimate=readout_bayes"};
+
+void require_identical(const std::vector<FrameEstimate>& a, const std::vector<FrameEstimate>& b) {
+  REQUIRE(a.size() == b.size());
+  int differ = 0;
+  for (std::size_t f = 0; f < a.size(); ++f) {
+    differ += a[f].activity != b[f].activity || a[f].pose != b[f].pose || a[f].latent != b[f].latent ||
+              a[f].confidence != b[f].confidence;
+  }
+  CHECK(differ == 0);
+}
+
+std::size_t matrix_bytes(const StateArchive& ar) {
+  std::size_t n = 0;
+  for (const auto& [k, v] : ar.entries())
+    if (const auto* m = std::get_if<Eigen::MatrixXd>(&v)) n += sizeof(double) * static_cast<std::size_t>(m->size());
+  return n;
+}
+
+TEST_CASE("a default-like model reloads to bit-identical estimates, storing shared rows once", "[model]") {
+  const Trained& t = trained("compound", kDefaultLike);
+  const Eigen::MatrixXd s = synthetic_set::test_stream(60);
+  const auto reference = run(*t.estimator, s, 7);
+  const std::string bytes = serialize_model(t.file);
+  // The readouts' rows are the regressors' rows (every 2nd), the pooled readout's the
+  // readouts', the latent coordinates appear five times: each is stored once.
+  INFO("file " << bytes.size() << " bytes, its matrices " << matrix_bytes(t.file.estimator) << " bytes");
+  CHECK(bytes.size() < 0.75 * static_cast<double>(matrix_bytes(t.file.estimator)));
+  ModelFile back = parse_model(bytes, "memory.mtm");
+  CHECK(serialize_model(back) == bytes);  // stable encoding
+  REQUIRE(back.estimator.entries().size() == t.file.estimator.entries().size());
+  for (const auto& [key, value] : t.file.estimator.entries()) {
+    INFO(key);
+    REQUIRE(back.estimator.has(key));
+    CHECK(back.estimator.entries().at(key) == value);  // bit for bit (no NaN is stored)
+  }
+  // The trainer's tracker tabulated its switching prior; the file keeps the tables.
+  CHECK(back.estimator.get_int("model/switching_tables") == 2);
+
+  SECTION("restored by moving the state (manitrack-track)") {
+    std::unique_ptr<Estimator> reloaded = take_estimator(back, registry());
+    CHECK(back.estimator.entries().empty());
+    require_identical(reference, run(*reloaded, s, 7));
+  }
+  SECTION("restored from a kept state") {
+    require_identical(reference, run(*load_estimator(back, registry()), s, 7));
+  }
+  SECTION("without the stored tables: tabulated again from the regressors' grids, built at first use") {
+    for (auto it = back.estimator.entries().begin(); it != back.estimator.entries().end();)
+      it = it->first.rfind("model/switching_table", 0) == 0 ? back.estimator.entries().erase(it) : std::next(it);
+    require_identical(reference, run(*take_estimator(back, registry()), s, 7));
+  }
+  SECTION("a file of format version 2 asks for retraining") {
+    std::string old = bytes;
+    old[8] = 2;
+    CHECK_THROWS_WITH(parse_model(old, "old.mtm"),
+                      Catch::Contains("old.mtm") && Catch::Contains("format version 2") && Catch::Contains("retrain"));
+  }
+}
+
 TEST_CASE("the global manifold trains one manifold and reports activities from its neighbours", "[model]") {
   const Trained& t = trained("global_manifold");
   REQUIRE(t.estimator->method() == "global_manifold");

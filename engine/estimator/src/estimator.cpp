@@ -156,6 +156,24 @@ StateArchive get_nested(const StateArchive& outer, const std::string& prefix) {
   return inner;
 }
 
+StateArchive take_nested(StateArchive& outer, const std::string& prefix) {
+  if (!outer.has(prefix + ":plugin")) {
+    throw Error("state of '" + outer.plugin + "' has no nested state '" + prefix +
+                "' (the model file is corrupt or was written by another version)");
+  }
+  StateArchive inner;
+  inner.plugin = outer.get_string(prefix + ":plugin");
+  inner.state_version = static_cast<int>(outer.get_int(prefix + ":state_version"));
+  const std::string lead = prefix + "/";
+  auto it = outer.entries().lower_bound(lead);
+  while (it != outer.entries().end() && it->first.compare(0, lead.size(), lead) == 0) {
+    // The hint (end of the inner map) keeps insertion amortised constant: keys come sorted.
+    inner.entries().emplace_hint(inner.entries().end(), it->first.substr(lead.size()), std::move(it->second));
+    it = outer.entries().erase(it);
+  }
+  return inner;
+}
+
 std::string nested_plugin_version(const StateArchive& outer, const std::string& prefix) {
   return outer.has(prefix + ":plugin_version") ? outer.get_string(prefix + ":plugin_version") : std::string();
 }

@@ -39,6 +39,10 @@ void check_input_path(const std::string& path, const std::string& what) {
 
 std::string read_fd(int fd, const std::string& name, const std::string& what) {
   std::string out;
+  // A regular file's size is known: one allocation instead of doubling (a model file is tens
+  // of MB, and every doubling copies it and touches fresh pages).
+  struct stat st;
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) out.reserve(static_cast<std::size_t>(st.st_size));
   char buf[1 << 16];
   for (;;) {
     const ssize_t n = ::read(fd, buf, sizeof buf);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "manitrack/engine/estimator.hpp"
 #include "manitrack/engine/registry.hpp"
@@ -42,10 +43,10 @@ Eigen::VectorXd get_vector(const StateArchive& ar, const std::string& key, Eigen
 int major_version(const std::string& v) { return std::atoi(v.c_str()); }
 
 template <class T>
-std::shared_ptr<T> restore(const StateArchive& ar, const std::string& prefix, const std::string& activity,
+std::shared_ptr<T> restore(StateArchive& ar, const std::string& prefix, const std::string& activity,
                            const char* role, const PluginRegistry& registry, ComponentRecord& record,
                            const CompoundModel::ParameterOverrides& overrides) {
-  StateArchive inner = get_nested(ar, prefix);
+  const StateArchive inner = take_nested(ar, prefix);
   record.role = role;
   record.plugin = inner.plugin;
   record.version = nested_plugin_version(ar, prefix);
@@ -85,6 +86,33 @@ std::shared_ptr<T> restore(const StateArchive& ar, const std::string& prefix, co
 
 }  // namespace
 
+bool SwitchingTables::find(int manifold, int grid, const Eigen::ArrayXd& inv_var, Eigen::MatrixXd& table) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const Table& t : tables_) {
+    if (t.manifold != manifold || t.grid != grid || t.inv_var.size() != inv_var.size()) continue;
+    if (std::memcmp(t.inv_var.data(), inv_var.data(), sizeof(double) * static_cast<std::size_t>(inv_var.size())) != 0)
+      continue;
+    table = t.table;
+    return true;
+  }
+  return false;
+}
+
+void SwitchingTables::add(Table table) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const Table& t : tables_) {
+    if (t.manifold == table.manifold && t.grid == table.grid && t.inv_var.size() == table.inv_var.size() &&
+        std::memcmp(t.inv_var.data(), table.inv_var.data(), sizeof(double) * static_cast<std::size_t>(t.inv_var.size())) == 0)
+      return;  // already there (two trackers of one model)
+  }
+  tables_.push_back(std::move(table));
+}
+
+std::vector<SwitchingTables::Table> SwitchingTables::tables() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return tables_;
+}
+
 bool CompoundModel::has_pose_readout() const {
   if (manifolds.empty()) return false;
   for (const auto& m : manifolds) {
@@ -116,6 +144,16 @@ void CompoundModel::save(StateArchive& ar) const {
     for (const auto& [k, v] : pooled_readout_record.parameters) ar.put("pooled_readout:param." + k, v);
     ar.put("pooled_readout:history", readout_history.to_string());
     ar.put("pooled_readout:group_rows", as_column(pooled_group_rows));
+  }
+  const std::vector<SwitchingTables::Table> tables =
+      switching_tables ? switching_tables->tables() : std::vector<SwitchingTables::Table>();
+  ar.put("switching_tables", static_cast<std::int64_t>(tables.size()));
+  for (std::size_t k = 0; k < tables.size(); ++k) {
+    const std::string p = "switching_table." + std::to_string(k);
+    ar.put(p + ".manifold", static_cast<std::int64_t>(tables[k].manifold));
+    ar.put(p + ".grid", static_cast<std::int64_t>(tables[k].grid));
+    ar.put(p + ".inv_var", as_column(tables[k].inv_var));
+    ar.put(p + ".table", tables[k].table);
   }
   for (std::size_t i = 0; i < manifolds.size(); ++i) {
     const ActivityModel& a = manifolds[i];
@@ -149,7 +187,7 @@ void CompoundModel::save(StateArchive& ar) const {
   }
 }
 
-CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& registry,
+CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registry,
                                   const ParameterOverrides& overrides) {
   ar.require_version(kArchiveName, kArchiveVersion);
   CompoundModel model;
@@ -211,6 +249,23 @@ CompoundModel CompoundModel::load(const StateArchive& ar, const PluginRegistry& 
           restore<Regressor>(ar, p + ".pose_readout", a.name, kRoles[5], registry, a.components[5], overrides);
     }
     model.manifolds.push_back(std::move(a));
+  }
+  // (Files written before the tables have none: the tracker tabulates.)
+  const std::int64_t tables = ar.has("switching_tables") ? ar.get_int("switching_tables") : 0;
+  if (tables < 0 || tables > 100000) throw Error("model state: 'switching_tables' is " + std::to_string(tables));
+  if (!overrides.count("pose_regressor")) {  // another f_x->y makes other tables
+    for (std::int64_t k = 0; k < tables; ++k) {
+      const std::string p = "switching_table." + std::to_string(k);
+      SwitchingTables::Table t;
+      t.manifold = static_cast<int>(ar.get_int(p + ".manifold"));
+      t.grid = static_cast<int>(ar.get_int(p + ".grid"));
+      t.inv_var = get_vector(ar, p + ".inv_var", model.pose_dim);
+      t.table = ar.get_matrix(p + ".table");
+      if (t.manifold < 0 || t.manifold >= count || t.grid < 2 || t.table.rows() != t.grid || t.table.cols() != t.grid)
+        throw Error("model state: '" + p + "' is not a " + std::to_string(t.grid) + " x " + std::to_string(t.grid) +
+                    " table of one of the " + std::to_string(count) + " manifolds");
+      model.switching_tables->add(std::move(t));
+    }
   }
   return model;
 }

@@ -7,6 +7,9 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <unordered_map>
+#include <algorithm>
+#include <map>
 
 #include "manitrack/engine/io.hpp"
 #include "manitrack/engine/registry.hpp"
@@ -19,18 +22,109 @@ namespace {
 constexpr char kMagic[8] = {'M', 'T', 'M', 'O', 'D', 'E', 'L', '\x1a'};
 constexpr std::size_t kHeaderSize = 32;
 
-std::uint64_t fnv1a(const char* data, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= static_cast<unsigned char>(data[i]);
-    h *= 1099511628211ull;
+// FNV-1a 64 over little-endian 8-byte words in four interleaved lanes (word i feeds lane i % 4),
+// the tail bytes into lane 0, the lanes folded into one FNV-1a: byte-wise FNV-1a is one
+// dependent multiply per byte (~0.1 s for a 70 MB model); this is a multiply per 8 bytes
+// per lane, and still finds every changed byte the byte-wise one finds.
+std::uint64_t checksum(const char* data, std::size_t n) {
+  constexpr std::uint64_t kBasis = 1469598103934665603ull, kPrime = 1099511628211ull;
+  std::uint64_t lane[4] = {kBasis, kBasis ^ 1, kBasis ^ 2, kBasis ^ 3};
+  const std::size_t words = n / 8;
+  std::size_t i = 0;
+  for (; i + 4 <= words; i += 4) {
+    for (int k = 0; k < 4; ++k) {
+      std::uint64_t w;
+      std::memcpy(&w, data + 8 * (i + k), 8);
+      lane[k] = (lane[k] ^ w) * kPrime;
+    }
+  }
+  for (; i < words; ++i) {
+    std::uint64_t w;
+    std::memcpy(&w, data + 8 * i, 8);
+    lane[i % 4] = (lane[i % 4] ^ w) * kPrime;
+  }
+  for (std::size_t b = 8 * words; b < n; ++b) lane[0] = (lane[0] ^ static_cast<unsigned char>(data[b])) * kPrime;
+  std::uint64_t h = kBasis;
+  for (std::uint64_t l : lane) h = (h ^ l) * kPrime;
+  return (h ^ n) * kPrime;
+}
+
+// Matrices with at least this many rows and 2 columns share rows (see kMatrixRows below);
+// smaller ones are written whole.
+constexpr Eigen::Index kShareMinRows = 8;
+
+// Entry type tags of an archive.
+enum Tag : std::uint8_t { kInt = 0, kReal = 1, kString = 2, kMatrix = 3, kMatrixRows = 4 };
+
+// ---- shared rows
+//
+// A trained compound model holds the same training rows several times: each activity's pose
+// readout keeps every 2nd row of its pose regressor's targets, the pooled readout all the
+// readouts' rows again, five components the same latent coordinates. A matrix of at least
+// kShareMinRows rows and 2 columns is therefore written as segments (type tag kMatrixRows):
+// each segment copies `count` rows from an earlier matrix of the same archive, or from the
+// matrix's own block of new rows, with a constant step on both sides. Rows are compared bit
+// for bit, so the reloaded matrix holds exactly the numbers written.
+struct Segment {
+  std::uint32_t source = 0;  // ordinal of an earlier shared matrix of the archive, or kNewRows
+  std::int64_t dst_first = 0, dst_step = 1, src_first = 0, src_step = 1, count = 0;
+};
+constexpr std::uint32_t kNewRows = 0xffffffffu;  // the segment reads the matrix's own new rows
+
+struct RowRef {
+  std::uint32_t matrix;
+  std::int64_t row;
+};
+
+std::uint64_t hash_row(const Eigen::MatrixXd& m, Eigen::Index r) {
+  std::uint64_t h = 1469598103934665603ull ^ static_cast<std::uint64_t>(m.cols());
+  for (Eigen::Index c = 0; c < m.cols(); ++c) {
+    std::uint64_t w;
+    std::memcpy(&w, &m.coeffRef(r, c), 8);
+    h = (h ^ w) * 1099511628211ull;
+    h ^= h >> 29;
   }
   return h;
+}
+
+bool same_row(const Eigen::MatrixXd& a, Eigen::Index ra, const Eigen::MatrixXd& b, Eigen::Index rb) {
+  if (a.cols() != b.cols()) return false;
+  for (Eigen::Index c = 0; c < a.cols(); ++c)
+    if (std::memcmp(&a.coeffRef(ra, c), &b.coeffRef(rb, c), 8) != 0) return false;
+  return true;
+}
+
+// Runs of (destination row, source row) pairs, both increasing by a constant step.
+void append_runs(std::uint32_t source, const std::vector<std::pair<std::int64_t, std::int64_t>>& pairs,
+                 std::vector<Segment>& out) {
+  std::size_t k = 0;
+  while (k < pairs.size()) {
+    Segment s;
+    s.source = source;
+    s.dst_first = pairs[k].first;
+    s.src_first = pairs[k].second;
+    s.count = 1;
+    if (k + 1 < pairs.size()) {
+      s.dst_step = pairs[k + 1].first - pairs[k].first;
+      s.src_step = pairs[k + 1].second - pairs[k].second;
+      while (k + s.count < pairs.size() &&
+             pairs[k + s.count].first - pairs[k + s.count - 1].first == s.dst_step &&
+             pairs[k + s.count].second - pairs[k + s.count - 1].second == s.src_step)
+        ++s.count;
+    }
+    out.push_back(s);
+    k += static_cast<std::size_t>(s.count);
+  }
 }
 
 // ---- writing
 struct Writer {
   std::string out;
+  // The shared matrices of the archive being written, by ordinal, and where each distinct row
+  // first appeared (reset per archive: a segment only reads its own archive's matrices).
+  std::vector<const Eigen::MatrixXd*> shared;
+  std::unordered_map<std::uint64_t, std::vector<RowRef>> first_rows;
+
   template <class T>
   void pod(T v) {
     char buf[sizeof(T)];
@@ -45,24 +139,74 @@ struct Writer {
     pod<std::uint64_t>(v.size());
     for (const auto& s : v) str(s);
   }
+  void doubles(const double* p, std::size_t n) { out.append(reinterpret_cast<const char*>(p), sizeof(double) * n); }
+  void matrix(const Eigen::MatrixXd& m) {
+    if (m.rows() < kShareMinRows || m.cols() < 2) {
+      pod<std::uint8_t>(kMatrix);
+      pod<std::int64_t>(m.rows());
+      pod<std::int64_t>(m.cols());
+      doubles(m.data(), static_cast<std::size_t>(m.size()));
+      return;
+    }
+    const auto ordinal = static_cast<std::uint32_t>(shared.size());
+    std::map<std::uint32_t, std::vector<std::pair<std::int64_t, std::int64_t>>> by_source;
+    std::vector<std::pair<std::uint64_t, Eigen::Index>> fresh;  // (hash, row) of the new rows
+    for (Eigen::Index r = 0; r < m.rows(); ++r) {
+      const std::uint64_t h = hash_row(m, r);
+      bool found = false;
+      if (auto it = first_rows.find(h); it != first_rows.end()) {
+        for (const RowRef& ref : it->second) {
+          if (same_row(*shared[ref.matrix], ref.row, m, r)) {
+            by_source[ref.matrix].push_back({r, ref.row});
+            found = true;
+            break;
+          }
+        }
+      }
+      if (!found) {
+        by_source[kNewRows].push_back({r, static_cast<std::int64_t>(fresh.size())});
+        fresh.push_back({h, r});
+      }
+    }
+    std::vector<Segment> segments;
+    for (const auto& [source, pairs] : by_source) append_runs(source, pairs, segments);
+    pod<std::uint8_t>(kMatrixRows);
+    pod<std::int64_t>(m.rows());
+    pod<std::int64_t>(m.cols());
+    pod<std::uint64_t>(fresh.size());
+    pod<std::uint64_t>(segments.size());
+    for (const Segment& s : segments) {
+      pod<std::uint32_t>(s.source);
+      pod<std::int64_t>(s.dst_first);
+      pod<std::int64_t>(s.dst_step);
+      pod<std::int64_t>(s.src_first);
+      pod<std::int64_t>(s.src_step);
+      pod<std::int64_t>(s.count);
+    }
+    // The new rows, column-major (fresh.size() x cols).
+    for (Eigen::Index c = 0; c < m.cols(); ++c) {
+      if (static_cast<Eigen::Index>(fresh.size()) == m.rows()) {
+        doubles(&m.coeffRef(0, c), fresh.size());
+        continue;
+      }
+      for (const auto& f : fresh) pod<double>(m(f.second, c));
+    }
+    shared.push_back(&m);
+    for (const auto& [h, r] : fresh) first_rows[h].push_back({ordinal, r});
+  }
   void archive(const StateArchive& ar) {
+    shared.clear();
+    first_rows.clear();
     str(ar.plugin);
     pod<std::int64_t>(ar.state_version);
     pod<std::uint64_t>(ar.entries().size());
     for (const auto& [key, value] : ar.entries()) {
       str(key);
-      pod<std::uint8_t>(static_cast<std::uint8_t>(value.index()));
       switch (value.index()) {
-        case 0: pod<std::int64_t>(std::get<0>(value)); break;
-        case 1: pod<double>(std::get<1>(value)); break;
-        case 2: str(std::get<2>(value)); break;
-        case 3: {
-          const Eigen::MatrixXd& m = std::get<3>(value);
-          pod<std::int64_t>(m.rows());
-          pod<std::int64_t>(m.cols());
-          out.append(reinterpret_cast<const char*>(m.data()), sizeof(double) * static_cast<std::size_t>(m.size()));
-          break;
-        }
+        case 0: pod<std::uint8_t>(kInt); pod<std::int64_t>(std::get<0>(value)); break;
+        case 1: pod<std::uint8_t>(kReal); pod<double>(std::get<1>(value)); break;
+        case 2: pod<std::uint8_t>(kString); str(std::get<2>(value)); break;
+        case 3: matrix(std::get<3>(value)); break;
       }
     }
   }
@@ -73,6 +217,7 @@ struct Reader {
   const std::string& bytes;
   std::size_t pos;
   const std::string& name;
+  std::vector<const Eigen::MatrixXd*> shared;  // as Writer::shared, for the archive being read
 
   [[noreturn]] void fail(const std::string& what) const {
     throw Error("model file '" + name + "' is corrupt at byte " + std::to_string(pos) + ": " + what);
@@ -102,7 +247,109 @@ struct Reader {
     for (std::uint64_t i = 0; i < n; ++i) v.push_back(str(what));
     return v;
   }
+  // Each dimension is bounded by the file size even for an empty matrix (0 x 2^60 holds
+  // no bytes, but every loop over its columns would run forever: found by fuzz_model).
+  void check_size(std::int64_t rows, std::int64_t cols, const std::string& key) const {
+    if (rows < 0 || cols < 0 || static_cast<std::uint64_t>(rows) > bytes.size() ||
+        static_cast<std::uint64_t>(cols) > bytes.size() ||
+        (rows > 0 && static_cast<std::uint64_t>(cols) > bytes.size() / 8 / rows)) {
+      fail("implausible matrix size " + std::to_string(rows) + " x " + std::to_string(cols) + " for '" + key + "'");
+    }
+  }
+  // A checksum proves the bytes are the ones written, not that they are numbers: a NaN
+  // in a stored matrix would reach every output. Nothing this engine saves is NaN.
+  void require_finite(const char* data, std::size_t n, std::int64_t rows, const std::string& key,
+                      const char* what) const {
+    for (std::size_t i = 0; i < n; ++i) {
+      double v;
+      std::memcpy(&v, data + 8 * i, 8);
+      if (!std::isfinite(v)) {
+        fail("matrix '" + key + "' in " + what + " holds a non-finite value (NaN or infinite) at row " +
+             std::to_string(static_cast<std::int64_t>(i) % rows) + ", column " +
+             std::to_string(static_cast<std::int64_t>(i) / rows));
+      }
+    }
+  }
+  void read_matrix(Eigen::MatrixXd& m, const std::string& key, const char* what) {
+    const auto rows = pod<std::int64_t>(what);
+    const auto cols = pod<std::int64_t>(what);
+    check_size(rows, cols, key);
+    const std::size_t n_bytes = sizeof(double) * static_cast<std::size_t>(rows * cols);
+    need(n_bytes, what);
+    require_finite(bytes.data() + pos, static_cast<std::size_t>(rows * cols), rows, key, what);
+    m.resize(rows, cols);
+    if (n_bytes > 0) std::memcpy(m.data(), bytes.data() + pos, n_bytes);  // an empty matrix has no data()
+    pos += n_bytes;
+  }
+  void read_shared_matrix(Eigen::MatrixXd& m, const std::string& key, const char* what) {
+    const auto rows = pod<std::int64_t>(what);
+    const auto cols = pod<std::int64_t>(what);
+    check_size(rows, cols, key);
+    const auto n_new = pod<std::uint64_t>(what);
+    const auto n_segments = pod<std::uint64_t>(what);
+    if (rows < kShareMinRows || cols < 2 || n_new > static_cast<std::uint64_t>(rows) ||
+        n_segments > static_cast<std::uint64_t>(rows))
+      fail("implausible shared matrix '" + key + "' (" + std::to_string(rows) + " x " + std::to_string(cols) + ", " +
+           std::to_string(n_new) + " new rows, " + std::to_string(n_segments) + " segments)");
+    std::vector<Segment> segments(n_segments);
+    for (Segment& s : segments) {
+      s.source = pod<std::uint32_t>(what);
+      s.dst_first = pod<std::int64_t>(what);
+      s.dst_step = pod<std::int64_t>(what);
+      s.src_first = pod<std::int64_t>(what);
+      s.src_step = pod<std::int64_t>(what);
+      s.count = pod<std::int64_t>(what);
+    }
+    const std::size_t n_values = static_cast<std::size_t>(n_new) * static_cast<std::size_t>(cols);
+    need(sizeof(double) * n_values, what);
+    const char* fresh = bytes.data() + pos;
+    require_finite(fresh, n_values, static_cast<std::int64_t>(std::max<std::uint64_t>(n_new, 1)), key, what);
+    // Every row is written by exactly one segment, from a row that exists.
+    std::vector<char> covered(static_cast<std::size_t>(rows), 0);
+    for (const Segment& s : segments) {
+      const Eigen::Index src_rows =
+          s.source == kNewRows ? static_cast<Eigen::Index>(n_new)
+                               : (s.source < shared.size() && shared[s.source]->cols() == cols ? shared[s.source]->rows() : -1);
+      if (src_rows < 0) fail("segment of '" + key + "' reads matrix " + std::to_string(s.source) + ", which is not an earlier " +
+                             std::to_string(cols) + "-column matrix of " + what);
+      const std::int64_t last = s.count - 1;
+      auto inside = [](std::int64_t first, std::int64_t step, std::int64_t last_k, std::int64_t n) {
+        return first >= 0 && first < n && step >= -n && step <= n && first + step * last_k >= 0 && first + step * last_k < n;
+      };
+      if (s.count < 1 || s.count > rows || !inside(s.dst_first, s.dst_step, last, rows) ||
+          !inside(s.src_first, s.src_step, last, src_rows))
+        fail("segment of '" + key + "' in " + what + " reaches outside its matrices");
+      for (std::int64_t k = 0; k < s.count; ++k) {
+        char& c = covered[static_cast<std::size_t>(s.dst_first + s.dst_step * k)];
+        if (c) fail("row " + std::to_string(s.dst_first + s.dst_step * k) + " of '" + key + "' is written twice");
+        c = 1;
+      }
+    }
+    if (std::find(covered.begin(), covered.end(), 0) != covered.end()) fail("'" + key + "' has rows no segment writes");
+    m.resize(rows, cols);
+    for (const Segment& s : segments) {
+      for (Eigen::Index c = 0; c < cols; ++c) {
+        double* dst = m.data() + c * rows;
+        if (s.source == kNewRows) {
+          const char* src = fresh + 8 * static_cast<std::size_t>(c * static_cast<Eigen::Index>(n_new));
+          if (s.dst_step == 1 && s.src_step == 1) {
+            std::memcpy(dst + s.dst_first, src + 8 * s.src_first, 8 * static_cast<std::size_t>(s.count));
+            continue;
+          }
+          for (std::int64_t k = 0; k < s.count; ++k)
+            std::memcpy(dst + s.dst_first + s.dst_step * k, src + 8 * (s.src_first + s.src_step * k), 8);
+        } else {
+          const Eigen::MatrixXd& from = *shared[s.source];
+          const double* src = from.data() + c * from.rows();
+          for (std::int64_t k = 0; k < s.count; ++k) dst[s.dst_first + s.dst_step * k] = src[s.src_first + s.src_step * k];
+        }
+      }
+    }
+    pos += sizeof(double) * n_values;
+    shared.push_back(&m);
+  }
   StateArchive archive(const char* what) {
+    shared.clear();
     StateArchive ar;
     ar.plugin = str(what);
     ar.state_version = static_cast<int>(pod<std::int64_t>(what));
@@ -110,41 +357,26 @@ struct Reader {
     if (n > bytes.size()) fail(std::string("implausible entry count in ") + what);
     for (std::uint64_t i = 0; i < n; ++i) {
       std::string key = str(what);
+      if (ar.has(key)) fail("entry '" + key + "' appears twice in " + what);
       const auto tag = pod<std::uint8_t>(what);
       switch (tag) {
-        case 0: ar.entries()[key] = pod<std::int64_t>(what); break;
-        case 1: {
+        case kInt: ar.entries()[key] = pod<std::int64_t>(what); break;
+        case kReal: {
           const double v = pod<double>(what);
           if (!std::isfinite(v)) fail("number '" + key + "' in " + what + " is not finite (NaN or infinite)");
           ar.entries()[key] = v;
           break;
         }
-        case 2: ar.entries()[key] = str(what); break;
-        case 3: {
-          const auto rows = pod<std::int64_t>(what);
-          const auto cols = pod<std::int64_t>(what);
-          // Each dimension is bounded by the file size even for an empty matrix (0 x 2^60 holds
-          // no bytes, but every loop over its columns would run forever: found by fuzz_model).
-          if (rows < 0 || cols < 0 || static_cast<std::uint64_t>(rows) > bytes.size() ||
-              static_cast<std::uint64_t>(cols) > bytes.size() ||
-              (rows > 0 && static_cast<std::uint64_t>(cols) > bytes.size() / 8 / rows)) {
-            fail("implausible matrix size " + std::to_string(rows) + " x " + std::to_string(cols) + " for '" + key +
-                 "'");
-          }
-          const std::size_t n_bytes = sizeof(double) * static_cast<std::size_t>(rows * cols);
-          need(n_bytes, what);
-          Eigen::MatrixXd m(rows, cols);
-          if (n_bytes > 0) std::memcpy(m.data(), bytes.data() + pos, n_bytes);  // an empty matrix has no data()
-          // A checksum proves the bytes are the ones written, not that they are numbers: a NaN
-          // in a stored matrix would reach every output. Nothing this engine saves is NaN.
-          for (Eigen::Index i = 0; i < m.size(); ++i) {
-            if (!std::isfinite(m.data()[i])) {
-              fail("matrix '" + key + "' in " + what + " holds a non-finite value (NaN or infinite) at row " +
-                   std::to_string(i % rows) + ", column " + std::to_string(i / rows));
-            }
-          }
-          pos += n_bytes;
-          ar.entries()[key] = std::move(m);
+        case kString: ar.entries()[key] = str(what); break;
+        case kMatrix:
+        case kMatrixRows: {
+          // Filled in place: a shared matrix is read by later segments through its address
+          // (std::map nodes do not move).
+          StateArchive::Value& slot = ar.entries()[key];
+          slot = Eigen::MatrixXd();
+          auto& m = std::get<Eigen::MatrixXd>(slot);
+          if (tag == kMatrix) read_matrix(m, key, what);
+          else read_shared_matrix(m, key, what);
           break;
         }
         default:
@@ -191,7 +423,7 @@ std::string serialize_model(const ModelFile& model) {
   h.pod<std::uint32_t>(kModelFormatVersion);
   h.pod<std::uint32_t>(MANITRACK_SDK_ABI_VERSION);
   h.pod<std::uint64_t>(p.out.size());
-  h.pod<std::uint64_t>(fnv1a(p.out.data(), p.out.size()));
+  h.pod<std::uint64_t>(checksum(p.out.data(), p.out.size()));
   return h.out + p.out;
 }
 
@@ -223,14 +455,14 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
                 "; plugin states may differ: retrain the model");
   }
   const auto size = r.pod<std::uint64_t>("payload size");
-  const auto checksum = r.pod<std::uint64_t>("checksum");
+  const auto stored_checksum = r.pod<std::uint64_t>("checksum");
   if (bytes.size() - kHeaderSize != size) {
     throw Error("model file '" + name + "' is " +
                 std::string(bytes.size() - kHeaderSize < size ? "truncated" : "followed by extra bytes") +
                 ": the header announces " + std::to_string(size) + " bytes of payload, the file has " +
                 std::to_string(bytes.size() - kHeaderSize));
   }
-  if (fnv1a(bytes.data() + kHeaderSize, size) != checksum) {
+  if (checksum(bytes.data() + kHeaderSize, size) != stored_checksum) {
     throw Error("model file '" + name + "' is corrupt: its checksum does not match its contents");
   }
   model.sdk_version = r.str("SDK version");
@@ -273,6 +505,17 @@ std::unique_ptr<Estimator> load_estimator(const ModelFile& model, const PluginRe
   const MethodEntry& entry = find_method(model.method);
   try {
     return entry.load(model.estimator, registry);
+  } catch (const Error& e) {
+    throw Error("cannot load the '" + model.method + "' model: " + e.what());
+  }
+}
+
+std::unique_ptr<Estimator> take_estimator(ModelFile& model, const PluginRegistry& registry) {
+  const MethodEntry& entry = find_method(model.method);
+  StateArchive state = std::move(model.estimator);
+  model.estimator = StateArchive();
+  try {
+    return entry.load_owned ? entry.load_owned(std::move(state), registry) : entry.load(state, registry);
   } catch (const Error& e) {
     throw Error("cannot load the '" + model.method + "' model: " + e.what());
   }

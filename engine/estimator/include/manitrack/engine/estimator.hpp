@@ -109,6 +109,9 @@ struct MethodEntry {
   // when the config has them, so that validation knows their keys. Given the config being
   // validated, since a section's keys may depend on the plugin it names.
   std::function<void(const Config&, const PluginRegistry&, std::vector<SectionSpec>&)> sections;
+  // Optional: the same from an archive the caller gives away (take_estimator): the method may
+  // move the trained matrices out of it instead of copying them (take_nested).
+  std::function<std::unique_ptr<Estimator>(StateArchive&&, const PluginRegistry&)> load_owned;
 };
 
 // Adds (or replaces, so that calling a registration function twice is harmless) a method.
@@ -124,6 +127,9 @@ std::vector<std::string> method_names();
 void put_nested(StateArchive& outer, const std::string& prefix, const StateArchive& inner,
                 const std::string& plugin_version = {});
 StateArchive get_nested(const StateArchive& outer, const std::string& prefix);
+// get_nested that moves the entries out of `outer` (they are erased there) instead of copying
+// them: restoring a model copies each stored matrix once, into the plugin, not at every level.
+StateArchive take_nested(StateArchive& outer, const std::string& prefix);
 // The plugin version stored by put_nested ("" if none was given).
 std::string nested_plugin_version(const StateArchive& outer, const std::string& prefix);
 

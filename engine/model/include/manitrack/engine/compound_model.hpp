@@ -25,6 +25,7 @@
 
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -78,6 +79,29 @@ struct ActivityModel {
   std::string embedding_report;  // the embedder's own report (e.g. graph connectivity), if it keeps one
 };
 
+// The switching prior's distance tables that the tracker tabulates from f_x->y on a G x G
+// latent grid (ParticleFilter::tabulate_switching, [tracker] switch_grid), kept with the model
+// and in its file: evaluating f_x->y on the grid is most of the work of restoring a model
+// otherwise (it needs every pose regressor's own grid). A table is found only for the same
+// manifold, G and inverse variances bit for bit, so a reloaded model gives the estimates of
+// the one in memory; anything else is tabulated afresh (and kept). Thread-safe.
+class SwitchingTables {
+ public:
+  struct Table {
+    int manifold = 0;
+    int grid = 0;              // G
+    Eigen::VectorXd inv_var;   // the per-dimension weights of the distance (d_y)
+    Eigen::MatrixXd table;     // G x G
+  };
+  bool find(int manifold, int grid, const Eigen::ArrayXd& inv_var, Eigen::MatrixXd& table) const;
+  void add(Table table);
+  std::vector<Table> tables() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<Table> tables_;
+};
+
 struct CompoundModel {
   std::vector<std::string> activities;      // the reported activity names (index = activity id)
   std::vector<ActivityModel> manifolds;     // one per activity; ONE for the global manifold
@@ -100,6 +124,9 @@ struct CompoundModel {
   // Training rows of each group of the pooled readout (its kernel mass / rows is the group's
   // kernel density, the activity evidence of [tracker] activity_model = hmm).
   Eigen::VectorXd pooled_group_rows;
+  // Tables of the switching prior made by trackers of this model (saved with it; shared by
+  // copies of the model). Not restored when a load overrides the pose_regressor's parameters.
+  std::shared_ptr<SwitchingTables> switching_tables = std::make_shared<SwitchingTables>();
 
   Eigen::Index max_latent_dim() const;
   // Whether every manifold has a pose_readout.
@@ -113,7 +140,9 @@ struct CompoundModel {
   // replace stored construction parameters for every activity: evaluation-time options such as
   // the regressors' `evaluation` can be changed on a trained model to measure their cost.
   using ParameterOverrides = std::map<std::string, std::map<std::string, std::string>>;
-  static CompoundModel load(const StateArchive& archive, const PluginRegistry& registry,
+  // The archive is taken by value: each plugin's entries are moved out of it (take_nested), so a
+  // caller that passes an rvalue has no matrix copied before the plugins' own load().
+  static CompoundModel load(StateArchive archive, const PluginRegistry& registry,
                             const ParameterOverrides& overrides = {});
 };
 
