@@ -112,10 +112,12 @@ int main(int argc, char** argv) {
 
     register_compound_methods();
     baselines::register_baseline_methods();
-    const ModelFile model = read_model_file(model_path);
+    const auto load_start = std::chrono::steady_clock::now();
+    ModelFile model = read_model_file(model_path);
     // The model's own plugin directories are the last resort (docs/plugins.md).
     const PluginRegistry registry(model_registry_options(model.config_text, plugin_paths, &std::cerr));
-    std::unique_ptr<Estimator> estimator = load_estimator(model, registry);
+    std::unique_ptr<Estimator> estimator = take_estimator(model, registry);  // model.estimator is moved out
+    const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
     if (offline) sets.push_back("tracker.mode=offline");
     apply_tracker_overrides(*estimator, sets);
     // --bvh: refused before tracking when the model has no skeleton to write the motion on.
@@ -193,8 +195,8 @@ int main(int argc, char** argv) {
         io::write_file_atomically(out_path, output);
       }
       if (!quiet) {
-        std::fprintf(stderr, "tracked %lld frames with '%s' in %.3f s (%.0f frames/s)%s%s\n", static_cast<long long>(n),
-                     estimator->method().c_str(), secs, n / std::max(secs, 1e-9),
+        std::fprintf(stderr, "tracked %lld frames with '%s' in %.3f s (%.0f frames/s; model loaded in %.3f s)%s%s\n",
+                     static_cast<long long>(n), estimator->method().c_str(), secs, n / std::max(secs, 1e-9), load_seconds,
                      reinitialised ? ", re-initialised on " : "",
                      reinitialised ? (std::to_string(reinitialised) + " frame(s)").c_str() : "");
       }

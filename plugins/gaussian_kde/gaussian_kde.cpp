@@ -229,7 +229,8 @@ void GaussianKde::fit(const MatrixRef& X) {
   build(X, f * f * C, factor);
 }
 
-void GaussianKde::build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, double factor) {
+void GaussianKde::build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, double factor,
+                        const Eigen::MatrixXd* stored_grid) {
   const Eigen::Index n = X.rows(), d = X.cols();
   Eigen::LLT<Eigen::MatrixXd> llt(H);
   if (llt.info() != Eigen::Success)
@@ -262,8 +263,12 @@ void GaussianKde::build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, doub
                   "grid_margin, raise grid_max_nodes, or use evaluation = truncated");
     nx_ = static_cast<Eigen::Index>(cells_x) + 1;
     ny_ = static_cast<Eigen::Index>(cells_y) + 1;
-    values_.resize(static_cast<std::size_t>(nx_ * ny_));
-    fill_grid();
+    if (stored_grid && stored_grid->rows() == nx_ && stored_grid->cols() == ny_) {
+      values_.assign(stored_grid->data(), stored_grid->data() + stored_grid->size());
+    } else {
+      values_.resize(static_cast<std::size_t>(nx_ * ny_));
+      fill_grid();
+    }
   }
   fitted_ = true;
 }
@@ -451,6 +456,9 @@ void GaussianKde::save(StateArchive& archive) const {
   archive.put("kernel_covariance", H_);
   archive.put("factor", factor_);
   archive.put("report", report_);
+  // The grid is stored (nx x ny, small next to the points' regressions): filling it is most of
+  // the work of loading a density, and the stored numbers are the ones fit() computed.
+  if (!values_.empty()) archive.put("grid", Eigen::MatrixXd(Eigen::Map<const Eigen::MatrixXd>(values_.data(), nx_, ny_)));
 }
 
 void GaussianKde::load(const StateArchive& archive) {
@@ -465,8 +473,10 @@ void GaussianKde::load(const StateArchive& archive) {
   const double factor = archive.get_real("factor");
   const std::string report = archive.get_string("report");
   fitted_ = false;
-  // The grid is rebuilt (deterministically) rather than stored: smaller model files.
-  build(X, H, factor);
+  // The grid is read when the state has one of the size build() lays out (files written
+  // before it was stored, or another evaluation, fill it again: the same numbers).
+  const Eigen::MatrixXd* grid = archive.has("grid") ? &archive.get_matrix("grid") : nullptr;
+  build(X, H, factor, grid);
   report_ = report;
 }
 

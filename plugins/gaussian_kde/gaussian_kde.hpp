@@ -94,7 +94,9 @@ class GaussianKde final : public Prior {
  private:
   struct Index;  // kd-tree over the whitened points (nanoflann), defined in the .cpp
   void require_fitted(const char* what) const;
-  void build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, double factor);
+  // `stored_grid` (load): the grid save() wrote, used instead of fill_grid() when its size fits.
+  void build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, double factor,
+             const Eigen::MatrixXd* stored_grid = nullptr);
   double log_sum_truncated(const double* z) const;  // log sum_j exp(-|z - z_j|^2 / 2)
   double log_sum_exact(const double* z) const;
   void fill_grid();  // values_ from the separable kernel tables (see the .cpp)

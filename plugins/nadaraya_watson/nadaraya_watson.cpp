@@ -587,7 +587,7 @@ void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std:
     const Eigen::VectorXd h = select_bandwidth();
     summary_.tuned_bandwidth = h;
     h_ = h * options_.bandwidth_scale;
-    build_accelerators();
+    build_accelerators(true);
   } catch (...) {
     X_.resize(0, 0);
     Z_.resize(0, 0);
@@ -600,14 +600,23 @@ void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std:
 // ---------------------------------------------------------------------------------
 // Accelerators: kd-tree (truncated, and grid fallback) and the grid.
 
-void NadarayaWatson::build_accelerators() {
+void NadarayaWatson::build_accelerators(bool eager_grid) {
   index_.reset();
   grid_.reset();
+  grid_once_ = std::make_unique<std::once_flag>();
   const Evaluation mode = evaluation_for(X_.cols());
   if (mode == Evaluation::Exact) return;
   index_ = std::make_unique<Index>(X_, h_, Z_, groups_);
   if (mode != Evaluation::Grid) return;
+  if (eager_grid) std::call_once(*grid_once_, [this] { grid_ = make_grid(&summary_); });
+}
 
+const NadarayaWatson::Grid* NadarayaWatson::grid() const {
+  std::call_once(*grid_once_, [this] { grid_ = make_grid(nullptr); });
+  return grid_.get();
+}
+
+std::unique_ptr<NadarayaWatson::Grid> NadarayaWatson::make_grid(FitSummary* summary) const {
   const int dim = static_cast<int>(X_.cols());
   const double r = options_.truncation_radius;
   // The box is padded by the truncation radius: beyond it the sums are exactly 0.
@@ -619,15 +628,17 @@ void NadarayaWatson::build_accelerators() {
                                   Z_.cols() + 1, kName);
   const RegularGrid& geometry = g->grid;
   const Eigen::Index n_nodes = geometry.node_count();
-  summary_.grid_nodes = n_nodes;
-  summary_.grid_nodes_per_bandwidth = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < dim; ++k)
-    summary_.grid_nodes_per_bandwidth = std::min(summary_.grid_nodes_per_bandwidth, h_(k) / geometry.spacing(k));
+  double nodes_per_bandwidth = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < dim; ++k) nodes_per_bandwidth = std::min(nodes_per_bandwidth, h_(k) / geometry.spacing(k));
+  if (summary) {
+    summary->grid_nodes = n_nodes;
+    summary->grid_nodes_per_bandwidth = nodes_per_bandwidth;
+  }
   // `auto` drops a grid coarser than one node per h (the node cap binds, e.g. a tiny LOO
   // bandwidth): it would send nearly every query to the kd-tree anyway.
-  if (options_.evaluation == Evaluation::Auto && summary_.grid_nodes_per_bandwidth < kAutoMinNodesPerBandwidth) {
-    summary_.grid_nodes = 0;
-    return;
+  if (options_.evaluation == Evaluation::Auto && nodes_per_bandwidth < kAutoMinNodesPerBandwidth) {
+    if (summary) summary->grid_nodes = 0;
+    return nullptr;
   }
 
   // Splat each training row onto the nodes inside its truncation ball. The Gaussian is
@@ -676,7 +687,7 @@ void NadarayaWatson::build_accelerators() {
       }
   }
   g->grid.values().assign(acc.begin(), acc.end());
-  grid_ = std::move(g);
+  return g;
 }
 
 // ---------------------------------------------------------------------------------
@@ -702,7 +713,7 @@ void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> ou
     case Evaluation::Exact: predict_exact(Xq, out); return;
     case Evaluation::Truncated: predict_truncated(Xq, {}, out); return;
     case Evaluation::Grid:
-      if (grid_) predict_grid(Xq, out);
+      if (grid()) predict_grid(Xq, out);
       else predict_truncated(Xq, {}, out);  // `auto` found the grid too coarse
       return;
   }
@@ -865,7 +876,7 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
 }
 
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
-  const RegularGrid& g = grid_->grid;
+  const RegularGrid& g = grid()->grid;
   const Eigen::Index d_out = Z_.cols(), d = X_.cols();
   std::vector<Eigen::Index> fallback;
   std::vector<double> acc(static_cast<std::size_t>(g.width()));
@@ -941,7 +952,7 @@ void NadarayaWatson::load(const StateArchive& archive) {
   summary_.rule = archive.has("bandwidth_rule") ? archive.get_string("bandwidth_rule") : "";
   if (archive.has("tuned_bandwidth")) summary_.tuned_bandwidth = archive.get_matrix("tuned_bandwidth").col(0);
   if (archive.has("loo_error")) summary_.loo_error = archive.get_real("loo_error");
-  build_accelerators();
+  build_accelerators(false);
 }
 
 }  // namespace manitrack::plugins

@@ -50,13 +50,15 @@
 // kernel of row i is multiplied by c_g(i); the far-field rule and the truncation are the same.
 //
 // Fitted state (save/load): X, Z and h (and the groups of a grouped fit). The kd-tree and the grid are rebuilt
-// deterministically on load, so predictions after load are bit-identical. The
+// deterministically on load (the grid when it is first queried: a restored model holds many
+// regressions, and the tracker never queries some of them), so predictions after load are bit-identical. The
 // evaluation options belong to the instance, not to the fitted state: an archive fitted
 // with one evaluation mode may be loaded into an instance that uses another.
 #pragma once
 
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -161,7 +163,12 @@ class NadarayaWatson final : public Regressor {
   void check_queries(const char* what, const MatrixRef& Xq, const Eigen::Ref<Eigen::MatrixXd>& out) const;
   void fit_impl(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups);
   void set_groups(const std::vector<int>& groups);
-  void build_accelerators();
+  // The kd-tree now; the grid now (`eager_grid`, after fit) or at its first use (after load:
+  // a model restores many regressions whose grids the tracker may never query, e.g. the pose
+  // regressors when the switching prior is tabulated; the grid is the same either way).
+  void build_accelerators(bool eager_grid);
+  std::unique_ptr<Grid> make_grid(FitSummary* summary) const;
+  const Grid* grid() const;  // builds it on first use (thread-safe)
   void predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
   // group_weight (predict_grouped): one weight per group, else null.
   void predict_truncated(const MatrixRef& Xq, const std::vector<Eigen::Index>& rows,
@@ -176,7 +183,8 @@ class NadarayaWatson final : public Regressor {
   std::vector<int> groups_;      // fit_grouped: group of each training row (else empty)
   Eigen::Index group_count_ = 0;  // max label + 1
   std::unique_ptr<Index> index_;
-  std::unique_ptr<Grid> grid_;
+  mutable std::unique_ptr<Grid> grid_;             // built once, through grid_once_
+  mutable std::unique_ptr<std::once_flag> grid_once_;  // renewed by every fit/load
   FitSummary summary_;
 };
 

@@ -249,14 +249,14 @@ void CompoundEstimator::save(StateArchive& archive) const {
   for (const auto& [k, v] : tracker.values()) archive.put("tracker." + k, v);
 }
 
-std::unique_ptr<CompoundEstimator> CompoundEstimator::load(const StateArchive& archive,
+std::unique_ptr<CompoundEstimator> CompoundEstimator::load(StateArchive archive,
                                                            const PluginRegistry& registry,
                                                            const CompoundModel::ParameterOverrides& overrides) {
   if (archive.plugin != "compound" && archive.plugin != "global_manifold") {
     throw Error("state of method '" + archive.plugin + "' cannot be loaded as the compound tracker");
   }
   archive.require_version(archive.plugin, 1);
-  auto model = std::make_shared<CompoundModel>(CompoundModel::load(get_nested(archive, "model"), registry, overrides));
+  auto model = std::make_shared<CompoundModel>(CompoundModel::load(take_nested(archive, "model"), registry, overrides));
   std::map<std::string, std::string> given;
   for (const auto& spec : TrackerOptions::parameters()) {
     if (archive.has("tracker." + spec.name)) given[spec.name] = archive.get_string("tracker." + spec.name);
@@ -279,10 +279,13 @@ void register_compound_methods() {
   auto load = [](const StateArchive& ar, const PluginRegistry& registry) -> std::unique_ptr<Estimator> {
     return CompoundEstimator::load(ar, registry);
   };
+  auto load_owned = [](StateArchive&& ar, const PluginRegistry& registry) -> std::unique_ptr<Estimator> {
+    return CompoundEstimator::load(std::move(ar), registry);
+  };
   register_method({"compound", "one manifold per activity + switching particle filter (Schwarz et al.)",
-                   train(false), load});
+                   train(false), load, {}, load_owned});
   register_method({"global_manifold", "one manifold for all activities + particle filter (the paper's motivation)",
-                   train(true), load});
+                   train(true), load, {}, load_owned});
 }
 
 }  // namespace manitrack::engine

@@ -330,6 +330,10 @@ void ParticleFilter::tabulate_switching(int m) {
   Eigen::MatrixXd nodes(static_cast<Eigen::Index>(g) * g, 2);
   for (int i = 0; i < g; ++i)
     for (int j = 0; j < g; ++j) nodes.row(static_cast<Eigen::Index>(i) * g + j) << t.lo0 + i * t.step0, t.lo1 + j * t.step1;
+  // A model keeps the tables its trackers made (and its file stores them): f_x->y on the grid
+  // is then not evaluated again.
+  SwitchingTables* cache = model_->switching_tables.get();
+  if (cache && cache->find(m, g, t.switch_inv_var, t.switch_table)) return;
   const Eigen::MatrixXd fy = a.pose_regressor->predict(nodes);
   t.switch_table.resize(g, g);
   for (int i = 0; i < g; ++i) {
@@ -339,6 +343,7 @@ void ParticleFilter::tabulate_switching(int m) {
           ((fy.row(r).transpose() - model_->standing_pose).array().square() * t.switch_inv_var).sum();
     }
   }
+  if (cache) cache->add({m, g, t.switch_inv_var.matrix(), t.switch_table});
 }
 
 // acc_b_[off, off+cnt) = bilinear interpolation of the tabulated Mahalanobis distance.

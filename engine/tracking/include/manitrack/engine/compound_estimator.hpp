@@ -77,7 +77,8 @@ class CompoundEstimator final : public Estimator {
   const CompoundModel& model() const { return *model_; }
   const ParticleFilter& filter() const { return *filter_; }
 
-  static std::unique_ptr<CompoundEstimator> load(const StateArchive& archive, const PluginRegistry& registry,
+  // By value: an rvalue archive (take_estimator) is restored without copying its matrices.
+  static std::unique_ptr<CompoundEstimator> load(StateArchive archive, const PluginRegistry& registry,
                                                  const CompoundModel::ParameterOverrides& overrides = {});
 
  private:
