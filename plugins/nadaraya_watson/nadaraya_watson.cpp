@@ -600,15 +600,21 @@ void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std:
 // ---------------------------------------------------------------------------------
 // Accelerators: kd-tree (truncated, and grid fallback) and the grid.
 
-void NadarayaWatson::build_accelerators(bool eager_grid) {
+void NadarayaWatson::build_accelerators(bool eager) {
   index_.reset();
   grid_.reset();
+  index_once_ = std::make_unique<std::once_flag>();
   grid_once_ = std::make_unique<std::once_flag>();
-  const Evaluation mode = evaluation_for(X_.cols());
-  if (mode == Evaluation::Exact) return;
-  index_ = std::make_unique<Index>(X_, h_, Z_, groups_);
-  if (mode != Evaluation::Grid) return;
-  if (eager_grid) std::call_once(*grid_once_, [this] { grid_ = make_grid(&summary_); });
+  if (!eager) return;
+  index();
+  if (evaluation_for(X_.cols()) == Evaluation::Grid) std::call_once(*grid_once_, [this] { grid_ = make_grid(&summary_); });
+}
+
+const NadarayaWatson::Index* NadarayaWatson::index() const {
+  std::call_once(*index_once_, [this] {
+    if (evaluation_for(X_.cols()) != Evaluation::Exact) index_ = std::make_unique<Index>(X_, h_, Z_, groups_);
+  });
+  return index_.get();
 }
 
 const NadarayaWatson::Grid* NadarayaWatson::grid() const {
@@ -733,12 +739,13 @@ void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Ei
   Eigen::VectorXd u(d), f(d_out);
   Eigen::VectorXf v(d);
   const Eigen::Index m = rows.empty() ? Xq.rows() : static_cast<Eigen::Index>(rows.size());
+  const Index& ix = *index();
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::Index q = rows.empty() ? j : rows[static_cast<std::size_t>(j)];
     u = Xq.row(q).transpose().cwiseQuotient(h_);
-    index_->query(u, v);
-    truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data(),
-                  group_weight ? index_->groups.data() : nullptr, group_weight);
+    ix.query(u, v);
+    truncated_row(ix.tree, ix.targets, radius2, v.data(), Skip{}, f.data(),
+                  group_weight ? ix.groups.data() : nullptr, group_weight);
     out.row(q) = f.transpose();
   }
 }
@@ -761,7 +768,7 @@ void NadarayaWatson::predict_grouped(const MatrixRef& Xq, const VectorRef& group
            ", expected finite and > 0");
   check_queries("predict_grouped", Xq, out);
   if (Xq.rows() == 0) return;
-  if (!index_) {  // evaluation = exact
+  if (!index()) {  // evaluation = exact
     Eigen::RowVectorXd row_weight(X_.rows());
     for (Eigen::Index i = 0; i < X_.rows(); ++i) row_weight[i] = group_weights[groups_[static_cast<std::size_t>(i)]];
     const RowMatrix XsT = (X_ * h_.cwiseInverse().asDiagonal()).transpose();
@@ -831,7 +838,8 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
       }
     }
   };
-  if (!index_) {  // evaluation = exact: every training row
+  const Index* ix = index();
+  if (!ix) {  // evaluation = exact: every training row
     for (Eigen::Index q = 0; q < m; ++q) {
       const Eigen::ArrayXd d2 =
           ((X_.rowwise() - Xq.row(q)).array().rowwise() / h_.transpose().array()).square().rowwise().sum();
@@ -854,21 +862,21 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
   Eigen::VectorXf v(d);
   for (Eigen::Index q = 0; q < m; ++q) {
     u = Xq.row(q).transpose().cwiseQuotient(h_);
-    index_->query(u, v);
+    ix->query(u, v);
     std::fill(den.begin(), den.end(), 0.0);
     std::fill(num.begin(), num.end(), 0.0);
-    GroupAccumulator<float> acc{static_cast<float>(radius2), index_->targets.data(), d_out, index_->groups.data(),
+    GroupAccumulator<float> acc{static_cast<float>(radius2), ix->targets.data(), d_out, ix->groups.data(),
                                 den.data(), num.data()};
-    index_->tree.findNeighbors(acc, v.data(), unsorted);
+    ix->tree.findNeighbors(acc, v.data(), unsorted);
     double shift = 0;
     if (acc.count == 0) {  // far from the data: the same relative cut-off around the nearest row
       std::uint32_t idx = 0;
       float dmin2 = 0;
-      index_->tree.knnSearch(v.data(), 1, &idx, &dmin2);
+      ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
       GroupAccumulator<float> far{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
-                                  index_->targets.data(), d_out, index_->groups.data(), den.data(), num.data()};
+                                  ix->targets.data(), d_out, ix->groups.data(), den.data(), num.data()};
       far.shift = dmin2;
-      index_->tree.findNeighbors(far, v.data(), unsorted);
+      ix->tree.findNeighbors(far, v.data(), unsorted);
       shift = dmin2;
     }
     finish(q, shift);

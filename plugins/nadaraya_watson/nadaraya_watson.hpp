@@ -163,12 +163,14 @@ class NadarayaWatson final : public Regressor {
   void check_queries(const char* what, const MatrixRef& Xq, const Eigen::Ref<Eigen::MatrixXd>& out) const;
   void fit_impl(const MatrixRef& X, const MatrixRef& Z, const std::vector<int>& groups);
   void set_groups(const std::vector<int>& groups);
-  // The kd-tree now; the grid now (`eager_grid`, after fit) or at its first use (after load:
-  // a model restores many regressions whose grids the tracker may never query, e.g. the pose
-  // regressors when the switching prior is tabulated; the grid is the same either way).
-  void build_accelerators(bool eager_grid);
+  // The kd-tree and the grid now (`eager`, after fit) or at their first use (after load: a
+  // model restores many regressions that the tracker may never query, e.g. the pose
+  // regressors when the switching prior is tabulated, the per-activity readouts when it reads
+  // the pooled one; the structures are the same either way).
+  void build_accelerators(bool eager);
   std::unique_ptr<Grid> make_grid(FitSummary* summary) const;
-  const Grid* grid() const;  // builds it on first use (thread-safe)
+  const Grid* grid() const;    // builds it on first use (thread-safe); null if `auto` dropped it
+  const Index* index() const;  // builds it on first use (thread-safe); null for evaluation = exact
   void predict_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const;
   // group_weight (predict_grouped): one weight per group, else null.
   void predict_truncated(const MatrixRef& Xq, const std::vector<Eigen::Index>& rows,
@@ -182,7 +184,8 @@ class NadarayaWatson final : public Regressor {
   Eigen::VectorXd h_;  // d, kernel std per input dimension
   std::vector<int> groups_;      // fit_grouped: group of each training row (else empty)
   Eigen::Index group_count_ = 0;  // max label + 1
-  std::unique_ptr<Index> index_;
+  mutable std::unique_ptr<Index> index_;             // built once, through index_once_
+  mutable std::unique_ptr<std::once_flag> index_once_;
   mutable std::unique_ptr<Grid> grid_;             // built once, through grid_once_
   mutable std::unique_ptr<std::once_flag> grid_once_;  // renewed by every fit/load
   FitSummary summary_;
