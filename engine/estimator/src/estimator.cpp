@@ -140,7 +140,10 @@ void put_nested(StateArchive& outer, const std::string& prefix, const StateArchi
   for (const auto& [key, value] : inner.entries()) outer.entries()[prefix + "/" + key] = value;
 }
 
-StateArchive get_nested(const StateArchive& outer, const std::string& prefix) {
+namespace {
+
+// The nested archive's identity (plugin, state version), without its entries.
+StateArchive nested_identity(const StateArchive& outer, const std::string& prefix) {
   if (!outer.has(prefix + ":plugin")) {
     throw Error("state of '" + outer.plugin + "' has no nested state '" + prefix +
                 "' (the model file is corrupt or was written by another version)");
@@ -148,6 +151,13 @@ StateArchive get_nested(const StateArchive& outer, const std::string& prefix) {
   StateArchive inner;
   inner.plugin = outer.get_string(prefix + ":plugin");
   inner.state_version = static_cast<int>(outer.get_int(prefix + ":state_version"));
+  return inner;
+}
+
+}  // namespace
+
+StateArchive get_nested(const StateArchive& outer, const std::string& prefix) {
+  StateArchive inner = nested_identity(outer, prefix);
   const std::string lead = prefix + "/";
   auto it = outer.entries().lower_bound(lead);
   for (; it != outer.entries().end() && it->first.compare(0, lead.size(), lead) == 0; ++it) {
@@ -157,13 +167,7 @@ StateArchive get_nested(const StateArchive& outer, const std::string& prefix) {
 }
 
 StateArchive take_nested(StateArchive& outer, const std::string& prefix) {
-  if (!outer.has(prefix + ":plugin")) {
-    throw Error("state of '" + outer.plugin + "' has no nested state '" + prefix +
-                "' (the model file is corrupt or was written by another version)");
-  }
-  StateArchive inner;
-  inner.plugin = outer.get_string(prefix + ":plugin");
-  inner.state_version = static_cast<int>(outer.get_int(prefix + ":state_version"));
+  StateArchive inner = nested_identity(outer, prefix);
   const std::string lead = prefix + "/";
   auto it = outer.entries().lower_bound(lead);
   while (it != outer.entries().end() && it->first.compare(0, lead.size(), lead) == 0) {
