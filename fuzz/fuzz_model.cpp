@@ -32,11 +32,7 @@ const PluginRegistry& registry() {
 }
 
 std::string with_header(const std::string& payload) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : payload) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
+  const std::uint64_t h = model_checksum(payload.data(), payload.size());
   std::string out("MTMODEL\x1a", 8);
   auto put = [&](auto v) { out.append(reinterpret_cast<const char*>(&v), sizeof v); };
   put(static_cast<std::uint32_t>(kModelFormatVersion));

@@ -389,6 +389,8 @@ struct Reader {
 
 }  // namespace
 
+std::uint64_t model_checksum(const char* data, std::size_t size) { return checksum(data, size); }
+
 std::vector<std::string> SensorSetup::sensor_names() const {
   std::vector<std::string> names;
   for (const auto& s : sensors) names.push_back(s.name);

@@ -72,6 +72,10 @@ ModelFile read_model_file(const std::string& path);
 std::string serialize_model(const ModelFile& model);
 ModelFile parse_model(const std::string& bytes, const std::string& name);
 
+// The header's payload checksum (FNV-1a 64 over 8-byte words in 4 lanes; for tools that build
+// a header, e.g. fuzz/fuzz_model.cpp).
+std::uint64_t model_checksum(const char* data, std::size_t size);
+
 // Recreates the estimator through the method table (the app must have registered the
 // method, see estimator.hpp).
 std::unique_ptr<Estimator> load_estimator(const ModelFile& model, const PluginRegistry& registry);
