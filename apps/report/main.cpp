@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     app::ModelSession session;  // the estimator with its plugins only for the priors' densities
     if (prior_contours) {
-      session = app::open_model(model_path, {}, {}, &std::cerr);
+      session = app::open_model(model_path, {}, {}, &std::cerr, /*keep_state=*/true);
     } else {
       session.model = engine::read_model_file(model_path);
     }

@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
       throw po::error("--model and --sensors are required");
     if (offline) sets.push_back("tracker.mode=offline");
     app::ModelSession session = app::open_model(request.model_path, plugin_paths, sets, &std::cerr);
+    request.load_seconds = session.load_seconds;
     app::track(session.model, *session.estimator, request);
     return 0;
   });

@@ -587,7 +587,7 @@ void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std:
     const Eigen::VectorXd h = select_bandwidth();
     summary_.tuned_bandwidth = h;
     h_ = h * options_.bandwidth_scale;
-    build_accelerators();
+    build_accelerators(true);
   } catch (...) {
     X_.resize(0, 0);
     Z_.resize(0, 0);
@@ -600,14 +600,29 @@ void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std:
 // ---------------------------------------------------------------------------------
 // Accelerators: kd-tree (truncated, and grid fallback) and the grid.
 
-void NadarayaWatson::build_accelerators() {
+void NadarayaWatson::build_accelerators(bool eager) {
   index_.reset();
   grid_.reset();
-  const Evaluation mode = evaluation_for(X_.cols());
-  if (mode == Evaluation::Exact) return;
-  index_ = std::make_unique<Index>(X_, h_, Z_, groups_);
-  if (mode != Evaluation::Grid) return;
+  index_once_ = std::make_unique<std::once_flag>();
+  grid_once_ = std::make_unique<std::once_flag>();
+  if (!eager) return;
+  index();
+  if (evaluation_for(X_.cols()) == Evaluation::Grid) std::call_once(*grid_once_, [this] { grid_ = make_grid(&summary_); });
+}
 
+const NadarayaWatson::Index* NadarayaWatson::index() const {
+  std::call_once(*index_once_, [this] {
+    if (evaluation_for(X_.cols()) != Evaluation::Exact) index_ = std::make_unique<Index>(X_, h_, Z_, groups_);
+  });
+  return index_.get();
+}
+
+const NadarayaWatson::Grid* NadarayaWatson::grid() const {
+  std::call_once(*grid_once_, [this] { grid_ = make_grid(nullptr); });
+  return grid_.get();
+}
+
+std::unique_ptr<NadarayaWatson::Grid> NadarayaWatson::make_grid(FitSummary* summary) const {
   const int dim = static_cast<int>(X_.cols());
   const double r = options_.truncation_radius;
   // The box is padded by the truncation radius: beyond it the sums are exactly 0.
@@ -619,15 +634,17 @@ void NadarayaWatson::build_accelerators() {
                                   Z_.cols() + 1, kName);
   const RegularGrid& geometry = g->grid;
   const Eigen::Index n_nodes = geometry.node_count();
-  summary_.grid_nodes = n_nodes;
-  summary_.grid_nodes_per_bandwidth = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < dim; ++k)
-    summary_.grid_nodes_per_bandwidth = std::min(summary_.grid_nodes_per_bandwidth, h_(k) / geometry.spacing(k));
+  double nodes_per_bandwidth = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < dim; ++k) nodes_per_bandwidth = std::min(nodes_per_bandwidth, h_(k) / geometry.spacing(k));
+  if (summary) {
+    summary->grid_nodes = n_nodes;
+    summary->grid_nodes_per_bandwidth = nodes_per_bandwidth;
+  }
   // `auto` drops a grid coarser than one node per h (the node cap binds, e.g. a tiny LOO
   // bandwidth): it would send nearly every query to the kd-tree anyway.
-  if (options_.evaluation == Evaluation::Auto && summary_.grid_nodes_per_bandwidth < kAutoMinNodesPerBandwidth) {
-    summary_.grid_nodes = 0;
-    return;
+  if (options_.evaluation == Evaluation::Auto && nodes_per_bandwidth < kAutoMinNodesPerBandwidth) {
+    if (summary) summary->grid_nodes = 0;
+    return nullptr;
   }
 
   // Splat each training row onto the nodes inside its truncation ball. The Gaussian is
@@ -676,7 +693,7 @@ void NadarayaWatson::build_accelerators() {
       }
   }
   g->grid.values().assign(acc.begin(), acc.end());
-  grid_ = std::move(g);
+  return g;
 }
 
 // ---------------------------------------------------------------------------------
@@ -702,7 +719,7 @@ void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> ou
     case Evaluation::Exact: predict_exact(Xq, out); return;
     case Evaluation::Truncated: predict_truncated(Xq, {}, out); return;
     case Evaluation::Grid:
-      if (grid_) predict_grid(Xq, out);
+      if (grid()) predict_grid(Xq, out);
       else predict_truncated(Xq, {}, out);  // `auto` found the grid too coarse
       return;
   }
@@ -722,12 +739,13 @@ void NadarayaWatson::predict_truncated(const MatrixRef& Xq, const std::vector<Ei
   Eigen::VectorXd u(d), f(d_out);
   Eigen::VectorXf v(d);
   const Eigen::Index m = rows.empty() ? Xq.rows() : static_cast<Eigen::Index>(rows.size());
+  const Index& ix = *index();
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::Index q = rows.empty() ? j : rows[static_cast<std::size_t>(j)];
     u = Xq.row(q).transpose().cwiseQuotient(h_);
-    index_->query(u, v);
-    truncated_row(index_->tree, index_->targets, radius2, v.data(), Skip{}, f.data(),
-                  group_weight ? index_->groups.data() : nullptr, group_weight);
+    ix.query(u, v);
+    truncated_row(ix.tree, ix.targets, radius2, v.data(), Skip{}, f.data(),
+                  group_weight ? ix.groups.data() : nullptr, group_weight);
     out.row(q) = f.transpose();
   }
 }
@@ -750,7 +768,7 @@ void NadarayaWatson::predict_grouped(const MatrixRef& Xq, const VectorRef& group
            ", expected finite and > 0");
   check_queries("predict_grouped", Xq, out);
   if (Xq.rows() == 0) return;
-  if (!index_) {  // evaluation = exact
+  if (!index()) {  // evaluation = exact
     Eigen::RowVectorXd row_weight(X_.rows());
     for (Eigen::Index i = 0; i < X_.rows(); ++i) row_weight[i] = group_weights[groups_[static_cast<std::size_t>(i)]];
     const RowMatrix XsT = (X_ * h_.cwiseInverse().asDiagonal()).transpose();
@@ -820,7 +838,8 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
       }
     }
   };
-  if (!index_) {  // evaluation = exact: every training row
+  const Index* ix = index();
+  if (!ix) {  // evaluation = exact: every training row
     for (Eigen::Index q = 0; q < m; ++q) {
       const Eigen::ArrayXd d2 =
           ((X_.rowwise() - Xq.row(q)).array().rowwise() / h_.transpose().array()).square().rowwise().sum();
@@ -843,21 +862,21 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
   Eigen::VectorXf v(d);
   for (Eigen::Index q = 0; q < m; ++q) {
     u = Xq.row(q).transpose().cwiseQuotient(h_);
-    index_->query(u, v);
+    ix->query(u, v);
     std::fill(den.begin(), den.end(), 0.0);
     std::fill(num.begin(), num.end(), 0.0);
-    GroupAccumulator<float> acc{static_cast<float>(radius2), index_->targets.data(), d_out, index_->groups.data(),
+    GroupAccumulator<float> acc{static_cast<float>(radius2), ix->targets.data(), d_out, ix->groups.data(),
                                 den.data(), num.data()};
-    index_->tree.findNeighbors(acc, v.data(), unsorted);
+    ix->tree.findNeighbors(acc, v.data(), unsorted);
     double shift = 0;
     if (acc.count == 0) {  // far from the data: the same relative cut-off around the nearest row
       std::uint32_t idx = 0;
       float dmin2 = 0;
-      index_->tree.knnSearch(v.data(), 1, &idx, &dmin2);
+      ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
       GroupAccumulator<float> far{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
-                                  index_->targets.data(), d_out, index_->groups.data(), den.data(), num.data()};
+                                  ix->targets.data(), d_out, ix->groups.data(), den.data(), num.data()};
       far.shift = dmin2;
-      index_->tree.findNeighbors(far, v.data(), unsorted);
+      ix->tree.findNeighbors(far, v.data(), unsorted);
       shift = dmin2;
     }
     finish(q, shift);
@@ -865,7 +884,7 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
 }
 
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
-  const RegularGrid& g = grid_->grid;
+  const RegularGrid& g = grid()->grid;
   const Eigen::Index d_out = Z_.cols(), d = X_.cols();
   std::vector<Eigen::Index> fallback;
   std::vector<double> acc(static_cast<std::size_t>(g.width()));
@@ -941,7 +960,7 @@ void NadarayaWatson::load(const StateArchive& archive) {
   summary_.rule = archive.has("bandwidth_rule") ? archive.get_string("bandwidth_rule") : "";
   if (archive.has("tuned_bandwidth")) summary_.tuned_bandwidth = archive.get_matrix("tuned_bandwidth").col(0);
   if (archive.has("loo_error")) summary_.loo_error = archive.get_real("loo_error");
-  build_accelerators();
+  build_accelerators(false);
 }
 
 }  // namespace manitrack::plugins

@@ -1,5 +1,7 @@
 #include "manitrack/app/startup.hpp"
 
+#include <chrono>
+
 #include <algorithm>
 #include <iostream>
 #include <map>
@@ -35,13 +37,15 @@ ConfigSession open_config(const std::string& config_path, const std::vector<std:
 }
 
 ModelSession open_model(const std::string& model_path, const std::vector<std::string>& plugin_paths,
-                        const std::vector<std::string>& runtime_sets, std::ostream* log) {
+                        const std::vector<std::string>& runtime_sets, std::ostream* log, bool keep_state) {
   register_methods();
+  const auto start = std::chrono::steady_clock::now();
   ModelSession s{engine::read_model_file(model_path), nullptr, nullptr};
   // The model's own plugin directories are the last resort (docs/plugins.md).
   s.registry = std::make_unique<engine::PluginRegistry>(
       engine::model_registry_options(s.model.config_text, plugin_paths, log));
-  s.estimator = engine::load_estimator(s.model, *s.registry);
+  s.estimator = keep_state ? engine::load_estimator(s.model, *s.registry) : engine::take_estimator(s.model, *s.registry);
+  s.load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   apply_runtime_sets(*s.estimator, runtime_sets, *s.registry);
   if (s.estimator->sensor_dim() != static_cast<Eigen::Index>(s.model.sensors.columns.size())) {
     throw Error("model file '" + model_path + "' is inconsistent: its estimator reads " +

@@ -119,8 +119,11 @@ void track_recorded(const engine::ModelFile& model, engine::Estimator& estimator
     io::write_file_atomically(r.out_path, output);
   }
   if (!r.quiet) {
-    std::fprintf(stderr, "tracked %lld frames with '%s' in %.3f s (%.0f frames/s)%s%s\n", static_cast<long long>(n),
-                 estimator.method().c_str(), secs, n / std::max(secs, 1e-9), reinitialised ? ", re-initialised on " : "",
+    char loaded[64] = "";
+    if (r.load_seconds >= 0) std::snprintf(loaded, sizeof loaded, "; model loaded in %.3f s", r.load_seconds);
+    std::fprintf(stderr, "tracked %lld frames with '%s' in %.3f s (%.0f frames/s%s)%s%s\n", static_cast<long long>(n),
+                 estimator.method().c_str(), secs, n / std::max(secs, 1e-9), loaded,
+                 reinitialised ? ", re-initialised on " : "",
                  reinitialised ? (std::to_string(reinitialised) + " frame(s)").c_str() : "");
   }
 }

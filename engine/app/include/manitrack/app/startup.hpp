@@ -39,9 +39,13 @@ struct ModelSession {
   engine::ModelFile model;
   std::unique_ptr<engine::PluginRegistry> registry;
   std::unique_ptr<engine::Estimator> estimator;
+  double load_seconds = 0;  // reading the file and making the estimator (wall clock)
 };
+// `keep_state`: false (tracking) moves the stored estimator state into the plugins
+// (engine::take_estimator: no copy, model.estimator is left empty); true keeps model.estimator
+// for readers of the archive such as the HTML report (engine::load_estimator copies it).
 ModelSession open_model(const std::string& model_path, const std::vector<std::string>& plugin_paths,
-                        const std::vector<std::string>& runtime_sets, std::ostream* log);
+                        const std::vector<std::string>& runtime_sets, std::ostream* log, bool keep_state = false);
 
 // Applies "section.key=value" assignments to the estimator's run-time options
 // (Estimator::runtime_options, the compound tracker's [tracker]) after checking all of them:

@@ -27,6 +27,7 @@ struct TrackRequest {
   std::uint64_t seed = 1;
   bool stream = false;
   bool quiet = false;        // no progress, summary or latency on stderr
+  double load_seconds = -1;  // model load time for the summary line (< 0: not shown)
 };
 
 // Runs the request; throws manitrack::Error on bad input or a failed write (no output is
