@@ -3,6 +3,7 @@
 # their typeinfo is unique across the engine and all plugins.
 add_library(manitrack_sdk SHARED
   src/archive.cpp
+  src/capabilities.cpp
   src/error.cpp
   src/parameters.cpp
   src/plugin.cpp)

@@ -14,19 +14,34 @@ namespace {
 using manitrack::Error;
 using manitrack::ParameterType;
 
-class ExamplePca final : public manitrack::Embedder {
+// The pattern every plugin follows: the hyper-parameters in a plain struct (member initialisers
+// are the defaults), each declared once in an OptionTable that gives parameters(), parsing and
+// validation; input checks from <manitrack/sdk/checks.hpp>; capabilities (here ReportsFit, the
+// training summary's line) by deriving from them.
+class ExamplePca final : public manitrack::Embedder, public manitrack::ReportsFit {
  public:
-  static std::vector<manitrack::ParameterSpec> parameters() {
-    return {{"d_x", ParameterType::Int, "2", "number of principal components kept (latent dimension)", {}, "[1, )"},
-            {"whiten", ParameterType::Bool, "false",
-             "divide each component by its standard deviation; turn on when later stages assume "
-             "unit-variance latent axes",
-             {}}};
+  struct Options {
+    std::int64_t d_x = 2;
+    bool whiten = false;
+  };
+  static const manitrack::OptionTable<Options>& options() {
+    static const manitrack::OptionTable<Options> table =
+        manitrack::OptionTable<Options>("example_pca")
+            .integer("d_x", &Options::d_x, "number of principal components kept (latent dimension)", "[1, )")
+            .flag("whiten", &Options::whiten,
+                  "divide each component by its standard deviation; turn on when later stages assume "
+                  "unit-variance latent axes");
+    return table;
   }
+  static std::vector<manitrack::ParameterSpec> parameters() { return options().specs(); }
 
   explicit ExamplePca(const manitrack::ParameterValues& values)
-      : d_x_(values.get_int("d_x")), whiten_(values.get_bool("whiten")) {
-    if (d_x_ < 1) throw Error("example_pca: d_x must be at least 1, found " + std::to_string(d_x_));
+      : options_(options().parse(values)), d_x_(options_.d_x), whiten_(options_.whiten) {}
+
+  std::string fit_report() const override {
+    if (components_.size() == 0) throw Error("example_pca: fit_report called before fit_transform");
+    return "example_pca: " + std::to_string(d_x_) + " of " + std::to_string(components_.rows()) + " dimensions kept" +
+           (whiten_ ? ", whitened" : "");
   }
 
   Eigen::MatrixXd fit_transform(const manitrack::MatrixRef& Y, const std::vector<Eigen::Index>&) override {
@@ -35,7 +50,7 @@ class ExamplePca final : public manitrack::Embedder {
       throw Error("example_pca: d_x = " + std::to_string(d_x_) + " exceeds the pose dimension " +
                   std::to_string(Y.cols()));
     }
-    if (!Y.allFinite()) throw Error("example_pca: the poses contain NaN or infinite values");
+    manitrack::require_finite(Y, "example_pca", "poses");
     mean_ = Y.colwise().mean();
     const Eigen::MatrixXd centred = Y.rowwise() - mean_;
     const Eigen::MatrixXd covariance = centred.transpose() * centred / static_cast<double>(Y.rows() - 1);
@@ -82,6 +97,7 @@ class ExamplePca final : public manitrack::Embedder {
   }
 
  private:
+  Options options_;
   Eigen::Index d_x_;
   bool whiten_;
   Eigen::RowVectorXd mean_;
