@@ -95,8 +95,58 @@ void BM_KdeFit(benchmark::State& state) {
   state.SetLabel(evaluation + "/" + rule + (rule == "loo" ? "/loo_max_points " + loo_points : ""));
 }
 
+// 3-D (issue 14: d_x = 3 is a supported path): 400 queries against 2,000 points on a curved
+// 3-D sheet (one activity's prior at d_x = 3, the tracker's 400 particles), exact, truncated and
+// grid (what evaluation = auto picks in 3-D), with the grid's error against the exact sum.
+Eigen::MatrixXd sheet(Eigen::Index n, unsigned seed) {
+  const Eigen::MatrixXd r = ring(n, seed);
+  std::mt19937_64 rng(seed + 1);
+  std::normal_distribution<double> g(0.0, 0.1);
+  Eigen::MatrixXd X(n, 3);
+  X.leftCols(2) = r;
+  for (Eigen::Index i = 0; i < n; ++i) X(i, 2) = 0.4 * r(i, 0) * r(i, 0) - 0.3 * r(i, 1) + g(rng);
+  return X;
+}
+
+void BM_KdeLogDensity3D(benchmark::State& state) {
+  const std::string evaluation = kEval[state.range(0)];
+  static const Eigen::MatrixXd X = sheet(2000, 3);
+  GaussianKde kde = make("scott", evaluation);
+  kde.fit(X);
+  Eigen::MatrixXd Q(400, 3);
+  manitrack::Rng rng(2);
+  kde.sample(rng, Q);
+  Eigen::VectorXd out(400);
+  for (auto _ : state) {
+    kde.log_density(Q, out);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  Eigen::VectorXd exact(400);
+  kde.log_density_exact(Q, exact);
+  const Eigen::ArrayXd err = (out - exact).array().abs();
+  state.counters["max_abs_err"] = err.maxCoeff();
+  state.counters["mean_abs_err"] = err.mean();
+  state.counters["grid_nodes"] = static_cast<double>(kde.grid_nodes());
+  state.SetLabel(evaluation + "/3-D");
+}
+
+// Fit time in 3-D (the grid is built at fit and again at load).
+void BM_KdeFit3D(benchmark::State& state) {
+  const std::string evaluation = kEval[state.range(0)];
+  static const Eigen::MatrixXd X = sheet(2000, 3);
+  for (auto _ : state) {
+    GaussianKde kde = make("scott", evaluation);
+    kde.fit(X);
+    benchmark::DoNotOptimize(kde.grid_nodes());
+  }
+  state.SetLabel(evaluation + "/3-D");
+}
+
 }  // namespace
 
+BENCHMARK(BM_KdeLogDensity3D)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_KdeFit3D)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_KdeLogDensity)
     ->Args({0, 0, 4})->Args({1, 0, 4})->Args({2, 0, 2})->Args({2, 0, 4})->Args({2, 0, 8})
     ->Args({0, 1, 4})->Args({1, 1, 4})->Args({2, 1, 4})

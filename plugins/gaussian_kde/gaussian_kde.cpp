@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -10,6 +11,7 @@
 #include <nanoflann.hpp>
 #include <nlopt.hpp>
 
+#include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -97,52 +99,40 @@ struct GaussianKde::Index {
       : cloud{&Z}, tree(static_cast<int>(Z.cols()), cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
 };
 
-std::vector<ParameterSpec> GaussianKde::parameters() {
-  return {
-      {"rule", ParameterType::String, "scott",
-       "bandwidth factor: scott, silverman, or loo (NLopt LN_BOBYQA on the leave-one-out likelihood)",
-       {"scott", "silverman", "loo"}},
-      {"covariance", ParameterType::String, "full",
-       "kernel shape: full data covariance (as scipy) or its diagonal", {"full", "diagonal"}},
-      {"scale", ParameterType::Real, "1", "multiplies the bandwidth factor (> 0); < 1 sharpens the prior", {}, "(0, )"},
-      {"evaluation", ParameterType::String, "grid",
-       "exact sum, truncated sum (kd-tree), or grid (2-D: interpolated precomputed log density)",
-       {"exact", "truncated", "grid"}},
-      {"grid_resolution", ParameterType::Real, "4", "grid nodes per kernel standard deviation (> 0)", {}, "(0, )"},
-      {"grid_margin", ParameterType::Real, "4",
-       "grid extent beyond the data's bounding box, in kernel standard deviations (>= 0)", {}, "[0, )"},
-      {"grid_max_nodes", ParameterType::Int, "4000000", "fit fails rather than build a larger grid", {}},
-      {"cutoff", ParameterType::Real, "8",
-       "truncation radius beyond the nearest kernel, in kernel standard deviations (> 0)", {}, "(0, )"},
-      {"loo_max_points", ParameterType::Int, "1000",
-       "rule = loo: evaluate the leave-one-out likelihood at most at this many evenly spaced rows (>= 2)", {}, "[2, )"},
-  };
+const OptionTable<GaussianKde::Options>& GaussianKde::options() {
+  static const OptionTable<Options> table =
+      OptionTable<Options>(kName)
+          .choice("rule", &Options::rule, {{"scott", Rule::Scott}, {"silverman", Rule::Silverman}, {"loo", Rule::Loo}},
+                  "bandwidth factor: scott, silverman, or loo (NLopt LN_BOBYQA on the leave-one-out likelihood)")
+          .choice("covariance", &Options::covariance, {{"full", Covariance::Full}, {"diagonal", Covariance::Diagonal}},
+                  "kernel shape: full data covariance (as scipy) or its diagonal")
+          .real("scale", &Options::scale, "multiplies the bandwidth factor (> 0); < 1 sharpens the prior", "(0, )")
+          .choice("evaluation", &Options::evaluation,
+                  {{"auto", Evaluation::Auto},
+                   {"exact", Evaluation::Exact},
+                   {"truncated", Evaluation::Truncated},
+                   {"grid", Evaluation::Grid}},
+                  "auto: grid for 2-D and 3-D latent spaces, truncated otherwise; exact sum; truncated sum "
+                  "(kd-tree); grid (2-D, 3-D: interpolated precomputed log density)")
+          .real("grid_resolution", &Options::grid_resolution, "grid nodes per kernel standard deviation (> 0)", "(0, )")
+          .real("grid_margin", &Options::grid_margin,
+                "grid extent beyond the data's bounding box, in kernel standard deviations (>= 0)", "[0, )")
+          .integer("grid_max_nodes", &Options::grid_max_nodes, "fit fails rather than build a larger grid", "[4, )")
+          .real("cutoff", &Options::cutoff,
+                "truncation radius beyond the nearest kernel, in kernel standard deviations (> 0)", "(0, )")
+          .integer("loo_max_points", &Options::loo_max_points,
+                   "rule = loo: evaluate the leave-one-out likelihood at most at this many evenly spaced rows (>= 2)",
+                   "[2, )");
+  return table;
 }
 
-GaussianKde::GaussianKde(const ParameterValues& values) {
-  rule_ = values.get_string("rule");
-  covariance_ = values.get_string("covariance");
-  scale_ = values.get_real("scale");
-  evaluation_ = values.get_string("evaluation");
-  grid_resolution_ = values.get_real("grid_resolution");
-  grid_margin_ = values.get_real("grid_margin");
-  grid_max_nodes_ = values.get_int("grid_max_nodes");
-  cutoff_ = values.get_real("cutoff");
-  loo_max_points_ = values.get_int("loo_max_points");
-  const std::string ctx = values.context().empty() ? where() : values.context();
-  auto bad = [&](const std::string& name, const std::string& expected, const std::string& found) {
-    throw Error(ctx + ": parameter '" + name + "' must be " + expected + ", found " + found);
-  };
-  if (rule_ != "scott" && rule_ != "silverman" && rule_ != "loo") bad("rule", "scott, silverman or loo", rule_);
-  if (covariance_ != "full" && covariance_ != "diagonal") bad("covariance", "full or diagonal", covariance_);
-  if (evaluation_ != "exact" && evaluation_ != "truncated" && evaluation_ != "grid")
-    bad("evaluation", "exact, truncated or grid", evaluation_);
-  if (!(scale_ > 0)) bad("scale", "> 0", std::to_string(scale_));
-  if (!(grid_resolution_ > 0)) bad("grid_resolution", "> 0", std::to_string(grid_resolution_));
-  if (!(grid_margin_ >= 0)) bad("grid_margin", ">= 0", std::to_string(grid_margin_));
-  if (grid_max_nodes_ < 4) bad("grid_max_nodes", ">= 4", std::to_string(grid_max_nodes_));
-  if (!(cutoff_ > 0)) bad("cutoff", "> 0", std::to_string(cutoff_));
-  if (loo_max_points_ < 2) bad("loo_max_points", ">= 2", std::to_string(loo_max_points_));
+GaussianKde::GaussianKde(const ParameterValues& values) : GaussianKde(options().parse(values)) {}
+
+GaussianKde::GaussianKde(Options o) : options_(o) { options().validate(options_, where()); }
+
+GaussianKde::Evaluation GaussianKde::evaluation_for(Eigen::Index d) const {
+  if (options_.evaluation != Evaluation::Auto) return options_.evaluation;
+  return d == 2 || d == 3 ? Evaluation::Grid : Evaluation::Truncated;
 }
 
 GaussianKde::~GaussianKde() = default;
@@ -154,18 +144,14 @@ void GaussianKde::fit(const MatrixRef& X) {
   if (n < d + 1)
     throw Error(where() + ": fit needs more points than dimensions to estimate a covariance, found " +
                 std::to_string(n) + " points in " + std::to_string(d) + " dimensions");
-  for (Eigen::Index c = 0; c < d; ++c)
-    for (Eigen::Index r = 0; r < n; ++r)
-      if (!std::isfinite(X(r, c)))
-        throw Error(where() + ": fit point row " + std::to_string(r) + ", column " + std::to_string(c) +
-                    " is not finite");
-  if (evaluation_ == "grid" && d != 2)
-    throw Error(where() + ": evaluation = grid supports 2-D latent spaces only, found d = " + std::to_string(d) +
-                "; set evaluation = truncated (or exact)");
+  require_finite(X, where(), "fit points");
+  if (evaluation_for(d) == Evaluation::Grid && d != 2 && d != 3)
+    throw Error(where() + ": evaluation = grid supports 2-D and 3-D latent spaces only, found d = " +
+                std::to_string(d) + "; set evaluation = truncated (or exact, or auto)");
 
   const Eigen::MatrixXd centred = X.rowwise() - X.colwise().mean();
   Eigen::MatrixXd C = centred.transpose() * centred / static_cast<double>(n - 1);
-  if (covariance_ == "diagonal") C = Eigen::MatrixXd(C.diagonal().asDiagonal());
+  if (options_.covariance == Covariance::Diagonal) C = Eigen::MatrixXd(C.diagonal().asDiagonal());
   Eigen::LLT<Eigen::MatrixXd> llt(C);
   if (llt.info() != Eigen::Success || !(llt.matrixL().toDenseMatrix().diagonal().array() > 0).all())
     throw Error(where() + ": the covariance of the fit points is singular (points on a line or plane, or all "
@@ -175,10 +161,12 @@ void GaussianKde::fit(const MatrixRef& X) {
   const double scott = std::pow(nn, -1.0 / (dd + 4.0));
   double factor = scott;
   std::ostringstream report;
-  report << "gaussian_kde: " << n << " points in " << d << "-D, covariance " << covariance_ << ", rule " << rule_;
-  if (rule_ == "silverman") {
+  const std::map<std::string, std::string> named = options().print(options_);
+  report << "gaussian_kde: " << n << " points in " << d << "-D, covariance " << named.at("covariance") << ", rule "
+         << named.at("rule");
+  if (options_.rule == Rule::Silverman) {
     factor = std::pow(nn * (dd + 2.0) / 4.0, -1.0 / (dd + 4.0));
-  } else if (rule_ == "loo") {
+  } else if (options_.rule == Rule::Loo) {
     // Exact duplicates make the leave-one-out likelihood unbounded as the bandwidth -> 0.
     std::vector<Eigen::Index> order(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), Eigen::Index{0});
@@ -197,7 +185,7 @@ void GaussianKde::fit(const MatrixRef& X) {
     const Eigen::MatrixXd U =
         llt.matrixL().solve(X.transpose()).transpose();  // rows whitened by the data covariance
     LooProblem problem{&U, {}, llt.matrixL().toDenseMatrix().diagonal().array().log().sum()};
-    const Eigen::Index m = std::min<Eigen::Index>(n, loo_max_points_);
+    const Eigen::Index m = std::min<Eigen::Index>(n, options_.loo_max_points);
     for (Eigen::Index j = 0; j < m; ++j) problem.S.push_back(j * n / m);
     nlopt::opt opt(nlopt::LN_BOBYQA, 1);
     const double lo = std::log(scott * 1e-4), hi = std::log(scott * 10.0);
@@ -223,8 +211,9 @@ void GaussianKde::fit(const MatrixRef& X) {
            << " rows, mean LOO log-likelihood " << best / static_cast<double>(m) << ", Scott's factor " << scott
            << ")";
   }
-  const double f = factor * scale_;
-  report << ", factor " << factor << ", scale " << scale_ << ", evaluation " << evaluation_;
+  const double f = factor * options_.scale;
+  report << ", factor " << factor << ", scale " << options_.scale << ", evaluation " << named.at("evaluation");
+  if (options_.evaluation == Evaluation::Auto) report << (evaluation_for(d) == Evaluation::Grid ? " (grid)" : " (truncated)");
   report_ = report.str();
   build(X, f * f * C, factor);
 }
@@ -243,29 +232,37 @@ void GaussianKde::build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, doub
               chol_.diagonal().array().log().sum();
   index_ = std::make_unique<Index>(Z_);
   values_.clear();
-  nx_ = ny_ = 0;
+  nx_ = ny_ = nz_ = 0;
   spacing_ = 0;
-  if (evaluation_ == "grid") {
-    if (d != 2)
-      throw Error(where() + ": evaluation = grid supports 2-D latent spaces only, found d = " + std::to_string(d) +
-                  "; set evaluation = truncated (or exact)");
-    spacing_ = 1.0 / grid_resolution_;
-    const Eigen::RowVectorXd lo = Z_.colwise().minCoeff(), hi = Z_.colwise().maxCoeff();
-    origin_[0] = lo[0] - grid_margin_;
-    origin_[1] = lo[1] - grid_margin_;
-    const double cells_x = std::ceil((hi[0] - lo[0] + 2 * grid_margin_) / spacing_);
-    const double cells_y = std::ceil((hi[1] - lo[1] + 2 * grid_margin_) / spacing_);
-    if ((cells_x + 1) * (cells_y + 1) > static_cast<double>(grid_max_nodes_))
-      throw Error(where() + ": the density grid would need " + std::to_string((cells_x + 1) * (cells_y + 1)) +
-                  " nodes, more than grid_max_nodes = " + std::to_string(grid_max_nodes_) +
-                  " (the bandwidth is small relative to the data's extent); lower grid_resolution or "
-                  "grid_margin, raise grid_max_nodes, or use evaluation = truncated");
-    nx_ = static_cast<Eigen::Index>(cells_x) + 1;
-    ny_ = static_cast<Eigen::Index>(cells_y) + 1;
-    values_.resize(static_cast<std::size_t>(nx_ * ny_));
-    fill_grid();
-  }
+  evaluation_ = evaluation_for(d);
+  if (evaluation_ == Evaluation::Grid) build_grid();
   fitted_ = true;
+}
+
+void GaussianKde::build_grid() {
+  const Eigen::Index d = Z_.cols();
+  if (d != 2 && d != 3)
+    throw Error(where() + ": evaluation = grid supports 2-D and 3-D latent spaces only, found d = " +
+                std::to_string(d) + "; set evaluation = truncated (or exact, or auto)");
+  spacing_ = 1.0 / options_.grid_resolution;
+  const Eigen::RowVectorXd lo = Z_.colwise().minCoeff(), hi = Z_.colwise().maxCoeff();
+  double cells[3] = {0, 0, 0}, nodes = 1;
+  for (Eigen::Index c = 0; c < d; ++c) {
+    origin_[c] = lo[c] - options_.grid_margin;
+    cells[c] = std::ceil((hi[c] - lo[c] + 2 * options_.grid_margin) / spacing_);
+    nodes *= cells[c] + 1;
+  }
+  if (nodes > static_cast<double>(options_.grid_max_nodes))
+    throw Error(where() + ": the density grid would need " + std::to_string(nodes) +
+                " nodes, more than grid_max_nodes = " + std::to_string(options_.grid_max_nodes) +
+                " (the bandwidth is small relative to the data's extent); lower grid_resolution or "
+                "grid_margin, raise grid_max_nodes, or use evaluation = truncated");
+  nx_ = static_cast<Eigen::Index>(cells[0]) + 1;
+  ny_ = static_cast<Eigen::Index>(cells[1]) + 1;
+  nz_ = d == 3 ? static_cast<Eigen::Index>(cells[2]) + 1 : 1;
+  values_.resize(static_cast<std::size_t>(nx_ * ny_ * nz_));
+  if (d == 2) fill_grid_2d();
+  else fill_grid_3d();
 }
 
 // In whitened coordinates the kernel is N(0, I), so it factorises over the two axes:
@@ -276,7 +273,7 @@ void GaussianKde::build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, doub
 // and the scale is added back in log space. A node whose scaled sum is below 1e-280
 // (its dominant kernels are not the per-axis nearest ones, far from the data) is
 // recomputed by the truncated kd-tree sum, so no node loses precision to underflow.
-void GaussianKde::fill_grid() {
+void GaussianKde::fill_grid_2d() {
   constexpr Eigen::Index kTileX = 128, kTileY = 256;  // tables of 128-256 columns x N
   const Eigen::Index n = Z_.rows();
   auto table = [&](Eigen::Index axis, Eigen::Index first, Eigen::Index count, Eigen::MatrixXd& T,
@@ -318,11 +315,54 @@ void GaussianKde::fill_grid() {
   }
 }
 
+// 3-D: the same factorisation over three axes, sum_j a_j(g_x) b_j(g_y) c_j(g_z): for each z
+// slice the kernel table of x is weighted by that slice's z column and multiplied with the y
+// table (one GEMM of nx x N by N x ny per slice), so the fill costs nx ny nz N multiply-adds and
+// (nx + ny + nz) N exponentials. Scaling and the underflow fallback are as in 2-D.
+void GaussianKde::fill_grid_3d() {
+  const Eigen::Index n = Z_.rows();
+  auto table = [&](Eigen::Index axis, Eigen::Index count, Eigen::MatrixXd& T, Eigen::VectorXd& log_scale) {
+    T.resize(n, count);
+    log_scale.resize(count);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      const double g = origin_[axis] + static_cast<double>(i) * spacing_;
+      auto col = T.col(i).array();
+      col = (Z_.col(axis).array() - g).square();
+      const double m = col.minCoeff();
+      col = (-0.5 * (col - m)).max(kMinExponent).exp();
+      log_scale[i] = -0.5 * m;
+    }
+  };
+  Eigen::MatrixXd A, B, C, Aw, G;
+  Eigen::VectorXd la, lb, lc;
+  table(0, nx_, A, la);
+  table(1, ny_, B, lb);
+  table(2, nz_, C, lc);
+  for (Eigen::Index k = 0; k < nz_; ++k) {
+    Aw = A.array().colwise() * C.col(k).array();
+    G.noalias() = Aw.transpose() * B;  // nx x ny
+    for (Eigen::Index j = 0; j < ny_; ++j)
+      for (Eigen::Index i = 0; i < nx_; ++i) {
+        const double sum = G(i, j);
+        double v;
+        if (sum > 1e-280) {
+          v = std::log(sum) + la[i] + lb[j] + lc[k];
+        } else {
+          const double z[3] = {origin_[0] + static_cast<double>(i) * spacing_,
+                               origin_[1] + static_cast<double>(j) * spacing_,
+                               origin_[2] + static_cast<double>(k) * spacing_};
+          v = log_sum_truncated(z);
+        }
+        values_[static_cast<std::size_t>((k * ny_ + j) * nx_ + i)] = v + log_norm_;
+      }
+  }
+}
+
 double GaussianKde::log_sum_truncated(const double* z) const {
   std::size_t nearest = 0;
   double d2_min = 0;
   index_->tree.knnSearch(z, 1, &nearest, &d2_min);
-  const double r = std::sqrt(d2_min) + cutoff_;
+  const double r = std::sqrt(d2_min) + options_.cutoff;
   KernelSum sum(r * r, d2_min);
   index_->tree.findNeighbors(sum, z, nanoflann::SearchParams(32, 0.0f, false));
   return -0.5 * d2_min + std::log(sum.sum());
@@ -381,24 +421,47 @@ void GaussianKde::log_density(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> o
   if (out.size() != Xq.rows())
     throw Error(where() + ": log_density output has " + std::to_string(out.size()) + " entries for " +
                 std::to_string(Xq.rows()) + " query rows");
-  if (evaluation_ == "exact") return log_density_exact(Xq, out);
-  if (evaluation_ == "truncated") return log_density_truncated(Xq, out);
+  switch (evaluation_) {
+    case Evaluation::Exact: return log_density_exact(Xq, out);
+    case Evaluation::Truncated: return log_density_truncated(Xq, out);
+    default: return log_density_grid(Xq, out);
+  }
+}
+
+void GaussianKde::log_density_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> out) const {
   Eigen::MatrixXd Zq;
   whiten(Xq, Zq);
   const double inv = 1.0 / spacing_;
+  const Eigen::Index d = Zq.rows();
   for (Eigen::Index q = 0; q < Xq.rows(); ++q) {
     const double* z = Zq.col(q).data();
     const double fx = (z[0] - origin_[0]) * inv, fy = (z[1] - origin_[1]) * inv;
+    const double fz = d == 3 ? (z[2] - origin_[2]) * inv : 0.0;
     // Inside the grid (comparisons are false for inf, so those fall through).
-    if (fx >= 0 && fy >= 0 && fx < static_cast<double>(nx_ - 1) && fy < static_cast<double>(ny_ - 1)) {
-      const auto ix = static_cast<Eigen::Index>(fx), iy = static_cast<Eigen::Index>(fy);
-      const double ax = fx - static_cast<double>(ix), ay = fy - static_cast<double>(iy);
-      const double* v0 = values_.data() + iy * nx_ + ix;
-      const double* v1 = v0 + nx_;
-      out[q] = (1 - ay) * ((1 - ax) * v0[0] + ax * v0[1]) + ay * ((1 - ax) * v1[0] + ax * v1[1]);
-    } else {
-      out[q] = all_finite(z, 2) ? log_sum_truncated(z) + log_norm_ : -std::numeric_limits<double>::infinity();
+    const bool inside = fx >= 0 && fy >= 0 && fx < static_cast<double>(nx_ - 1) && fy < static_cast<double>(ny_ - 1) &&
+                        (d == 2 || (fz >= 0 && fz < static_cast<double>(nz_ - 1)));
+    if (!inside) {
+      out[q] = all_finite(z, d) ? log_sum_truncated(z) + log_norm_ : -std::numeric_limits<double>::infinity();
+      continue;
     }
+    const auto ix = static_cast<Eigen::Index>(fx), iy = static_cast<Eigen::Index>(fy);
+    const double ax = fx - static_cast<double>(ix), ay = fy - static_cast<double>(iy);
+    const double* v0 = values_.data() + iy * nx_ + ix;
+    const double* v1 = v0 + nx_;
+    if (d == 2) {
+      out[q] = (1 - ay) * ((1 - ax) * v0[0] + ax * v0[1]) + ay * ((1 - ax) * v1[0] + ax * v1[1]);
+      continue;
+    }
+    const auto iz = static_cast<Eigen::Index>(fz);
+    const double az = fz - static_cast<double>(iz);
+    const Eigen::Index slice = nx_ * ny_;
+    const double* w0 = v0 + iz * slice;  // lower z slice
+    const double* w1 = w0 + nx_;
+    const double* u0 = w0 + slice;       // upper z slice
+    const double* u1 = u0 + nx_;
+    const double lower = (1 - ay) * ((1 - ax) * w0[0] + ax * w0[1]) + ay * ((1 - ax) * w1[0] + ax * w1[1]);
+    const double upper = (1 - ay) * ((1 - ax) * u0[0] + ax * u0[1]) + ay * ((1 - ax) * u1[0] + ax * u1[1]);
+    out[q] = (1 - az) * lower + az * upper;
   }
 }
 
@@ -430,13 +493,17 @@ const Eigen::MatrixXd& GaussianKde::kernel_covariance() const {
   require_fitted("kernel_covariance()");
   return H_;
 }
-const std::string& GaussianKde::fit_report() const {
+std::string GaussianKde::fit_report() const {
   require_fitted("fit_report()");
   return report_;
 }
+std::vector<FitValue> GaussianKde::fit_values() const {
+  require_fitted("fit_values()");
+  return {{"factor", Eigen::VectorXd::Constant(1, factor_)}};
+}
 Eigen::Index GaussianKde::grid_nodes() const {
   require_fitted("grid_nodes()");
-  return nx_ * ny_;
+  return nx_ * ny_ * nz_;
 }
 
 void GaussianKde::require_fitted(const char* what) const {

@@ -23,51 +23,61 @@
 //              kernel is at least exp(-cutoff^2 / 2) times the nearest one, so the
 //              relative error of the density is below N exp(-cutoff^2 / 2)
 //              (cutoff 8: < 1.3e-14 N).
-//   grid       2-D only. The log density is precomputed on a regular grid in
+//   grid       2-D and 3-D. The log density is precomputed on a regular grid in
 //              whitened coordinates (kernel standard deviation = 1) covering the data's
 //              bounding box plus `grid_margin` standard deviations, `grid_resolution`
-//              nodes per standard deviation, and interpolated bilinearly; queries
-//              outside the grid use the truncated sum. The grid is filled exactly (to
-//              rounding) by one GEMM of per-axis kernel tables, the isotropic kernel being
-//              separable in whitened coordinates. The interpolation error of the
-//              log density is about (1 / grid_resolution)^2 / 8 times its curvature
+//              nodes per standard deviation, and interpolated bilinearly (trilinearly in
+//              3-D); queries outside the grid use the truncated sum. The grid is filled
+//              exactly (to rounding) by GEMMs of per-axis kernel tables, the isotropic
+//              kernel being separable in whitened coordinates. The interpolation error of
+//              the log density is about (1 / grid_resolution)^2 / 8 times its curvature
 //              (in whitened units); fit_report() and the density benchmark give measured
 //              figures.
+//   auto       (the default) grid for d = 2 and 3, truncated otherwise: the grid costs
+//              (extent * grid_resolution)^d nodes, which past 3-D no longer fits in memory,
+//              and a truncated sum in d dimensions visits ever more kernels (docs/config.md).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "manitrack/sdk/capabilities.hpp"
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::plugins {
 
-class GaussianKde final : public Prior {
+class GaussianKde final : public Prior, public ReportsFit {
  public:
   static constexpr const char* kName = "gaussian_kde";
   static constexpr int kStateVersion = 1;
 
-  // Parameters (name, default, meaning):
-  //   rule = scott            scott | silverman | loo (see above).
-  //   covariance = full       full | diagonal: shape of C. full matches scipy.
-  //   scale = 1               multiplies the bandwidth factor (H scales with its square);
-  //                           > 0. Below 1 sharpens the prior, above 1 smooths it.
-  //   evaluation = grid       exact | truncated | grid. grid needs a 2-D latent space;
-  //                           use truncated for other dimensions.
-  //   grid_resolution = 4     grid nodes per kernel standard deviation (> 0). Error
-  //                           falls with its square; node count grows with it squared.
-  //   grid_margin = 4         grid extent beyond the data's bounding box, in kernel
-  //                           standard deviations (>= 0).
-  //   grid_max_nodes = 4000000  fit fails rather than build a larger grid (memory guard:
-  //                           8 bytes a node).
-  //   cutoff = 8              truncation radius beyond the nearest kernel, in kernel
-  //                           standard deviations (> 0), for truncated and grid.
-  //   loo_max_points = 1000   size of the evaluation subset S of rule = loo (>= 2).
-  static std::vector<ParameterSpec> parameters();
+  enum class Rule { Scott, Silverman, Loo };
+  enum class Covariance { Full, Diagonal };
+  enum class Evaluation { Auto, Exact, Truncated, Grid };
+
+  // Hyper-parameters; each is declared once in options() (name, doc, range or choices), the
+  // member initialisers are the defaults.
+  struct Options {
+    Rule rule = Rule::Scott;                   // see above
+    Covariance covariance = Covariance::Full;  // shape of C; full matches scipy
+    double scale = 1.0;                        // multiplies the bandwidth factor
+    Evaluation evaluation = Evaluation::Auto;  // grid for d = 2, 3; truncated otherwise
+    double grid_resolution = 4.0;              // grid nodes per kernel standard deviation
+    double grid_margin = 4.0;                  // grid extent beyond the data, in kernel sds
+    std::int64_t grid_max_nodes = 4000000;     // memory guard: 8 bytes a node
+    double cutoff = 8.0;                       // truncation radius beyond the nearest kernel
+    std::int64_t loo_max_points = 1000;        // |S| of rule = loo
+  };
+  static const OptionTable<Options>& options();
+  static std::vector<ParameterSpec> parameters() { return options().specs(); }
+
   explicit GaussianKde(const ParameterValues& values);
+  explicit GaussianKde(Options options);
   ~GaussianKde() override;
   GaussianKde(const GaussianKde&) = delete;
   GaussianKde& operator=(const GaussianKde&) = delete;
@@ -81,36 +91,38 @@ class GaussianKde final : public Prior {
   void save(StateArchive& archive) const override;
   void load(const StateArchive& archive) override;
 
+  // ReportsFit: the fit report (points, rule, factor, evaluation) and the bandwidth factor.
+  std::string fit_report() const override;
+  std::vector<FitValue> fit_values() const override;
+
   // Log density by a given method regardless of `evaluation` (for accuracy checks).
   void log_density_exact(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> out) const;
   void log_density_truncated(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> out) const;
 
+  // The evaluation in use for a d-dimensional fit (resolves auto).
+  Evaluation evaluation_for(Eigen::Index d) const;
+
   // Fitted state (throw before fit/load).
   double factor() const;                          // bandwidth factor (before `scale`)
   const Eigen::MatrixXd& kernel_covariance() const;  // H
-  const std::string& fit_report() const;
-  Eigen::Index grid_nodes() const;                // 0 unless evaluation = grid
+  Eigen::Index grid_nodes() const;                // 0 unless the evaluation in use is grid
 
  private:
   struct Index;  // kd-tree over the whitened points (nanoflann), defined in the .cpp
   void require_fitted(const char* what) const;
   void build(const Eigen::MatrixXd& X, const Eigen::MatrixXd& H, double factor);
+  void build_grid();  // grid geometry and values_ (evaluation = grid)
   double log_sum_truncated(const double* z) const;  // log sum_j exp(-|z - z_j|^2 / 2)
   double log_sum_exact(const double* z) const;
-  void fill_grid();  // values_ from the separable kernel tables (see the .cpp)
+  void fill_grid_2d();  // values_ from the separable kernel tables (see the .cpp)
+  void fill_grid_3d();
+  void log_density_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::VectorXd> out) const;
   void whiten(const MatrixRef& Xq, Eigen::MatrixXd& Zq) const;
 
-  std::string rule_ = "scott";
-  std::string covariance_ = "full";
-  double scale_ = 1.0;
-  std::string evaluation_ = "grid";
-  double grid_resolution_ = 4.0;
-  double grid_margin_ = 4.0;
-  long long grid_max_nodes_ = 4000000;
-  double cutoff_ = 8.0;
-  long long loo_max_points_ = 1000;
+  Options options_;
 
   bool fitted_ = false;
+  Evaluation evaluation_ = Evaluation::Exact;  // options_.evaluation resolved for the fitted d
   Eigen::MatrixXd points_;     // N x d training points
   Eigen::MatrixXd H_;          // kernel covariance
   Eigen::MatrixXd chol_;       // lower Cholesky factor L of H
@@ -119,11 +131,11 @@ class GaussianKde final : public Prior {
   double log_norm_ = 0.0;      // -log N - d/2 log(2 pi) - log det L
   std::string report_;
   std::unique_ptr<Index> index_;
-  // Grid (evaluation = grid): values_[iy * nx_ + ix] = log density at node
-  // (origin_ + (ix, iy) / grid_resolution_) in whitened coordinates.
+  // Grid (evaluation = grid): values_[(iz * ny_ + iy) * nx_ + ix] = log density at node
+  // origin_ + (ix, iy, iz) / grid_resolution in whitened coordinates (nz_ = 1 in 2-D).
   std::vector<double> values_;
-  Eigen::Index nx_ = 0, ny_ = 0;
-  double origin_[2] = {0, 0};
+  Eigen::Index nx_ = 0, ny_ = 0, nz_ = 0;
+  double origin_[3] = {0, 0, 0};
   double spacing_ = 0.0;
 };
 

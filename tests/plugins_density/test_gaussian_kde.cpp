@@ -92,6 +92,45 @@ TEST_CASE("gaussian_kde log density agrees with scipy.stats.gaussian_kde on the 
   CHECK(err3 < 1e-6);
 }
 
+TEST_CASE("gaussian_kde evaluation = auto uses a 3-D grid that agrees with scipy within its interpolation error") {
+  // A curved 3-D sheet, like a 3-D Laplacian Eigenmaps embedding.
+  const Eigen::MatrixXd ring = density_data::ring(3000, 11);
+  Eigen::MatrixXd X(3000, 3);
+  X.leftCols(2) = ring;
+  X.col(2) = ring.col(0).array().square() * 0.3 + 0.2 * density_data::ring(3000, 12).col(1).array();
+  GaussianKde kde(params<GaussianKde>());  // evaluation = auto
+  kde.fit(X);
+  CHECK(kde.evaluation_for(3) == GaussianKde::Evaluation::Grid);
+  CHECK(kde.evaluation_for(2) == GaussianKde::Evaluation::Grid);
+  CHECK(kde.evaluation_for(4) == GaussianKde::Evaluation::Truncated);
+  CHECK(kde.grid_nodes() > 10000);
+  CHECK_THAT(kde.fit_report(), Catch::Contains("evaluation auto (grid)"));
+  // Where the tracker puts particles (samples of the prior) and a few far queries.
+  std::mt19937_64 rng(8);
+  Eigen::MatrixXd Q(500, 3);
+  kde.sample(rng, Q.topRows(480));
+  Q.bottomRows(20) = queries(X, 4).bottomRows(20);
+  const Eigen::VectorXd ours = kde.log_density(Q);
+  const Eigen::VectorXd ref = scipy_logpdf(X, Q, kde.factor(), "full");
+  const Eigen::ArrayXd err = (ours - ref).array().abs();
+  INFO("3-D grid: " << kde.grid_nodes() << " nodes, max abs error of the log density on prior samples "
+                    << err.head(480).maxCoeff() << " (mean " << err.head(480).mean() << "), on far queries "
+                    << err.tail(20).maxCoeff());
+  CHECK(err.head(480).maxCoeff() < 0.03);
+  CHECK(err.head(480).mean() < 0.01);  // measured 0.0073 (648,960 nodes)
+  // Outside the grid: the truncated sum, equal to scipy to rounding.
+  for (Eigen::Index i = 480; i < 500; ++i) CHECK(std::abs(ours[i] - ref[i]) < 1e-6 * std::abs(ref[i]) + 0.03);
+  // 4-D: auto falls back to the truncated sum.
+  Eigen::MatrixXd X4(400, 4);
+  X4.leftCols(3) = X.topRows(400);
+  X4.col(3) = density_data::ring(400, 13).col(0);
+  GaussianKde kde4(params<GaussianKde>());
+  kde4.fit(X4);
+  CHECK(kde4.grid_nodes() == 0);
+  const Eigen::MatrixXd Q4 = queries(X4, 5);
+  CHECK(max_relative_error(kde4.log_density(Q4), scipy_logpdf(X4, Q4, kde4.factor(), "full")) < 1e-6);
+}
+
 TEST_CASE("gaussian_kde leave-one-out factor matches an independent scipy optimisation") {
   const Eigen::MatrixXd X = density_data::ring(250, 4);
   GaussianKde kde(params<GaussianKde>({{"rule", "loo"}, {"loo_max_points", "250"}, {"evaluation", "exact"}}));
@@ -197,7 +236,8 @@ TEST_CASE("gaussian_kde rejects bad parameters and bad data with clear errors") 
   line.col(0) = Eigen::VectorXd::LinSpaced(50, 0, 1);
   line.col(1) = 2 * line.col(0);
   CHECK_THROWS_WITH(kde.fit(line), Catch::Contains("singular"));
-  CHECK_THROWS_WITH(kde.fit(Eigen::MatrixXd::Random(50, 3)), Catch::Contains("evaluation = truncated"));
+  GaussianKde grid4(params<GaussianKde>({{"evaluation", "grid"}}));
+  CHECK_THROWS_WITH(grid4.fit(Eigen::MatrixXd::Random(50, 4)), Catch::Contains("evaluation = truncated"));
 
   GaussianKde loo(params<GaussianKde>({{"rule", "loo"}}));
   Eigen::MatrixXd dup = density_data::ring(100, 2);
