@@ -13,8 +13,8 @@
 #include "curve_data.hpp"
 #include "manitrack/sdk/archive.hpp"
 #include "manitrack/sdk/parameters.hpp"
-#include "nadaraya_watson.hpp"
-#include "rbf_regression.hpp"
+#include "nadaraya_watson/nadaraya_watson.hpp"
+#include "rbf_regression/rbf_regression.hpp"
 
 namespace {
 

@@ -20,7 +20,7 @@
 #include "manitrack/data/dataset.hpp"
 #include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/parameters.hpp"
-#include "nadaraya_watson.hpp"
+#include "nadaraya_watson/nadaraya_watson.hpp"
 
 using manitrack::plugins::NadarayaWatson;
 

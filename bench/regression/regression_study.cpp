@@ -19,8 +19,8 @@
 
 #include "curve_data.hpp"
 #include "manitrack/sdk/parameters.hpp"
-#include "nadaraya_watson.hpp"
-#include "rbf_regression.hpp"
+#include "nadaraya_watson/nadaraya_watson.hpp"
+#include "rbf_regression/rbf_regression.hpp"
 
 using manitrack::plugins::NadarayaWatson;
 using manitrack::plugins::RbfRegression;

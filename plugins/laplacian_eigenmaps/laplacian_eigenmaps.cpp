@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -11,6 +12,7 @@
 #include <Spectra/SymEigsShiftSolver.h>
 #include <Spectra/SymEigsSolver.h>
 
+#include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -216,243 +218,181 @@ const char* info_text(Spectra::CompInfo info) {
   return "unknown";
 }
 
-}  // namespace
+using Options = LaplacianEigenmaps::Options;
 
-std::vector<ParameterSpec> LaplacianEigenmaps::parameters() {
-  return {
-      {"k", ParameterType::Int, "10",
-       "neighbours per graph row before union symmetrisation; raise when the graph falls apart", {}, "[1, 100000]"},
-      {"t", ParameterType::Real, "0",
-       "heat-kernel width in squared pose distance; 0 = auto (mean squared kNN distance)", {}, "[0, )"},
-      {"d_x", ParameterType::Int, "2", "latent dimension (the paper: 2)", {}, "[1, 1000]"},
-      {"temporal_exclusion", ParameterType::Int, "0",
-       "rows of one recording within +-n frames are not neighbours (0 = the paper)", {}, "[0, )"},
-      {"subsample", ParameterType::Int, "1",
-       "graph on every n-th frame per recording; other rows interpolated by heat-weighted kNN", {}, "[1, )"},
-      {"connect", ParameterType::String, "join",
-       "disconnected graph: join (shortest edges between components), bridge (kNN across components), "
-       "grow (double k), error",
-       {"join", "bridge", "grow", "error"}},
-      {"normalisation", ParameterType::String, "unit_variance",
-       "unit_variance: zero-mean unit-variance columns; degree: v^T D v = 1; sign: largest |entry| > 0",
-       {"unit_variance", "degree"}},
-      {"eigensolver", ParameterType::String, "shift_invert",
-       "shift_invert (Spectra shift-invert, sparse LDL^T) or lanczos (Spectra products only)",
-       {"shift_invert", "lanczos"}},
-  };
-}
+// Step 1: which rows form the graph. Recording id per row; graph rows = every subsample-th frame
+// of each recording, the others are interpolated at the end (step 6).
+struct Rows {
+  std::vector<int> recording;
+  std::vector<Index> graph, other;
+};
 
-LaplacianEigenmaps::LaplacianEigenmaps(const ParameterValues& values) {
-  // Range-checked as the int they are stored in (a 64-bit check then a narrowing cast let
-  // subsample = 4294967296 through as 0: a division by zero).
-  const auto k = values.get_int_as<int>("k", 1, 100000);
-  const auto d_x = values.get_int_as<int>("d_x", 1, 1000);
-  const auto excl = values.get_int_as<int>("temporal_exclusion", 0);
-  const auto sub = values.get_int_as<int>("subsample", 1);
-  t_ = values.get_real("t");
-  connect_ = values.get_string("connect");
-  normalisation_ = values.get_string("normalisation");
-  eigensolver_ = values.get_string("eigensolver");
-  const std::string ctx = values.context().empty() ? where() : values.context();
-  if (k < 1 || k > 100000) throw Error(ctx + ": parameter 'k' must be in [1, 100000], found " + std::to_string(k));
-  if (d_x < 1 || d_x > 1000) throw Error(ctx + ": parameter 'd_x' must be in [1, 1000], found " + std::to_string(d_x));
-  if (excl < 0) throw Error(ctx + ": parameter 'temporal_exclusion' must be >= 0, found " + std::to_string(excl));
-  if (sub < 1) throw Error(ctx + ": parameter 'subsample' must be >= 1, found " + std::to_string(sub));
-  if (t_ < 0) throw Error(ctx + ": parameter 't' must be >= 0 (0 = auto), found " + std::to_string(t_));
-  if (connect_ != "join" && connect_ != "bridge" && connect_ != "grow" && connect_ != "error")
-    throw Error(ctx + ": parameter 'connect' must be join, bridge, grow or error, found '" + connect_ + "'");
-  if (normalisation_ != "unit_variance" && normalisation_ != "degree")
-    throw Error(ctx + ": parameter 'normalisation' must be unit_variance or degree, found '" + normalisation_ + "'");
-  if (eigensolver_ != "shift_invert" && eigensolver_ != "lanczos")
-    throw Error(ctx + ": parameter 'eigensolver' must be shift_invert or lanczos, found '" + eigensolver_ + "'");
-  k_ = static_cast<int>(k);
-  d_x_ = static_cast<Index>(d_x);
-  temporal_exclusion_ = static_cast<int>(excl);
-  subsample_ = static_cast<int>(sub);
-}
-
-Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
-                                                  const std::vector<Index>& sequence_starts) {
-  fitted_ = false;  // a fit that throws leaves no half-updated state behind
-  const Index N = Y.rows();
-  if (Y.cols() < 1) throw Error(where() + ": fit_transform needs poses with at least one column, found 0");
-  for (Index c = 0; c < Y.cols(); ++c)
-    for (Index r = 0; r < N; ++r)
-      if (!std::isfinite(Y(r, c)))
-        throw Error(where() + ": pose row " + std::to_string(r) + ", column " + std::to_string(c) +
-                    " is not finite; clean NaN/inf poses before fitting");
-  if (sequence_starts.empty() || sequence_starts.front() != 0)
-    throw Error(where() + ": sequence_starts must begin with row 0 (one entry per recording)");
-  for (std::size_t s = 1; s < sequence_starts.size(); ++s)
-    if (sequence_starts[s] <= sequence_starts[s - 1] || sequence_starts[s] >= N)
-      throw Error(where() + ": sequence_starts must be strictly increasing row indices below N = " +
-                  std::to_string(N) + ", entry " + std::to_string(s) + " is " +
-                  std::to_string(sequence_starts[s]));
-
-  // Recording id per row; graph rows = every subsample-th frame of each recording.
-  std::vector<int> recording(static_cast<std::size_t>(N));
-  std::vector<Index> graph_rows, other_rows;
+Rows split_rows(Index N, const std::vector<Index>& sequence_starts, const Options& o) {
+  Rows rows;
+  rows.recording.resize(static_cast<std::size_t>(N));
   for (std::size_t s = 0; s < sequence_starts.size(); ++s) {
     const Index begin = sequence_starts[s];
-    const Index end = s + 1 < sequence_starts.size() ? sequence_starts[s + 1] : N;
+    const Index end = sequence_end(sequence_starts, s, N);
     for (Index r = begin; r < end; ++r) {
-      recording[r] = static_cast<int>(s);
-      ((r - begin) % subsample_ == 0 ? graph_rows : other_rows).push_back(r);
+      rows.recording[r] = static_cast<int>(s);
+      ((r - begin) % o.subsample == 0 ? rows.graph : rows.other).push_back(r);
     }
   }
-  const Index n = static_cast<Index>(graph_rows.size());
-  if (n < k_ + 1)
-    throw Error(where() + ": k = " + std::to_string(k_) + " needs at least " + std::to_string(k_ + 1) +
-                " graph rows, found " + std::to_string(n) + " (N = " + std::to_string(N) +
-                ", subsample = " + std::to_string(subsample_) + ")");
-  if (n < d_x_ + 3)
-    throw Error(where() + ": d_x = " + std::to_string(d_x_) + " needs at least " + std::to_string(d_x_ + 3) +
-                " graph rows, found " + std::to_string(n));
+  return rows;
+}
 
-  Eigen::MatrixXd P(n, Y.cols());
-  for (Index i = 0; i < n; ++i) P.row(i) = Y.row(graph_rows[i]);
-  const int excl = temporal_exclusion_;
-  auto excluded = [&](Index i, Index j) {
-    if (i == j) return true;
-    if (excl == 0) return false;
-    const Index a = graph_rows[i], b = graph_rows[j];
-    return recording[a] == recording[b] && std::abs(a - b) <= excl;
-  };
+// The graph over the rows P (one per graph row) as it is built up by steps 2-4.
+struct Graph {
+  Index n = 0;
+  int k = 0;                  // neighbours actually used (connect = grow may raise it)
+  Neighbours nb;              // kNN lists of the final k
+  std::vector<Edge> edges;    // undirected, kNN union, then bridge and join edges
+  UnionFind uf{0};
+  std::vector<Index> sizes;   // component sizes, largest first
+  double t = 0;               // heat width of kNN and join edges
+  double t_bridge = 0;        // heat width of bridge edges (0: none)
+};
 
-  std::ostringstream report;
-  report << "laplacian_eigenmaps: N = " << N << " rows x " << Y.cols() << " dims, " << sequence_starts.size()
-         << " recordings, graph on " << n << " rows (subsample " << subsample_ << ", temporal_exclusion "
-         << excl << ")\n";
-
-  // kNN graph; `grow` retries with doubled k until one component remains.
-  int k = k_;
-  Neighbours nb;
-  std::vector<Edge> edges;
-  UnionFind uf(n);
-  std::vector<Index> sizes;
+// Step 2: the union-symmetrised kNN graph; connect = grow doubles k until one component remains.
+template <class Excluded>
+Graph knn_graph(const Eigen::MatrixXd& P, const Options& o, Excluded&& excluded, std::ostringstream& report) {
+  Graph g;
+  g.n = P.rows();
+  g.k = o.k;
   for (;;) {
-    nb = knn(P, P, k, excluded);
-    edges = union_edges(nb, n);
-    uf = UnionFind(n);
-    for (const Edge& e : edges) uf.unite(e.i, e.j);
-    sizes = component_sizes(uf, n);
-    if (sizes.size() == 1 || connect_ != "grow") break;
-    if (k >= n - 1)
-      throw Error(where() + ": the kNN graph stays disconnected (" + std::to_string(sizes.size()) +
-                  " components) even at k = " + std::to_string(k) +
+    g.nb = knn(P, P, g.k, excluded);
+    g.edges = union_edges(g.nb, g.n);
+    g.uf = UnionFind(g.n);
+    for (const Edge& e : g.edges) g.uf.unite(e.i, e.j);
+    g.sizes = component_sizes(g.uf, g.n);
+    if (g.sizes.size() == 1 || o.connect != LaplacianEigenmaps::Connect::Grow) break;
+    if (g.k >= g.n - 1)
+      throw Error(where() + ": the kNN graph stays disconnected (" + std::to_string(g.sizes.size()) +
+                  " components) even at k = " + std::to_string(g.k) +
                   " because temporal_exclusion forbids every joining edge; lower temporal_exclusion");
-    report << "  k = " << k << ": " << sizes.size() << " components (" << sizes_text(sizes)
+    report << "  k = " << g.k << ": " << g.sizes.size() << " components (" << sizes_text(g.sizes)
            << "), growing k\n";
-    k = static_cast<int>(std::min<Index>(2 * static_cast<Index>(k), n - 1));
+    g.k = static_cast<int>(std::min<Index>(2 * static_cast<Index>(g.k), g.n - 1));
   }
-  k_used_ = k;
+  return g;
+}
 
-  double t = t_;
-  if (t == 0.0) {
-    double sum = 0;
-    for (double d : nb.d2) sum += d;
-    t = sum / static_cast<double>(nb.d2.size());
-    if (!(t > 0))
-      throw Error(where() + ": every k-nearest-neighbour distance is zero (the poses are duplicates of "
-                            "each other), so t cannot be chosen from the data; remove duplicate poses");
+// Step 2b: the heat width t, given or the mean squared kNN distance.
+double heat_width(const Graph& g, const Options& o) {
+  if (o.t != 0.0) return o.t;
+  double sum = 0;
+  for (double d : g.nb.d2) sum += d;
+  const double t = sum / static_cast<double>(g.nb.d2.size());
+  if (!(t > 0))
+    throw Error(where() + ": every k-nearest-neighbour distance is zero (the poses are duplicates of "
+                          "each other), so t cannot be chosen from the data; remove duplicate poses");
+  return t;
+}
+
+// Step 3 (connect = bridge): every graph row also links to its k nearest rows in other
+// components, weighted with their own heat width t_bridge (mean squared bridge distance):
+// components that are far apart in pose space (e.g. styles of one activity) are glued along
+// their most similar poses instead of hanging on one weak edge.
+template <class Excluded>
+void bridge_components(const Eigen::MatrixXd& P, Graph& g, Excluded&& excluded, std::ostringstream& report) {
+  const Index n = g.n;
+  std::vector<Index> label(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) label[i] = g.uf.find(i);
+  const int kb = static_cast<int>(std::min<Index>(g.k, n - g.sizes.front()));
+  const Neighbours cross = knn(P, P, kb, [&](Index i, Index j) { return label[i] == label[j] || excluded(i, j); });
+  double sum = 0;
+  for (double d : cross.d2) sum += d;
+  g.t_bridge = sum / static_cast<double>(cross.d2.size());
+  if (!(g.t_bridge > 0)) g.t_bridge = g.t;
+  std::vector<Edge> bridges = union_edges(cross, n);
+  for (Edge& e : bridges) {
+    e.bridge = true;
+    g.uf.unite(e.i, e.j);
   }
-  t_used_ = t;
-  report << "  kNN graph: k = " << k << ", " << edges.size() << " undirected edges after union, t = " << t
-         << (t_ == 0.0 ? " (auto: mean squared kNN distance)" : " (given)") << "\n";
+  report << "  graph has " << g.sizes.size() << " components (" << sizes_text(g.sizes) << "); bridged with "
+         << bridges.size() << " edges to the " << kb << " nearest rows of other components, t_bridge = "
+         << g.t_bridge << " = " << g.t_bridge / g.t << " t\n";
+  g.edges.insert(g.edges.end(), bridges.begin(), bridges.end());
+  g.sizes = component_sizes(g.uf, n);
+}
 
-  double t_bridge = 0;
-  if (sizes.size() > 1 && connect_ == "bridge") {
-    // Every graph row also links to its k nearest rows in other components, weighted
-    // with their own heat width t_bridge (mean squared bridge distance): components that
-    // are far apart in pose space (e.g. styles of one activity) are glued along their
-    // most similar poses instead of hanging on one weak edge.
+// Step 4 (connect = join, and after bridge): Boruvka rounds, each component adds its shortest
+// allowed edge to another component until one remains.
+template <class Excluded>
+void join_components(const Eigen::MatrixXd& P, Graph& g, Excluded&& excluded, std::ostringstream& report) {
+  const Index n = g.n;
+  report << "  graph has " << g.sizes.size() << " components (" << sizes_text(g.sizes) << "); joining\n";
+  std::size_t added = 0;
+  double longest = 0;
+  while (g.sizes.size() > 1) {
     std::vector<Index> label(static_cast<std::size_t>(n));
-    for (Index i = 0; i < n; ++i) label[i] = uf.find(i);
-    const int kb = static_cast<int>(std::min<Index>(k, n - sizes.front()));
-    const Neighbours cross =
-        knn(P, P, kb, [&](Index i, Index j) { return label[i] == label[j] || excluded(i, j); });
-    double sum = 0;
-    for (double d : cross.d2) sum += d;
-    t_bridge = sum / static_cast<double>(cross.d2.size());
-    if (!(t_bridge > 0)) t_bridge = t;
-    std::vector<Edge> bridges = union_edges(cross, n);
-    for (Edge& e : bridges) {
-      e.bridge = true;
-      uf.unite(e.i, e.j);
-    }
-    report << "  graph has " << sizes.size() << " components (" << sizes_text(sizes) << "); bridged with "
-           << bridges.size() << " edges to the " << kb << " nearest rows of other components, t_bridge = "
-           << t_bridge << " = " << t_bridge / t << " t\n";
-    edges.insert(edges.end(), bridges.begin(), bridges.end());
-    sizes = component_sizes(uf, n);
-  }
-  if (sizes.size() > 1) {
-    if (connect_ == "error")
-      throw Error(where() + ": the kNN graph has " + std::to_string(sizes.size()) + " components (sizes " +
-                  sizes_text(sizes) + "); raise k, set temporal_exclusion/subsample, or connect = join|bridge|grow");
-    // Boruvka rounds: each component adds its shortest allowed edge to another component.
-    report << "  graph has " << sizes.size() << " components (" << sizes_text(sizes) << "); joining\n";
-    std::size_t added = 0;
-    double longest = 0;
-    while (sizes.size() > 1) {
-      std::vector<Index> label(static_cast<std::size_t>(n));
-      for (Index i = 0; i < n; ++i) label[i] = uf.find(i);
-      std::vector<Edge> best(static_cast<std::size_t>(n), Edge{-1, -1, std::numeric_limits<double>::infinity()});
-      scan_distance_tiles(P, P, [&](Index i, const double* d2) {
-        Edge& b = best[label[i]];
-        for (Index j = 0; j < n; ++j)
-          if (d2[j] < b.d2 && label[j] != label[i] && !excluded(i, j)) b = Edge{i, j, d2[j]};
-      });
-      bool progress = false;
-      for (Index c = 0; c < n; ++c) {
-        Edge e = best[c];
-        if (e.i < 0) continue;
-        if (uf.unite(e.i, e.j)) {
-          e.d2 = exact_d2(P, e.i, P, e.j);
-          if (e.i > e.j) std::swap(e.i, e.j);
-          edges.push_back(e);
-          longest = std::max(longest, e.d2);
-          ++added;
-          progress = true;
-        }
+    for (Index i = 0; i < n; ++i) label[i] = g.uf.find(i);
+    std::vector<Edge> best(static_cast<std::size_t>(n), Edge{-1, -1, std::numeric_limits<double>::infinity()});
+    scan_distance_tiles(P, P, [&](Index i, const double* d2) {
+      Edge& b = best[label[i]];
+      for (Index j = 0; j < n; ++j)
+        if (d2[j] < b.d2 && label[j] != label[i] && !excluded(i, j)) b = Edge{i, j, d2[j]};
+    });
+    bool progress = false;
+    for (Index c = 0; c < n; ++c) {
+      Edge e = best[c];
+      if (e.i < 0) continue;
+      if (g.uf.unite(e.i, e.j)) {
+        e.d2 = exact_d2(P, e.i, P, e.j);
+        if (e.i > e.j) std::swap(e.i, e.j);
+        g.edges.push_back(e);
+        longest = std::max(longest, e.d2);
+        ++added;
+        progress = true;
       }
-      if (!progress)
-        throw Error(where() + ": cannot join the graph's components: temporal_exclusion forbids every "
-                              "edge between them; lower temporal_exclusion");
-      sizes = component_sizes(uf, n);
     }
-    report << "  joined with " << added << (added == 1 ? " edge" : " edges") << " (longest squared distance " << longest << " = "
-           << longest / t << " t, weight " << std::exp(-longest / t) << ")\n";
-  } else if (t_bridge == 0) {
-    report << "  graph is connected\n";
+    if (!progress)
+      throw Error(where() + ": cannot join the graph's components: temporal_exclusion forbids every "
+                            "edge between them; lower temporal_exclusion");
+    g.sizes = component_sizes(g.uf, n);
   }
+  report << "  joined with " << added << (added == 1 ? " edge" : " edges") << " (longest squared distance " << longest
+         << " = " << longest / g.t << " t, weight " << std::exp(-longest / g.t) << ")\n";
+}
 
-  // W (symmetric), degrees, L_sym = I - D^-1/2 W D^-1/2. Weights are floored at the
-  // smallest normal double so a very long join edge cannot underflow to a cut.
+// Step 5a: W (symmetric) and the degrees. Weights are floored at the smallest normal double so a
+// very long join edge cannot underflow to a cut.
+Eigen::VectorXd build_affinity(const Graph& g, Eigen::SparseMatrix<double>& W) {
   std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(edges.size() * 2);
-  Eigen::VectorXd degree = Eigen::VectorXd::Zero(n);
-  for (const Edge& e : edges) {
-    const double w = std::max(std::exp(-e.d2 / (e.bridge ? t_bridge : t)), std::numeric_limits<double>::min());
+  triplets.reserve(g.edges.size() * 2);
+  Eigen::VectorXd degree = Eigen::VectorXd::Zero(g.n);
+  for (const Edge& e : g.edges) {
+    const double w = std::max(std::exp(-e.d2 / (e.bridge ? g.t_bridge : g.t)), std::numeric_limits<double>::min());
     triplets.emplace_back(e.i, e.j, w);
     triplets.emplace_back(e.j, e.i, w);
     degree[e.i] += w;
     degree[e.j] += w;
   }
-  affinity_.resize(n, n);
-  affinity_.setFromTriplets(triplets.begin(), triplets.end());
-  const Eigen::VectorXd inv_sqrt_deg = degree.cwiseSqrt().cwiseInverse();
+  W.resize(g.n, g.n);
+  W.setFromTriplets(triplets.begin(), triplets.end());
+  return degree;
+}
 
-  // The trivial eigenvector of L_sym (lambda = 0) is u0 = D^1/2 1; it is deflated
-  // exactly, so the solvers look for the d_x wanted eigenpairs only.
+// Step 5b: the d_x smallest non-trivial eigenpairs of L_sym = I - D^-1/2 W D^-1/2. The trivial
+// eigenvector u0 = D^1/2 1 (lambda = 0) is deflated exactly, so the solvers look for the wanted
+// eigenpairs only. Returns the eigenvalues ascending and V = D^-1/2 U, one column each.
+struct Spectrum {
+  Eigen::VectorXd eigenvalues;
+  Eigen::MatrixXd vectors;  // n x d_x
+  Index iterations = 0;
+};
+
+Spectrum smallest_eigenpairs(const Eigen::SparseMatrix<double>& W, const Eigen::VectorXd& degree, const Options& o) {
+  const Index n = W.rows();
+  const Eigen::VectorXd inv_sqrt_deg = degree.cwiseSqrt().cwiseInverse();
   const Eigen::VectorXd u0 = degree.cwiseSqrt().normalized();
-  const Index nev = d_x_;
+  const Index nev = o.d_x;
   const Index ncv = std::min<Index>(n, std::max<Index>(2 * nev + 1, 20));
   Eigen::VectorXd lambda;
   Eigen::MatrixXd U;
-  Index iterations = 0;
-  if (eigensolver_ == "shift_invert") {
-    Eigen::SparseMatrix<double> Lsym = -(inv_sqrt_deg.asDiagonal() * affinity_ * inv_sqrt_deg.asDiagonal());
+  Spectrum out;
+  if (o.eigensolver == LaplacianEigenmaps::Eigensolver::ShiftInvert) {
+    Eigen::SparseMatrix<double> Lsym = -(inv_sqrt_deg.asDiagonal() * W * inv_sqrt_deg.asDiagonal());
     Eigen::SparseMatrix<double> I(n, n);
     I.setIdentity();
     Lsym += I;
@@ -469,9 +409,9 @@ Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
                   "; try eigensolver = lanczos or a larger k");
     lambda = eigs.eigenvalues();
     U = eigs.eigenvectors();
-    iterations = eigs.num_iterations();
+    out.iterations = eigs.num_iterations();
   } else {
-    const Eigen::SparseMatrix<double> M = inv_sqrt_deg.asDiagonal() * affinity_ * inv_sqrt_deg.asDiagonal();
+    const Eigen::SparseMatrix<double> M = inv_sqrt_deg.asDiagonal() * W * inv_sqrt_deg.asDiagonal();
     Spectra::SparseSymMatProd<double> inner(M);
     Deflated<Spectra::SparseSymMatProd<double>> op(inner, u0);
     Spectra::SymEigsSolver<Deflated<Spectra::SparseSymMatProd<double>>> eigs(
@@ -483,48 +423,54 @@ Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
                   " (clustered small eigenvalues); use eigensolver = shift_invert");
     lambda = 1.0 - eigs.eigenvalues().array();
     U = eigs.eigenvectors();
-    iterations = eigs.num_iterations();
+    out.iterations = eigs.num_iterations();
   }
   std::vector<Index> order(static_cast<std::size_t>(nev));
   std::iota(order.begin(), order.end(), Index{0});
   std::sort(order.begin(), order.end(), [&](Index a, Index b) { return lambda[a] < lambda[b]; });
-  eigenvalues_.resize(d_x_);
-  Eigen::MatrixXd Vg(n, d_x_);
-  for (Index c = 0; c < d_x_; ++c) {
-    eigenvalues_[c] = lambda[order[c]];
-    Vg.col(c) = inv_sqrt_deg.cwiseProduct(U.col(order[c]));
+  out.eigenvalues.resize(nev);
+  out.vectors.resize(n, nev);
+  for (Index c = 0; c < nev; ++c) {
+    out.eigenvalues[c] = lambda[order[c]];
+    out.vectors.col(c) = inv_sqrt_deg.cwiseProduct(U.col(order[c]));
   }
-  report << "  eigensolver " << eigensolver_ << " (trivial eigenvector deflated): " << iterations
-         << " restarts, lambda =";
-  for (Index c = 0; c < d_x_; ++c) report << " " << eigenvalues_[c];
-  report << "\n";
+  return out;
+}
 
-  // Every training row: graph rows directly, the others by heat-weighted kNN over graph rows.
-  Eigen::MatrixXd X(N, d_x_);
-  for (Index i = 0; i < n; ++i) X.row(graph_rows[i]) = Vg.row(i);
-  if (!other_rows.empty()) {
-    Eigen::MatrixXd Q(static_cast<Index>(other_rows.size()), Y.cols());
-    for (Index q = 0; q < Q.rows(); ++q) Q.row(q) = Y.row(other_rows[q]);
-    const int ki = static_cast<int>(std::min<Index>(k, n));
-    const Neighbours qn = knn(Q, P, ki, [](Index, Index) { return false; });
-    for (Index q = 0; q < Q.rows(); ++q) {
-      const double d0 = qn.d2[q * ki];
-      Eigen::RowVectorXd acc = Eigen::RowVectorXd::Zero(d_x_);
-      double wsum = 0;
-      for (int p = 0; p < ki; ++p) {
-        const double w = std::exp(-(qn.d2[q * ki + p] - d0) / t);  // relative to the nearest: no underflow
-        acc += w * Vg.row(qn.idx[q * ki + p]);
-        wsum += w;
-      }
-      X.row(other_rows[q]) = acc / wsum;
+// Step 6: every training row: graph rows directly, the others by heat-weighted kNN over the
+// graph rows (weights relative to the nearest, so nothing underflows).
+Eigen::MatrixXd embed_rows(const MatrixRef& Y, const Eigen::MatrixXd& P, const Rows& rows, const Eigen::MatrixXd& Vg,
+                           int k, double t, std::ostringstream& report) {
+  const Index n = P.rows(), d_x = Vg.cols();
+  Eigen::MatrixXd X(Y.rows(), d_x);
+  for (Index i = 0; i < n; ++i) X.row(rows.graph[i]) = Vg.row(i);
+  if (rows.other.empty()) return X;
+  Eigen::MatrixXd Q(static_cast<Index>(rows.other.size()), Y.cols());
+  for (Index q = 0; q < Q.rows(); ++q) Q.row(q) = Y.row(rows.other[q]);
+  const int ki = static_cast<int>(std::min<Index>(k, n));
+  const Neighbours qn = knn(Q, P, ki, [](Index, Index) { return false; });
+  for (Index q = 0; q < Q.rows(); ++q) {
+    const double d0 = qn.d2[q * ki];
+    Eigen::RowVectorXd acc = Eigen::RowVectorXd::Zero(d_x);
+    double wsum = 0;
+    for (int p = 0; p < ki; ++p) {
+      const double w = std::exp(-(qn.d2[q * ki + p] - d0) / t);
+      acc += w * Vg.row(qn.idx[q * ki + p]);
+      wsum += w;
     }
-    report << "  " << other_rows.size() << " skipped rows interpolated from their " << ki
-           << " nearest graph rows\n";
+    X.row(rows.other[q]) = acc / wsum;
   }
+  report << "  " << rows.other.size() << " skipped rows interpolated from their " << ki << " nearest graph rows\n";
+  return X;
+}
 
-  for (Index c = 0; c < d_x_; ++c) {
+// Step 7: unit_variance centres and scales each column (population variance over all rows);
+// both normalisations give each column the sign that makes its largest |entry| positive.
+void normalise(Eigen::MatrixXd& X, const Options& o) {
+  const Index N = X.rows();
+  for (Index c = 0; c < X.cols(); ++c) {
     auto col = X.col(c);
-    if (normalisation_ == "unit_variance") {
+    if (o.normalisation == LaplacianEigenmaps::Normalisation::UnitVariance) {
       col.array() -= col.mean();
       const double sd = std::sqrt(col.squaredNorm() / static_cast<double>(N));
       if (!(sd > 0))
@@ -535,10 +481,104 @@ Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y,
     col.cwiseAbs().maxCoeff(&arg);
     if (col[arg] < 0) col = -col;
   }
-  report << "  normalisation " << normalisation_ << " (sign: largest |entry| of each column positive)";
+}
+
+}  // namespace
+
+const OptionTable<LaplacianEigenmaps::Options>& LaplacianEigenmaps::options() {
+  static const OptionTable<Options> table =
+      OptionTable<Options>(kName)
+          .integer("k", &Options::k,
+                   "neighbours per graph row before union symmetrisation; raise when the graph falls apart",
+                   "[1, 100000]")
+          .real("t", &Options::t, "heat-kernel width in squared pose distance; 0 = auto (mean squared kNN distance)",
+                "[0, )")
+          .integer("d_x", &Options::d_x, "latent dimension (the paper: 2)", "[1, 1000]")
+          .integer("temporal_exclusion", &Options::temporal_exclusion,
+                   "rows of one recording within +-n frames are not neighbours (0 = the paper)", "[0, )")
+          .integer("subsample", &Options::subsample,
+                   "graph on every n-th frame per recording; other rows interpolated by heat-weighted kNN", "[1, )")
+          .choice("connect", &Options::connect,
+                  {{"join", Connect::Join}, {"bridge", Connect::Bridge}, {"grow", Connect::Grow}, {"error", Connect::Error}},
+                  "disconnected graph: join (shortest edges between components), bridge (kNN across components), "
+                  "grow (double k), error")
+          .choice("normalisation", &Options::normalisation,
+                  {{"unit_variance", Normalisation::UnitVariance}, {"degree", Normalisation::Degree}},
+                  "unit_variance: zero-mean unit-variance columns; degree: v^T D v = 1; sign: largest |entry| > 0")
+          .choice("eigensolver", &Options::eigensolver,
+                  {{"shift_invert", Eigensolver::ShiftInvert}, {"lanczos", Eigensolver::Lanczos}},
+                  "shift_invert (Spectra shift-invert, sparse LDL^T) or lanczos (Spectra products only)");
+  return table;
+}
+
+LaplacianEigenmaps::LaplacianEigenmaps(const ParameterValues& values) : LaplacianEigenmaps(options().parse(values)) {}
+
+// Integer options are parsed as the int they are stored in (get_int_as): a 64-bit check then
+// a narrowing cast let subsample = 4294967296 through as 0, a division by zero.
+LaplacianEigenmaps::LaplacianEigenmaps(Options o) : options_(o), d_x_(o.d_x) { options().validate(options_, where()); }
+
+Eigen::MatrixXd LaplacianEigenmaps::fit_transform(const MatrixRef& Y, const std::vector<Index>& sequence_starts) {
+  fitted_ = false;  // a fit that throws leaves no half-updated state behind
+  const Options& o = options_;
+  const Index N = Y.rows();
+  if (Y.cols() < 1) throw Error(where() + ": fit_transform needs poses with at least one column, found 0");
+  require_finite(Y, where(), "poses");
+  require_sequence_starts(sequence_starts, N, where());
+
+  const Rows rows = split_rows(N, sequence_starts, o);
+  const Index n = static_cast<Index>(rows.graph.size());
+  if (n < o.k + 1)
+    throw Error(where() + ": k = " + std::to_string(o.k) + " needs at least " + std::to_string(o.k + 1) +
+                " graph rows, found " + std::to_string(n) + " (N = " + std::to_string(N) +
+                ", subsample = " + std::to_string(o.subsample) + ")");
+  if (n < o.d_x + 3)
+    throw Error(where() + ": d_x = " + std::to_string(o.d_x) + " needs at least " + std::to_string(o.d_x + 3) +
+                " graph rows, found " + std::to_string(n));
+  Eigen::MatrixXd P(n, Y.cols());
+  for (Index i = 0; i < n; ++i) P.row(i) = Y.row(rows.graph[i]);
+  const int excl = o.temporal_exclusion;
+  auto excluded = [&](Index i, Index j) {
+    if (i == j) return true;
+    if (excl == 0) return false;
+    const Index a = rows.graph[i], b = rows.graph[j];
+    return rows.recording[a] == rows.recording[b] && std::abs(a - b) <= excl;
+  };
+  const std::map<std::string, std::string> named = options().print(o);
+  std::ostringstream report;
+  report << "laplacian_eigenmaps: N = " << N << " rows x " << Y.cols() << " dims, " << sequence_starts.size()
+         << " recordings, graph on " << n << " rows (subsample " << o.subsample << ", temporal_exclusion " << excl
+         << ")\n";
+
+  Graph g = knn_graph(P, o, excluded, report);
+  k_used_ = g.k;
+  g.t = heat_width(g, o);
+  t_used_ = g.t;
+  report << "  kNN graph: k = " << g.k << ", " << g.edges.size() << " undirected edges after union, t = " << g.t
+         << (o.t == 0.0 ? " (auto: mean squared kNN distance)" : " (given)") << "\n";
+  if (g.sizes.size() > 1 && o.connect == Connect::Bridge) bridge_components(P, g, excluded, report);
+  if (g.sizes.size() > 1) {
+    if (o.connect == Connect::Error)
+      throw Error(where() + ": the kNN graph has " + std::to_string(g.sizes.size()) + " components (sizes " +
+                  sizes_text(g.sizes) + "); raise k, set temporal_exclusion/subsample, or connect = join|bridge|grow");
+    join_components(P, g, excluded, report);
+  } else if (g.t_bridge == 0) {
+    report << "  graph is connected\n";
+  }
+
+  const Eigen::VectorXd degree = build_affinity(g, affinity_);
+  const Spectrum spectrum = smallest_eigenpairs(affinity_, degree, o);
+  eigenvalues_ = spectrum.eigenvalues;
+  report << "  eigensolver " << named.at("eigensolver") << " (trivial eigenvector deflated): " << spectrum.iterations
+         << " restarts, lambda =";
+  for (Index c = 0; c < o.d_x; ++c) report << " " << eigenvalues_[c];
+  report << "\n";
+
+  Eigen::MatrixXd X = embed_rows(Y, P, rows, spectrum.vectors, g.k, g.t, report);
+  normalise(X, o);
+  report << "  normalisation " << named.at("normalisation") << " (sign: largest |entry| of each column positive)";
 
   embedding_ = X;
-  graph_rows_ = graph_rows;
+  graph_rows_ = rows.graph;
   report_ = report.str();
   fitted_ = true;
   return X;
@@ -561,7 +601,7 @@ double LaplacianEigenmaps::heat_t() const {
   require_fitted("heat_t()");
   return t_used_;
 }
-const std::string& LaplacianEigenmaps::fit_report() const {
+std::string LaplacianEigenmaps::fit_report() const {
   require_fitted("fit_report()");
   return report_;
 }

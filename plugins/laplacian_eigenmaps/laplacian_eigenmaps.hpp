@@ -30,17 +30,19 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
+#include "manitrack/sdk/capabilities.hpp"
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::plugins {
 
-class LaplacianEigenmaps final : public Embedder {
+class LaplacianEigenmaps final : public Embedder, public ReportsFit {
  public:
   static constexpr const char* kName = "laplacian_eigenmaps";
   // Bump when the meaning of a saved entry changes.
   static constexpr int kStateVersion = 1;
 
-  // Parameters (name, default, meaning):
+  // Hyper-parameters (declared once in options(); the initialisers are the defaults):
   //   k = 10               neighbours per graph row before symmetrisation. Raise it (or use
   //                        temporal_exclusion / subsample) when the graph falls apart into
   //                        per-take chains.
@@ -78,8 +80,23 @@ class LaplacianEigenmaps final : public Embedder {
   //                        Spectra SymEigsSolver, largest eigenvalues of D^-1/2 W D^-1/2 by
   //                        sparse products only (no factorisation; slow to converge on
   //                        long chains, kept for comparison).
-  static std::vector<ParameterSpec> parameters();
+  enum class Connect { Join, Bridge, Grow, Error };
+  enum class Normalisation { UnitVariance, Degree };
+  enum class Eigensolver { ShiftInvert, Lanczos };
+  struct Options {
+    int k = 10;
+    double t = 0.0;
+    int d_x = 2;
+    int temporal_exclusion = 0;
+    int subsample = 1;
+    Connect connect = Connect::Join;
+    Normalisation normalisation = Normalisation::UnitVariance;
+    Eigensolver eigensolver = Eigensolver::ShiftInvert;
+  };
+  static const OptionTable<Options>& options();
+  static std::vector<ParameterSpec> parameters() { return options().specs(); }
   explicit LaplacianEigenmaps(const ParameterValues& values);
+  explicit LaplacianEigenmaps(Options options);
 
   Eigen::MatrixXd fit_transform(const MatrixRef& Y,
                                 const std::vector<Eigen::Index>& sequence_starts) override;
@@ -92,7 +109,7 @@ class LaplacianEigenmaps final : public Embedder {
   const Eigen::MatrixXd& embedding() const;          // N x d_x, as returned by fit_transform
   const Eigen::VectorXd& eigenvalues() const;        // d_x smallest non-trivial lambda, ascending
   double heat_t() const;                             // t actually used
-  const std::string& fit_report() const;             // multi-line summary of the last fit
+  std::string fit_report() const override;           // ReportsFit: multi-line summary of the last fit
   // Affinity W of the last fit (graph rows only, symmetric, zero diagonal). Not saved:
   // a diagnostic for tests and for the oracle comparison.
   const Eigen::SparseMatrix<double>& affinity() const { return affinity_; }
@@ -102,15 +119,8 @@ class LaplacianEigenmaps final : public Embedder {
  private:
   void require_fitted(const char* what) const;
 
-  // Hyper-parameters.
-  int k_ = 10;
-  double t_ = 0.0;
-  Eigen::Index d_x_ = 2;
-  int temporal_exclusion_ = 0;
-  int subsample_ = 1;
-  std::string connect_ = "join";
-  std::string normalisation_ = "unit_variance";
-  std::string eigensolver_ = "shift_invert";
+  Options options_;
+  Eigen::Index d_x_ = 2;  // options_.d_x
 
   // Fitted state.
   bool fitted_ = false;

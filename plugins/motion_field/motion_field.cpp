@@ -7,6 +7,7 @@
 #include <boost/random/normal_distribution.hpp>
 #include <nanoflann.hpp>
 
+#include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -60,46 +61,33 @@ struct MotionField::Index {
       : adaptor{&p}, tree(static_cast<int>(p.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
 };
 
-std::vector<ParameterSpec> MotionField::parameters() {
-  return {
-      {"bandwidth_scale", ParameterType::Real, "1", "multiplies Scott's-rule bandwidth of the velocity regression (> 0)",
-       {}},
-      {"gain", ParameterType::Real, "1", "multiplies the learned velocity (0 = a random walk with the residual step)",
-       {}},
-      {"noise_scale", ParameterType::Real, "1", "multiplies the residual step covariance (> 0)", {}},
-  };
+const OptionTable<MotionField::Options>& MotionField::options() {
+  static const OptionTable<Options> table =
+      OptionTable<Options>(kName)
+          .real("bandwidth_scale", &Options::bandwidth_scale,
+                "multiplies Scott's-rule bandwidth of the velocity regression (> 0)", "(0, )")
+          .real("gain", &Options::gain, "multiplies the learned velocity (0 = a random walk with the residual step)",
+                "[0, )")
+          .real("noise_scale", &Options::noise_scale, "multiplies the residual step covariance (> 0)", "(0, )");
+  return table;
 }
 
-MotionField::MotionField(const ParameterValues& values) {
-  bandwidth_scale_ = values.get_real("bandwidth_scale");
-  gain_ = values.get_real("gain");
-  noise_scale_ = values.get_real("noise_scale");
-  const std::string ctx = values.context().empty() ? where() : values.context();
-  if (!(bandwidth_scale_ > 0) || !std::isfinite(bandwidth_scale_))
-    throw Error(ctx + ": parameter 'bandwidth_scale' must be > 0, found " + std::to_string(bandwidth_scale_));
-  if (!(gain_ >= 0) || !std::isfinite(gain_))
-    throw Error(ctx + ": parameter 'gain' must be >= 0, found " + std::to_string(gain_));
-  if (!(noise_scale_ > 0) || !std::isfinite(noise_scale_))
-    throw Error(ctx + ": parameter 'noise_scale' must be > 0, found " + std::to_string(noise_scale_));
-}
+MotionField::MotionField(const ParameterValues& values) : MotionField(options().parse(values)) {}
+
+MotionField::MotionField(Options o) : options_(o) { options().validate(options_, where()); }
 
 MotionField::~MotionField() = default;
 
 void MotionField::fit(const MatrixRef& X, const std::vector<Eigen::Index>& sequence_starts) {
   const Eigen::Index N = X.rows(), d = X.cols();
   if (d < 1) throw Error(where() + ": fit needs an embedding with at least one column, found 0");
-  if (!X.allFinite()) throw Error(where() + ": fit needs finite latent points");
-  if (sequence_starts.empty() || sequence_starts.front() != 0)
-    throw Error(where() + ": sequence_starts must begin with row 0 (one entry per recording)");
-  for (std::size_t s = 1; s < sequence_starts.size(); ++s)
-    if (sequence_starts[s] <= sequence_starts[s - 1] || sequence_starts[s] >= N)
-      throw Error(where() + ": sequence_starts must be strictly increasing row indices below N = " +
-                  std::to_string(N) + ", entry " + std::to_string(s) + " is " + std::to_string(sequence_starts[s]));
+  require_finite(X, where(), "latent points");
+  require_sequence_starts(sequence_starts, N, where());
   // Consecutive pairs inside each recording.
   std::vector<Eigen::Index> from;
   for (std::size_t s = 0; s < sequence_starts.size(); ++s) {
     const Eigen::Index begin = sequence_starts[s];
-    const Eigen::Index end = s + 1 < sequence_starts.size() ? sequence_starts[s + 1] : N;
+    const Eigen::Index end = sequence_end(sequence_starts, s, N);
     for (Eigen::Index i = begin; i + 1 < end; ++i) from.push_back(i);
   }
   const Eigen::Index n = static_cast<Eigen::Index>(from.size());
@@ -115,7 +103,7 @@ void MotionField::fit(const MatrixRef& X, const std::vector<Eigen::Index>& seque
   // Scott's rule per dimension on the step origins.
   const Eigen::RowVectorXd mean = x.colwise().mean();
   const Eigen::VectorXd sd = ((x.rowwise() - mean).colwise().squaredNorm() / static_cast<double>(n - 1)).cwiseSqrt().transpose();
-  h_ = bandwidth_scale_ * std::pow(static_cast<double>(n), -1.0 / (d + 4)) * sd;
+  h_ = options_.bandwidth_scale * std::pow(static_cast<double>(n), -1.0 / (d + 4)) * sd;
   for (Eigen::Index c = 0; c < d; ++c)
     if (!(h_[c] > 0))
       throw Error(where() + ": latent column " + std::to_string(c) + " does not vary; no motion field can be learned");
@@ -127,7 +115,7 @@ void MotionField::fit(const MatrixRef& X, const std::vector<Eigen::Index>& seque
   const Eigen::MatrixXd v = velocity(x);
   noise_var_ = (Eigen::MatrixXd(steps_) - v).colwise().squaredNorm().transpose() / static_cast<double>(n);
   noise_var_ = noise_var_.cwiseMax(1e-12 * noise_var_.maxCoeff() + std::numeric_limits<double>::min());
-  noise_sd_ = (noise_scale_ * noise_var_).cwiseSqrt();
+  noise_sd_ = (options_.noise_scale * noise_var_).cwiseSqrt();
 }
 
 void MotionField::build_index() {
@@ -177,9 +165,9 @@ void MotionField::propagate(Rng& rng, Eigen::Ref<Eigen::MatrixXd> particles) con
   double x[64], v[64];
   for (Eigen::Index r = 0; r < particles.rows(); ++r) {
     for (Eigen::Index c = 0; c < d; ++c) x[c] = particles(r, c);
-    if (gain_ > 0) velocity_at(x, v);
+    if (options_.gain > 0) velocity_at(x, v);
     for (Eigen::Index c = 0; c < d; ++c)
-      particles(r, c) += (gain_ > 0 ? gain_ * v[c] : 0.0) + noise_sd_[c] * gauss(rng);
+      particles(r, c) += (options_.gain > 0 ? options_.gain * v[c] : 0.0) + noise_sd_[c] * gauss(rng);
   }
 }
 
@@ -218,7 +206,7 @@ void MotionField::load(const StateArchive& archive) {
   points_ = origins_ * h_.cwiseInverse().asDiagonal();
   steps_ = s;
   noise_var_ = nv.col(0);
-  noise_sd_ = (noise_scale_ * noise_var_).cwiseSqrt();
+  noise_sd_ = (options_.noise_scale * noise_var_).cwiseSqrt();
   build_index();
   fitted_ = true;
 }

@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::plugins {
@@ -30,8 +31,16 @@ class MotionField final : public Dynamics {
   static constexpr const char* kName = "motion_field";
   static constexpr int kStateVersion = 1;
 
-  static std::vector<ParameterSpec> parameters();
+  // Hyper-parameters, each declared once in options(); the initialisers are the defaults.
+  struct Options {
+    double bandwidth_scale = 1.0;  // multiplies Scott's-rule bandwidth of the velocity regression
+    double gain = 1.0;             // multiplies the learned velocity (0 = random walk with the residual step)
+    double noise_scale = 1.0;      // multiplies the residual step covariance
+  };
+  static const OptionTable<Options>& options();
+  static std::vector<ParameterSpec> parameters() { return options().specs(); }
   explicit MotionField(const ParameterValues& values);
+  explicit MotionField(Options options);
   ~MotionField() override;
 
   void fit(const MatrixRef& X, const std::vector<Eigen::Index>& sequence_starts) override;
@@ -54,7 +63,7 @@ class MotionField final : public Dynamics {
   void build_index();
   void velocity_at(const double* x, double* v) const;
 
-  double bandwidth_scale_ = 1, gain_ = 1, noise_scale_ = 1;
+  Options options_;
   bool fitted_ = false;
   Eigen::MatrixXd origins_;  // x_i (saved as given, so load() rebuilds points_ bit for bit)
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> points_;  // x_i / h

@@ -3,7 +3,7 @@
 find_package(nanoflann REQUIRED)
 
 add_library(nadaraya_watson_impl STATIC nadaraya_watson.cpp)
-target_include_directories(nadaraya_watson_impl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(nadaraya_watson_impl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(nadaraya_watson_impl
   PUBLIC manitrack::sdk
   PRIVATE NLopt::nlopt nanoflann::nanoflann manitrack_plugin_common)

@@ -1,4 +1,5 @@
-#include "nadaraya_watson.hpp"
+#include "nadaraya_watson/nadaraya_watson.hpp"
+#include "manitrack/sdk/checks.hpp"
 
 #include <algorithm>
 #include <array>
@@ -13,8 +14,8 @@
 #include <nanoflann.hpp>
 #include <nlopt.hpp>
 
-#include "manitrack/plugins/common/choice.hpp"
 #include "manitrack/plugins/common/regular_grid.hpp"
+#include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -43,15 +44,6 @@ std::string fmt(double v) {
   s.precision(6);
   s << v;
   return s.str();
-}
-
-void require_finite(const MatrixRef& M, const char* name) {
-  if (M.allFinite()) return;
-  for (Eigen::Index i = 0; i < M.rows(); ++i)
-    for (Eigen::Index j = 0; j < M.cols(); ++j)
-      if (!std::isfinite(M(i, j)))
-        fail(std::string(name) + " must be finite, found " + fmt(M(i, j)) + " at row " +
-             std::to_string(i) + ", column " + std::to_string(j));
 }
 
 template <class T>
@@ -188,82 +180,60 @@ struct NadarayaWatson::Grid {
   RegularGrid grid;
 };
 
-std::vector<ParameterSpec> NadarayaWatson::parameters() {
-  using T = ParameterType;
-  return {
-      {"bandwidth_mode", T::String, "per_dim",
-       "per_dim: one kernel std per input dimension (inputs in different units); scalar: one "
-       "for all (inputs already commensurate, fewer parameters to tune)",
-       {"per_dim", "scalar"}},
-      {"bandwidth_rule", T::String, "loo",
-       "loo: NLopt LN_BOBYQA minimising leave-one-out squared error; scott/silverman: rules of "
-       "thumb (fast, smoother); fixed: use `bandwidth`",
-       {"loo", "scott", "silverman", "fixed"}},
-      {"bandwidth", T::Real, "1.0",
-       "kernel std in input units, every dimension, used only when bandwidth_rule = fixed", {}, "(0, )"},
-      {"bandwidth_scale", T::Real, "1.0",
-       "multiplies the selected bandwidth; > 1 gives a smoother map than LOO (whose bandwidths "
-       "come out small, almost a lookup) when the tracker needs smoothness",
-       {}, "(0, )"},
-      {"loo_max_points", T::Int, "2000",
-       "rows at which the LOO error is evaluated (seeded random subset); 0 = all rows (O(N) "
-       "per evaluation times neighbours)",
-       {}},
-      {"loo_exclude_window", T::Int, "0",
-       "LOO leaves out rows j-w..j+w, not just j: set to a few frames for time series, where "
-       "adjacent frames are near copies and classic LOO (0, statsmodels') drives h to a lookup",
-       {}, "[0, )"},
-      {"loo_max_evaluations", T::Int, "200",
-       "NLopt stop: at most this many LOO evaluations (BOBYQA needs 2n+1 to start)", {}, "[1, )"},
-      {"evaluation", T::String, "auto",
-       "auto: grid for input dim <= 2 (latent spaces), else truncated; exact: dense sums "
-       "(reference, slow); truncated: kd-tree, kernels cut at truncation_radius; grid: "
-       "interpolated table, input dim <= 3 (fastest)",
-       {"auto", "exact", "truncated", "grid"}},
-      {"truncation_radius", T::Real, "4.0",
-       "kernel cut-off in units of h (truncated/grid and the LOO sums): dropped weight per row "
-       "< exp(-r^2/2); raise for accuracy, lower for speed",
-       {}, "(0, )"},
-      {"grid_nodes_per_bandwidth", T::Real, "4.0",
-       "grid nodes per kernel std (evaluation = grid): bilinear error falls with its square", {}, "(0, )"},
-      {"grid_max_nodes", T::Int, "65536",
-       "cap on grid nodes (memory = nodes * (outputs + 1) * 4 bytes); the spacing grows when the "
-       "cap binds",
-       {}, "[8, )"},
-      {"seed", T::Int, "0", "seed of the LOO evaluation subset", {}, "[0, )"},
-  };
+const OptionTable<NadarayaWatson::Options>& NadarayaWatson::option_table() {
+  static const OptionTable<Options> table =
+      OptionTable<Options>(kName)
+          .choice("bandwidth_mode", &Options::bandwidth_mode,
+                  {{"per_dim", BandwidthMode::PerDim}, {"scalar", BandwidthMode::Scalar}},
+                  "per_dim: one kernel std per input dimension (inputs in different units); scalar: one "
+                  "for all (inputs already commensurate, fewer parameters to tune)")
+          .choice("bandwidth_rule", &Options::bandwidth_rule,
+                  {{"loo", BandwidthRule::Loo},
+                   {"scott", BandwidthRule::Scott},
+                   {"silverman", BandwidthRule::Silverman},
+                   {"fixed", BandwidthRule::Fixed}},
+                  "loo: NLopt LN_BOBYQA minimising leave-one-out squared error; scott/silverman: rules of "
+                  "thumb (fast, smoother); fixed: use `bandwidth`")
+          .real("bandwidth", &Options::bandwidth,
+                "kernel std in input units, every dimension, used only when bandwidth_rule = fixed", "(0, )")
+          .real("bandwidth_scale", &Options::bandwidth_scale,
+                "multiplies the selected bandwidth; > 1 gives a smoother map than LOO (whose bandwidths "
+                "come out small, almost a lookup) when the tracker needs smoothness",
+                "(0, )")
+          .integer("loo_max_points", &Options::loo_max_points,
+                   "rows at which the LOO error is evaluated (seeded random subset); 0 = all rows (O(N) "
+                   "per evaluation times neighbours)")
+          .integer("loo_exclude_window", &Options::loo_exclude_window,
+                   "LOO leaves out rows j-w..j+w, not just j: set to a few frames for time series, where "
+                   "adjacent frames are near copies and classic LOO (0, statsmodels') drives h to a lookup",
+                   "[0, )")
+          .integer("loo_max_evaluations", &Options::loo_max_evaluations,
+                   "NLopt stop: at most this many LOO evaluations (BOBYQA needs 2n+1 to start)",
+                   "[1, 2147483647]")  // NLopt's maxeval is an int
+          .choice("evaluation", &Options::evaluation,
+                  {{"auto", Evaluation::Auto},
+                   {"exact", Evaluation::Exact},
+                   {"truncated", Evaluation::Truncated},
+                   {"grid", Evaluation::Grid}},
+                  "auto: grid for input dim <= 2 (latent spaces), else truncated; exact: dense sums "
+                  "(reference, slow); truncated: kd-tree, kernels cut at truncation_radius; grid: "
+                  "interpolated table, input dim <= 3 (fastest)")
+          .real("truncation_radius", &Options::truncation_radius,
+                "kernel cut-off in units of h (truncated/grid and the LOO sums): dropped weight per row "
+                "< exp(-r^2/2); raise for accuracy, lower for speed",
+                "(0, )")
+          .real("grid_nodes_per_bandwidth", &Options::grid_nodes_per_bandwidth,
+                "grid nodes per kernel std (evaluation = grid): bilinear error falls with its square", "(0, )")
+          .integer("grid_max_nodes", &Options::grid_max_nodes,
+                   "cap on grid nodes (memory = nodes * (outputs + 1) * 4 bytes); the spacing grows when the "
+                   "cap binds",
+                   "[8, )")
+          .integer("seed", &Options::seed, "seed of the LOO evaluation subset", "[0, )");
+  return table;
 }
 
 NadarayaWatson::Options NadarayaWatson::options_from(const ParameterValues& values) {
-  Options o;
-  const std::string where = values.context().empty() ? std::string() : " in " + values.context();
-  using manitrack::plugins::choice;
-  o.bandwidth_mode = choice<BandwidthMode>(values, "bandwidth_mode",
-                                           {{"scalar", BandwidthMode::Scalar}, {"per_dim", BandwidthMode::PerDim}}, kName);
-  o.bandwidth_rule = choice<BandwidthRule>(values, "bandwidth_rule",
-                                           {{"loo", BandwidthRule::Loo},
-                                            {"scott", BandwidthRule::Scott},
-                                            {"silverman", BandwidthRule::Silverman},
-                                            {"fixed", BandwidthRule::Fixed}},
-                                           kName);
-  o.evaluation = choice<Evaluation>(values, "evaluation",
-                                    {{"auto", Evaluation::Auto},
-                                     {"exact", Evaluation::Exact},
-                                     {"truncated", Evaluation::Truncated},
-                                     {"grid", Evaluation::Grid}},
-                                    kName);
-  o.bandwidth = values.get_real("bandwidth");
-  o.bandwidth_scale = values.get_real("bandwidth_scale");
-  o.loo_max_points = values.get_int("loo_max_points");
-  o.loo_max_evaluations = values.get_int_as<int>("loo_max_evaluations");  // NLopt's maxeval is an int
-  o.loo_exclude_window = values.get_int("loo_exclude_window");
-  o.truncation_radius = values.get_real("truncation_radius");
-  o.grid_nodes_per_bandwidth = values.get_real("grid_nodes_per_bandwidth");
-  o.grid_max_nodes = values.get_int("grid_max_nodes");
-  const long long seed = values.get_int("seed");
-  if (seed < 0) fail("seed must be >= 0, found " + std::to_string(seed) + where);
-  o.seed = static_cast<std::uint64_t>(seed);
-  return o;
+  return option_table().parse(values);
 }
 
 NadarayaWatson::NadarayaWatson(const ParameterValues& values) : NadarayaWatson(options_from(values)) {}
@@ -546,8 +516,8 @@ void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std:
   if (options_.evaluation == Evaluation::Grid && X.cols() > 3)
     fail("evaluation = grid supports input dimension <= 3, found " + std::to_string(X.cols()) +
          "; use evaluation = truncated");
-  require_finite(X, "fit: X");
-  require_finite(Z, "fit: Z");
+  require_finite(X, kName, "fit: X");
+  require_finite(Z, kName, "fit: Z");
   if (options_.bandwidth_rule != BandwidthRule::Fixed) {
     for (Eigen::Index k = 0; k < X.cols(); ++k)
       if (X.col(k).maxCoeff() == X.col(k).minCoeff())
@@ -690,7 +660,7 @@ void NadarayaWatson::check_queries(const char* what, const MatrixRef& Xq, const 
   if (out.rows() != Xq.rows() || out.cols() != Z_.cols())
     fail(w + ": output is " + std::to_string(out.rows()) + " x " + std::to_string(out.cols()) + ", expected " +
          std::to_string(Xq.rows()) + " x " + std::to_string(Z_.cols()));
-  require_finite(Xq, (w + ": queries").c_str());
+  require_finite(Xq, kName, w + ": queries");
 }
 
 void NadarayaWatson::predict(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
@@ -887,6 +857,38 @@ void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixX
 
 // ---------------------------------------------------------------------------------
 // State
+
+std::string NadarayaWatson::fit_report() const {
+  require_fitted("fit_report");
+  std::string out = std::string(kName) + ": " + std::to_string(X_.rows()) + " rows, " + std::to_string(X_.cols()) +
+                    " -> " + std::to_string(Z_.cols()) + ", bandwidth rule " +
+                    (summary_.rule.empty() ? std::string("(loaded)") : summary_.rule) + ", h =";
+  for (Eigen::Index d = 0; d < h_.size(); ++d) out += " " + fmt(h_[d]);
+  return out;
+}
+
+std::vector<FitValue> NadarayaWatson::fit_values() const {
+  require_fitted("fit_values");
+  std::vector<FitValue> out{{"bandwidth", h_}};
+  if (summary_.tuned_bandwidth.size() == h_.size()) out.push_back({"tuned_bandwidth", summary_.tuned_bandwidth});
+  return out;
+}
+
+std::map<std::string, std::string> NadarayaWatson::scalar_bandwidth_parameters() const {
+  return {{"bandwidth_mode", "scalar"}};
+}
+
+std::map<std::string, std::string> NadarayaWatson::fixed_bandwidth_parameters(double h) const {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", h);
+  return {{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
+}
+
+std::optional<double> NadarayaWatson::scalar_bandwidth() const {
+  require_fitted("scalar_bandwidth");
+  if ((h_.array() - h_(0)).abs().maxCoeff() > 1e-12 * std::abs(h_(0))) return std::nullopt;
+  return h_(0);
+}
 
 void NadarayaWatson::save(StateArchive& archive) const {
   require_fitted("save");

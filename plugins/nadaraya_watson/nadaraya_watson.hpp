@@ -56,17 +56,21 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "manitrack/sdk/capabilities.hpp"
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::plugins {
 
-class NadarayaWatson final : public Regressor {
+class NadarayaWatson final : public Regressor, public ReportsFit, public SharedBandwidth {
  public:
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
@@ -74,7 +78,8 @@ class NadarayaWatson final : public Regressor {
   enum class BandwidthRule { Loo, Scott, Silverman, Fixed };
   enum class Evaluation { Auto, Exact, Truncated, Grid };
 
-  // Hyper-parameters; each mirrors one declared parameter (see parameters()).
+  // Hyper-parameters; each is declared once in option_table() (name, doc, range or choices);
+  // the member initialisers are the defaults.
   struct Options {
     BandwidthMode bandwidth_mode = BandwidthMode::PerDim;
     BandwidthRule bandwidth_rule = BandwidthRule::Loo;
@@ -107,7 +112,8 @@ class NadarayaWatson final : public Regressor {
     double seconds = 0.0;
   };
 
-  static std::vector<ParameterSpec> parameters();
+  static const OptionTable<Options>& option_table();
+  static std::vector<ParameterSpec> parameters() { return option_table().specs(); }
   static Options options_from(const ParameterValues& values);
 
   explicit NadarayaWatson(const ParameterValues& values);
@@ -140,6 +146,16 @@ class NadarayaWatson final : public Regressor {
   // that tools can measure what subsampling and truncation cost.
   double loo_error(const Eigen::VectorXd& h, const std::vector<Eigen::Index>& rows,
                    bool truncated) const;
+
+  // ReportsFit: the rule and bandwidths of the last fit; fit_values() = "bandwidth" (in use) and
+  // "tuned_bandwidth" (before bandwidth_scale).
+  std::string fit_report() const override;
+  std::vector<FitValue> fit_values() const override;
+  // SharedBandwidth: bandwidth_mode = scalar selects one bandwidth; bandwidth_rule = fixed with
+  // `bandwidth` imposes one.
+  std::map<std::string, std::string> scalar_bandwidth_parameters() const override;
+  std::map<std::string, std::string> fixed_bandwidth_parameters(double h) const override;
+  std::optional<double> scalar_bandwidth() const override;
 
   const Options& options() const { return options_; }
   const FitSummary& fit_summary() const { return summary_; }

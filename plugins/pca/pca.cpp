@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -11,31 +12,23 @@ namespace {
 
 std::string where() { return std::string("plugin '") + Pca::kName + "'"; }
 
-void require_finite(const MatrixRef& Y, const char* what) {
-  for (Eigen::Index c = 0; c < Y.cols(); ++c)
-    for (Eigen::Index r = 0; r < Y.rows(); ++r)
-      if (!std::isfinite(Y(r, c)))
-        throw Error(where() + ": " + what + " row " + std::to_string(r) + ", column " + std::to_string(c) +
-                    " is not finite; clean NaN/inf values first");
-}
-
 }  // namespace
 
-std::vector<ParameterSpec> Pca::parameters() {
-  return {
-      {"d_x", ParameterType::Int, "2", "number of principal components kept (latent dimension)", {}, "[1, )"},
-      {"whiten", ParameterType::Bool, "false",
-       "divide each component by its standard deviation (unit-variance latent columns)", {}},
-  };
+const OptionTable<Pca::Options>& Pca::options() {
+  static const OptionTable<Options> table =
+      OptionTable<Options>(kName)
+          .integer("d_x", &Options::d_x, "number of principal components kept (latent dimension)", "[1, )")
+          .flag("whiten", &Options::whiten,
+                "divide each component by its standard deviation (unit-variance latent columns)");
+  return table;
 }
 
-Pca::Pca(const ParameterValues& values) {
-  const auto d_x = values.get_int("d_x");
-  if (d_x < 1)
-    throw Error((values.context().empty() ? where() : values.context()) +
-                ": parameter 'd_x' must be >= 1, found " + std::to_string(d_x));
-  d_x_ = static_cast<Eigen::Index>(d_x);
-  whiten_ = values.get_bool("whiten");
+Pca::Pca(const ParameterValues& values) : Pca(options().parse(values)) {}
+
+Pca::Pca(Options o) : options_(o) {
+  options().validate(options_, where());
+  d_x_ = static_cast<Eigen::Index>(options_.d_x);
+  whiten_ = options_.whiten;
 }
 
 Eigen::MatrixXd Pca::fit_transform(const MatrixRef& Y, const std::vector<Eigen::Index>& /*sequence_starts*/) {
@@ -44,7 +37,7 @@ Eigen::MatrixXd Pca::fit_transform(const MatrixRef& Y, const std::vector<Eigen::
     throw Error(where() + ": d_x = " + std::to_string(d_x_) + " components need poses of at least " +
                 std::to_string(d_x_) + " dimensions, found " + std::to_string(D));
   if (N < 2) throw Error(where() + ": fit needs at least 2 poses, found " + std::to_string(N));
-  require_finite(Y, "pose");
+  require_finite(Y, where(), "poses");
 
   const Eigen::RowVectorXd mu = Y.colwise().mean();
   const Eigen::MatrixXd centred = Y.rowwise() - mu;
@@ -79,7 +72,7 @@ Eigen::MatrixXd Pca::transform(const MatrixRef& Y) const {
   if (Y.cols() != components_.rows())
     throw Error(where() + ": transform expects poses of " + std::to_string(components_.rows()) +
                 " dimensions (as fitted), found " + std::to_string(Y.cols()));
-  require_finite(Y, "pose");
+  require_finite(Y, where(), "poses");
   Eigen::MatrixXd X = (Y.rowwise() - mean_) * components_;
   if (whiten_) X.array().rowwise() /= variance_.transpose().array().sqrt();
   return X;

@@ -12,8 +12,11 @@
 #include <string>
 #include <vector>
 
+#include <cstdint>
+
 #include <Eigen/Core>
 
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::plugins {
@@ -23,13 +26,17 @@ class Pca final : public Embedder {
   static constexpr const char* kName = "pca";
   static constexpr int kStateVersion = 1;
 
-  // Parameters (name, default, meaning):
-  //   d_x = 2        number of principal components kept (latent dimension).
-  //   whiten = false divide each component by its standard deviation, so every latent
-  //                  column has unit variance over the training rows (like Laplacian
-  //                  Eigenmaps' unit_variance); leave false to keep pose-space distances.
-  static std::vector<ParameterSpec> parameters();
+  // Hyper-parameters, each declared once in options(); the initialisers are the defaults.
+  struct Options {
+    std::int64_t d_x = 2;  // principal components kept (latent dimension)
+    // Divide each component by its standard deviation, so every latent column has unit variance
+    // over the training rows (like Laplacian Eigenmaps' unit_variance); false keeps pose distances.
+    bool whiten = false;
+  };
+  static const OptionTable<Options>& options();
+  static std::vector<ParameterSpec> parameters() { return options().specs(); }
   explicit Pca(const ParameterValues& values);
+  explicit Pca(Options options);
 
   Eigen::MatrixXd fit_transform(const MatrixRef& Y, const std::vector<Eigen::Index>& sequence_starts) override;
   Eigen::Index latent_dim() const override { return d_x_; }
@@ -47,8 +54,9 @@ class Pca final : public Embedder {
  private:
   void require_fitted(const char* what) const;
 
-  Eigen::Index d_x_ = 2;
-  bool whiten_ = false;
+  Options options_;
+  Eigen::Index d_x_ = 2;  // options_.d_x
+  bool whiten_ = false;   // options_.whiten
 
   bool fitted_ = false;
   Eigen::RowVectorXd mean_;

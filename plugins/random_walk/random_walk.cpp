@@ -4,6 +4,7 @@
 
 #include <boost/random/normal_distribution.hpp>
 
+#include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -13,42 +14,29 @@ std::string where() { return std::string("plugin '") + RandomWalk::kName + "'"; 
 
 }  // namespace
 
-std::vector<ParameterSpec> RandomWalk::parameters() {
-  return {
-      {"covariance", ParameterType::String, "consecutive",
-       "latent: variance of the whole embedding (the paper); consecutive: mean squared frame-to-frame step",
-       {"latent", "consecutive"}},
-      {"scale", ParameterType::Real, "1", "multiplies the step covariance (> 0)", {}, "(0, )"},
-  };
+const OptionTable<RandomWalk::Options>& RandomWalk::options() {
+  static const OptionTable<Options> table =
+      OptionTable<Options>(kName)
+          .choice("covariance", &Options::covariance,
+                  {{"latent", Covariance::Latent}, {"consecutive", Covariance::Consecutive}},
+                  "latent: variance of the whole embedding (the paper); consecutive: mean squared frame-to-frame step")
+          .real("scale", &Options::scale, "multiplies the step covariance (> 0)", "(0, )");
+  return table;
 }
 
-RandomWalk::RandomWalk(const ParameterValues& values) {
-  covariance_ = values.get_string("covariance");
-  scale_ = values.get_real("scale");
-  const std::string ctx = values.context().empty() ? where() : values.context();
-  if (covariance_ != "latent" && covariance_ != "consecutive")
-    throw Error(ctx + ": parameter 'covariance' must be latent or consecutive, found '" + covariance_ + "'");
-  if (!(scale_ > 0)) throw Error(ctx + ": parameter 'scale' must be > 0, found " + std::to_string(scale_));
-}
+RandomWalk::RandomWalk(const ParameterValues& values) : RandomWalk(options().parse(values)) {}
+
+RandomWalk::RandomWalk(Options o) : options_(o) { options().validate(options_, where()); }
 
 void RandomWalk::fit(const MatrixRef& X, const std::vector<Eigen::Index>& sequence_starts) {
   const Eigen::Index N = X.rows(), d = X.cols();
   if (d < 1) throw Error(where() + ": fit needs an embedding with at least one column, found 0");
   if (N < 2) throw Error(where() + ": fit needs at least 2 latent points, found " + std::to_string(N));
-  for (Eigen::Index c = 0; c < d; ++c)
-    for (Eigen::Index r = 0; r < N; ++r)
-      if (!std::isfinite(X(r, c)))
-        throw Error(where() + ": latent row " + std::to_string(r) + ", column " + std::to_string(c) +
-                    " is not finite");
-  if (sequence_starts.empty() || sequence_starts.front() != 0)
-    throw Error(where() + ": sequence_starts must begin with row 0 (one entry per recording)");
-  for (std::size_t s = 1; s < sequence_starts.size(); ++s)
-    if (sequence_starts[s] <= sequence_starts[s - 1] || sequence_starts[s] >= N)
-      throw Error(where() + ": sequence_starts must be strictly increasing row indices below N = " +
-                  std::to_string(N) + ", entry " + std::to_string(s) + " is " + std::to_string(sequence_starts[s]));
+  require_finite(X, where(), "latent points");
+  require_sequence_starts(sequence_starts, N, where());
 
   Eigen::VectorXd var(d);
-  if (covariance_ == "latent") {
+  if (options_.covariance == Covariance::Latent) {
     const Eigen::MatrixXd centred = X.rowwise() - X.colwise().mean();
     var = centred.colwise().squaredNorm().transpose() / static_cast<double>(N - 1);
   } else {
@@ -56,7 +44,7 @@ void RandomWalk::fit(const MatrixRef& X, const std::vector<Eigen::Index>& sequen
     Eigen::Index pairs = 0;
     for (std::size_t s = 0; s < sequence_starts.size(); ++s) {
       const Eigen::Index begin = sequence_starts[s];
-      const Eigen::Index end = s + 1 < sequence_starts.size() ? sequence_starts[s + 1] : N;
+      const Eigen::Index end = sequence_end(sequence_starts, s, N);
       if (end - begin < 2) continue;
       const auto block = X.middleRows(begin, end - begin);
       var += (block.bottomRows(end - begin - 1) - block.topRows(end - begin - 1)).colwise().squaredNorm().transpose();
@@ -70,9 +58,9 @@ void RandomWalk::fit(const MatrixRef& X, const std::vector<Eigen::Index>& sequen
   for (Eigen::Index c = 0; c < d; ++c)
     if (!(var[c] > 0))
       throw Error(where() + ": latent column " + std::to_string(c) + " has zero " +
-                  (covariance_ == "latent" ? "variance" : "frame-to-frame step") +
+                  (options_.covariance == Covariance::Latent ? "variance" : "frame-to-frame step") +
                   ", so the random walk would not move along it; check the embedding");
-  variance_ = scale_ * var;
+  variance_ = options_.scale * var;
   stddev_ = variance_.cwiseSqrt();
   fitted_ = true;
 }

@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::plugins {
@@ -28,11 +29,16 @@ class RandomWalk final : public Dynamics {
   static constexpr const char* kName = "random_walk";
   static constexpr int kStateVersion = 1;
 
-  // Parameters (name, default, meaning):
-  //   covariance = consecutive  latent | consecutive, see above. `latent` is the paper.
-  //   scale = 1                 multiplies the covariance; > 0.
-  static std::vector<ParameterSpec> parameters();
+  enum class Covariance { Latent, Consecutive };
+  // Hyper-parameters, each declared once in options(); the initialisers are the defaults.
+  struct Options {
+    Covariance covariance = Covariance::Consecutive;  // see above; latent is the paper
+    double scale = 1.0;                               // multiplies the covariance
+  };
+  static const OptionTable<Options>& options();
+  static std::vector<ParameterSpec> parameters() { return options().specs(); }
   explicit RandomWalk(const ParameterValues& values);
+  explicit RandomWalk(Options options);
 
   void fit(const MatrixRef& X, const std::vector<Eigen::Index>& sequence_starts) override;
   // Adds independent N(0, Sigma_x) noise to every row, drawn row by row from `rng`
@@ -49,8 +55,7 @@ class RandomWalk final : public Dynamics {
  private:
   void require_fitted(const char* what) const;
 
-  std::string covariance_ = "consecutive";
-  double scale_ = 1.0;
+  Options options_;
 
   bool fitted_ = false;
   Eigen::VectorXd variance_;  // diagonal of Sigma_x, scale applied

@@ -1,4 +1,4 @@
-#include "rbf_regression.hpp"
+#include "rbf_regression/rbf_regression.hpp"
 
 #include <algorithm>
 #include <array>
@@ -11,7 +11,6 @@
 #include <Eigen/Cholesky>
 #include <nlopt.hpp>
 
-#include "manitrack/plugins/common/choice.hpp"
 #include "manitrack/plugins/common/regular_grid.hpp"
 #include "manitrack/sdk/error.hpp"
 
@@ -162,57 +161,41 @@ struct RbfRegression::Grid {
   RegularGrid grid;
 };
 
-std::vector<ParameterSpec> RbfRegression::parameters() {
-  using T = ParameterType;
-  return {
-      {"centres", T::String, "kmeans",
-       "kmeans: n_centres k-means centres (default, O(N M^2)); random: a seeded subset of rows; "
-       "all: every row (exact kernel ridge, O(N^3), N up to a few thousand)",
-       {"kmeans", "random", "all"}},
-      {"n_centres", T::Int, "300",
-       "number of centres M for kmeans/random; more follows finer detail at O(M^2) memory", {}, "[1, )"},
-      {"tune", T::Bool, "true",
-       "tune width and ridge by NLopt LN_BOBYQA on a held-out split; false uses `width` and `ridge`", {}},
-      {"width", T::Real, "1.0", "Gaussian std sigma in z-score input units, used when tune = false", {}, "(0, )"},
-      {"ridge", T::Real, "1e-6", "ridge lambda, used when tune = false; raise when the data are noisy", {}, "(0, )"},
-      {"validation_fraction", T::Real, "0.2", "share of rows held out for tuning, in (0, 0.9]", {}, "(0, 0.9]"},
-      {"max_evaluations", T::Int, "100", "NLopt stop: at most this many held-out evaluations", {}, "[1, )"},
-      {"kmeans_iterations", T::Int, "50", "cap on Lloyd iterations (stops earlier when stable)", {}, "[1, )"},
-      {"evaluation", T::String, "auto",
-       "auto: grid for input dim <= 2 (latent spaces), else exact; exact: dense Phi(Xq) W; "
-       "grid: interpolated table, input dim <= 3 (fast tracker path)",
-       {"auto", "exact", "grid"}},
-      {"grid_resolution", T::Real, "4.0",
-       "grid nodes per length scale min(width, centre spacing) (evaluation = grid); error falls with its square",
-       {}, "(0, )"},
-      {"grid_max_nodes", T::Int, "65536",
-       "cap on grid nodes (memory = nodes * outputs * 4 bytes); spacing grows when it binds", {}, "[8, )"},
-      {"seed", T::Int, "0", "seed of the held-out split, k-means++ and random centres", {}, "[0, )"},
-  };
+const OptionTable<RbfRegression::Options>& RbfRegression::option_table() {
+  static const OptionTable<Options> table =
+      OptionTable<Options>(kName)
+          .choice("centres", &Options::centres,
+                  {{"kmeans", Centres::KMeans}, {"random", Centres::Random}, {"all", Centres::All}},
+                  "kmeans: n_centres k-means centres (default, O(N M^2)); random: a seeded subset of rows; "
+                  "all: every row (exact kernel ridge, O(N^3), N up to a few thousand)")
+          .integer("n_centres", &Options::n_centres,
+                   "number of centres M for kmeans/random; more follows finer detail at O(M^2) memory", "[1, )")
+          .flag("tune", &Options::tune,
+                "tune width and ridge by NLopt LN_BOBYQA on a held-out split; false uses `width` and `ridge`")
+          .real("width", &Options::width, "Gaussian std sigma in z-score input units, used when tune = false", "(0, )")
+          .real("ridge", &Options::ridge, "ridge lambda, used when tune = false; raise when the data are noisy", "(0, )")
+          .real("validation_fraction", &Options::validation_fraction, "share of rows held out for tuning, in (0, 0.9]",
+                "(0, 0.9]")
+          .integer("max_evaluations", &Options::max_evaluations, "NLopt stop: at most this many held-out evaluations",
+                   "[1, 2147483647]")  // NLopt's maxeval is an int
+          .integer("kmeans_iterations", &Options::kmeans_iterations,
+                   "cap on Lloyd iterations (stops earlier when stable)", "[1, 2147483647]")
+          .choice("evaluation", &Options::evaluation,
+                  {{"auto", Evaluation::Auto}, {"exact", Evaluation::Exact}, {"grid", Evaluation::Grid}},
+                  "auto: grid for input dim <= 2 (latent spaces), else exact; exact: dense Phi(Xq) W; "
+                  "grid: interpolated table, input dim <= 3 (fast tracker path)")
+          .real("grid_resolution", &Options::grid_resolution,
+                "grid nodes per length scale min(width, centre spacing) (evaluation = grid); error falls with its "
+                "square",
+                "(0, )")
+          .integer("grid_max_nodes", &Options::grid_max_nodes,
+                   "cap on grid nodes (memory = nodes * outputs * 4 bytes); spacing grows when it binds", "[8, )")
+          .integer("seed", &Options::seed, "seed of the held-out split, k-means++ and random centres", "[0, )");
+  return table;
 }
 
 RbfRegression::Options RbfRegression::options_from(const ParameterValues& values) {
-  Options o;
-  const std::string where = values.context().empty() ? std::string() : " in " + values.context();
-  using manitrack::plugins::choice;
-  o.centres = choice<Centres>(values, "centres",
-                              {{"kmeans", Centres::KMeans}, {"random", Centres::Random}, {"all", Centres::All}}, kName);
-  o.evaluation = choice<Evaluation>(values, "evaluation",
-                                    {{"auto", Evaluation::Auto}, {"exact", Evaluation::Exact}, {"grid", Evaluation::Grid}},
-                                    kName);
-  o.n_centres = values.get_int("n_centres");
-  o.tune = values.get_bool("tune");
-  o.width = values.get_real("width");
-  o.ridge = values.get_real("ridge");
-  o.validation_fraction = values.get_real("validation_fraction");
-  o.max_evaluations = values.get_int_as<int>("max_evaluations");  // NLopt's maxeval is an int
-  o.kmeans_iterations = values.get_int_as<int>("kmeans_iterations");
-  o.grid_resolution = values.get_real("grid_resolution");
-  o.grid_max_nodes = values.get_int("grid_max_nodes");
-  const long long seed = values.get_int("seed");
-  if (seed < 0) fail("seed must be >= 0, found " + std::to_string(seed) + where);
-  o.seed = static_cast<std::uint64_t>(seed);
-  return o;
+  return option_table().parse(values);
 }
 
 RbfRegression::RbfRegression(const ParameterValues& values) : RbfRegression(options_from(values)) {}

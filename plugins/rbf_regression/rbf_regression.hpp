@@ -45,6 +45,7 @@
 
 #include <Eigen/Core>
 
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::plugins {
@@ -56,7 +57,8 @@ class RbfRegression final : public Regressor {
   enum class Centres { All, KMeans, Random };
   enum class Evaluation { Auto, Exact, Grid };
 
-  // Hyper-parameters; each mirrors one declared parameter (see parameters()).
+  // Hyper-parameters; each is declared once in option_table() (name, doc, range or choices);
+  // the member initialisers are the defaults.
   struct Options {
     Centres centres = Centres::KMeans;
     std::int64_t n_centres = 300;        // M for kmeans/random; <= training rows
@@ -84,7 +86,8 @@ class RbfRegression final : public Regressor {
     double seconds = 0.0;
   };
 
-  static std::vector<ParameterSpec> parameters();
+  static const OptionTable<Options>& option_table();
+  static std::vector<ParameterSpec> parameters() { return option_table().specs(); }
   static Options options_from(const ParameterValues& values);
 
   explicit RbfRegression(const ParameterValues& values);

@@ -41,7 +41,7 @@ TEST_CASE("motion_field declares every parameter with a valid default and a doc"
     CHECK(manitrack::check_value(spec, spec.default_value).empty());
     CHECK(!spec.doc.empty());
   }
-  CHECK_THROWS_WITH(MotionField(params<MotionField>({{"gain", "-1"}})), Catch::Contains("'gain' must be >= 0"));
+  CHECK_THROWS_WITH(MotionField(params<MotionField>({{"gain", "-1"}})), Catch::Contains("parameter 'gain'") && Catch::Contains("expected a value in [0, ), found -1"));
   CHECK_THROWS_WITH(MotionField(params<MotionField>({{"bandwidth_scale", "0"}})), Catch::Contains("bandwidth_scale"));
 }
 
