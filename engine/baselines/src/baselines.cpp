@@ -11,6 +11,7 @@
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "manitrack/sdk/capabilities.hpp"
 #include "text_lines.hpp"
 
 namespace manitrack::baselines {
@@ -137,10 +138,6 @@ std::unique_ptr<NearestNeighbour> NearestNeighbour::load(const StateArchive& arc
 
 DirectRegression::RegressorChoice DirectRegression::choice_from(const engine::Config& config) {
   RegressorChoice choice;
-  // One bandwidth for all twelve sensor angles (they share units and noise level): measured on
-  // bandai-10 take 6, noisy, LOO-tuned per-dimension bandwidths give 5.22 deg / 25.2 mm, one
-  // scalar LOO bandwidth 4.84 deg / 24.0 mm (docs/results.md). The config may override it.
-  choice.parameters["bandwidth_mode"] = "scalar";
   for (const auto& [key, entry] : config.section("direct_regression")) {
     if (key == "regressor") {
       choice.plugin = entry.value;
@@ -169,6 +166,16 @@ std::unique_ptr<DirectRegression> DirectRegression::train(const engine::Training
   out->sensor_columns_ = set.sensor_columns;
   out->choice_ = choice;
   out->registry_ = &registry;
+  // One bandwidth for all twelve sensor angles (they share units and noise level): measured on
+  // bandai-10 take 6, noisy, LOO-tuned per-dimension bandwidths give 5.22 deg / 25.2 mm, one
+  // scalar LOO bandwidth 4.84 deg / 24.0 mm (docs/results.md). A regressor with the SDK capability
+  // SharedBandwidth is asked for its scalar-bandwidth settings; the config may override each.
+  {
+    const std::shared_ptr<Regressor> probe = out->make_regressor("[direct_regression] sensors -> pose");
+    if (const SharedBandwidth* shared = capability<SharedBandwidth>(*probe)) {
+      for (const auto& [key, value] : shared->scalar_bandwidth_parameters()) out->choice_.parameters.emplace(key, value);
+    }
+  }
   StackedFrames frames = stack_frames(set);
   out->poses_ = std::move(frames.poses);
   out->activity_ = std::move(frames.activity);
@@ -198,15 +205,13 @@ std::unique_ptr<DirectRegression> DirectRegression::train(const engine::Training
          << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s"
          << (frames.dropped ? ", " + std::to_string(frames.dropped) + " frames with missing values left out" : "")
          << (duplicates ? ", " + std::to_string(duplicates) + " repeated sensor vectors left out" : "");
-    // Whatever the plugin calls its bandwidth, for the report (plugin-agnostic).
-    StateArchive state;
-    out->regressor_->save(state);
-    for (const auto& [key, value] : state.entries())
-      if (key.find("bandwidth") != std::string::npos && std::holds_alternative<Eigen::MatrixXd>(value)) {
-        const Eigen::MatrixXd& h = std::get<Eigen::MatrixXd>(value);
-        *log << "; " << key << " =";
-        for (Eigen::Index i = 0; i < h.size(); ++i) *log << " " << h.data()[i];
+    // What the plugin reports of its fit (capability ReportsFit), e.g. its bandwidths.
+    if (const ReportsFit* reports = capability<ReportsFit>(*out->regressor_)) {
+      for (const FitValue& v : reports->fit_values()) {
+        *log << "; " << v.name << " =";
+        for (Eigen::Index i = 0; i < v.values.size(); ++i) *log << " " << v.values[i];
       }
+    }
     *log << "\n";
   }
   return out;

@@ -3,10 +3,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <ostream>
 #include <sstream>
 
 #include "manitrack/engine/registry.hpp"
+#include "manitrack/sdk/capabilities.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::engine {
@@ -52,19 +54,14 @@ std::string format_values(const Eigen::MatrixXd& m) {
   return s;
 }
 
-// Bandwidth-like numbers a plugin keeps in its state (keys containing "bandwidth"), for the
-// summary; plugin-agnostic, so it shows whatever each plugin calls its bandwidth.
-void collect_bandwidths(const Plugin& plugin, const std::string& role,
+// The fitted numbers a plugin reports (capability ReportsFit), for the summary: scalars and
+// vectors of up to 16 values.
+void collect_fit_values(const Plugin& plugin, const std::string& role,
                         std::vector<std::pair<std::string, std::string>>& out) {
-  StateArchive ar;
-  plugin.save(ar);
-  for (const auto& [key, value] : ar.entries()) {
-    if (key.find("bandwidth") == std::string::npos) continue;
-    if (const double* d = std::get_if<double>(&value)) {
-      out.emplace_back(role + "." + key, format_values(Eigen::MatrixXd::Constant(1, 1, *d)));
-    } else if (const Eigen::MatrixXd* m = std::get_if<Eigen::MatrixXd>(&value)) {
-      if (m->size() <= 16) out.emplace_back(role + "." + key, format_values(*m));
-    }
+  const ReportsFit* reports = capability<ReportsFit>(plugin);
+  if (!reports) return;
+  for (const FitValue& v : reports->fit_values()) {
+    if (v.values.size() <= 16) out.emplace_back(role + "." + v.name, format_values(v.values));
   }
 }
 
@@ -202,13 +199,7 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
                 " embedding (expected " + std::to_string(a.frames) + " finite rows)");
   }
   rep.seconds_embed = seconds_since(t0);
-  {
-    StateArchive ar;
-    a.embedder->save(ar);
-    if (ar.has("report")) {
-      if (const auto* s = std::get_if<std::string>(&ar.entries().at("report"))) a.embedding_report = *s;
-    }
-  }
+  if (const ReportsFit* reports = capability<ReportsFit>(*a.embedder)) a.embedding_report = reports->fit_report();
 
   t0 = Clock::now();
   stage("pose regression");
@@ -263,10 +254,10 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
 
   rep.latent_dim = a.latent_dim;
   rep.embedding_report = a.embedding_report;
-  collect_bandwidths(*a.pose_regressor, "pose_regressor", rep.bandwidths);
-  collect_bandwidths(*a.sensor_regressor, "sensor_regressor", rep.bandwidths);
-  collect_bandwidths(*a.prior, "prior", rep.bandwidths);
-  if (a.pose_readout) collect_bandwidths(*a.pose_readout, "pose_readout", rep.bandwidths);
+  collect_fit_values(*a.pose_regressor, "pose_regressor", rep.bandwidths);
+  collect_fit_values(*a.sensor_regressor, "sensor_regressor", rep.bandwidths);
+  collect_fit_values(*a.prior, "prior", rep.bandwidths);
+  if (a.pose_readout) collect_fit_values(*a.pose_readout, "pose_readout", rep.bandwidths);
   if (ctx.log && ctx.progress) *ctx.log << "\r\x1b[K" << std::flush;
   return a;
 }
@@ -304,27 +295,22 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   }
   ComponentRecord tuning;
   std::shared_ptr<Regressor> pooled = make_component<Regressor>(ctx, Role::PoseReadout, "", tuning);
-  const PluginInfo& info = ctx.registry.info(tuning.plugin);
-  for (const char* key : {"bandwidth_rule", "bandwidth"}) {
-    if (std::none_of(info.parameters.begin(), info.parameters.end(), [&](const ParameterSpec& p) { return p.name == key; })) {
-      throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
-                  "' has no parameter '" + key + "' to fix the shared bandwidth with (nadaraya_watson has)");
-    }
+  const SharedBandwidth* shared = capability<SharedBandwidth>(*pooled);
+  if (!shared) {
+    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
+                "' has no shared bandwidth (SDK capability SharedBandwidth) to fix for every activity "
+                "(nadaraya_watson has)");
   }
   fit_distinct(*pooled, ss, ys);
-  StateArchive state;
-  pooled->save(state);
-  if (!state.has("bandwidth")) {
-    throw Error("[train] readout_bandwidth = pooled: plugin '" + tuning.plugin + "' keeps no 'bandwidth' in its state");
+  const std::optional<double> h = shared->scalar_bandwidth();
+  if (!h) {
+    std::string settings;
+    for (const auto& [key, value] : shared->scalar_bandwidth_parameters())
+      settings += (settings.empty() ? "" : ", ") + key + " = " + value;
+    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] bandwidth came out per dimension; set " +
+                settings + " under [pose_readout] (one bandwidth is what the activities can share)");
   }
-  const Eigen::MatrixXd h = state.get_matrix("bandwidth");
-  if (h.size() == 0 || (h.array() - h(0)).abs().maxCoeff() > 1e-12 * std::abs(h(0))) {
-    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] bandwidth came out per dimension; set "
-                "bandwidth_mode = scalar under [pose_readout] (one bandwidth is what the activities can share)");
-  }
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", h(0));
-  std::map<std::string, std::string> forced{{"bandwidth_rule", "fixed"}, {"bandwidth", buf}};
+  const std::map<std::string, std::string> forced = shared->fixed_bandwidth_parameters(*h);
   model.pooled_readout = make_component<Regressor>(ctx, Role::PoseReadout, "", model.pooled_readout_record, forced);
   model.pooled_readout_record.role = "pooled_readout";
   // Every k-th frame, grouped by the manifold it belongs to.
@@ -341,7 +327,7 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
     throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
                 "' failed to fit the grouped pooled readout: " + e.what());
   }
-  rep.readout_bandwidth = h(0);
+  rep.readout_bandwidth = *h;
   rep.seconds_pooled_readout = seconds_since(t0);
   return forced;
 }
