@@ -26,15 +26,19 @@ using namespace manitrack::engine;
 namespace {
 
 const char* model_path() { return std::getenv("MANITRACK_BENCH_MODEL"); }
+// A model trained with d_x = 3 for every activity (BM_Track3D), e.g.
+//   manitrack-train --config share/configs/default.ini --split bandai-10/take-6 --set data.noise=true \
+//       --set embedder.d_x=3 --out dx3.mtm
+const char* model_path_3d() { return std::getenv("MANITRACK_BENCH_MODEL_3D"); }
 
 struct Fixture {
   std::unique_ptr<CompoundEstimator> estimator;
   Eigen::MatrixXd stream;  // frames x d_s
 };
 
-Fixture make(const CompoundModel::ParameterOverrides& overrides) {
+Fixture make(const CompoundModel::ParameterOverrides& overrides, const char* path = model_path()) {
   Fixture f;
-  const ModelFile file = read_model_file(model_path());
+  const ModelFile file = read_model_file(path);
   const PluginRegistry registry;
   f.estimator = CompoundEstimator::load(file.estimator, registry, overrides);
   const CompoundModel& model = f.estimator->model();
@@ -103,6 +107,22 @@ void BM_Track(benchmark::State& state) {
   o.switch_grid = static_cast<int>(state.range(1));
   run_with(state, stock(), o);
 }
+// d_x = 3 (issue 14): the model of MANITRACK_BENCH_MODEL_3D with its stored [tracker] options and
+// 400 particles; gaussian_kde's evaluation = auto gives each prior a 3-D grid.
+void BM_Track3D(benchmark::State& state) {
+  if (!model_path_3d()) {
+    state.SkipWithError("set MANITRACK_BENCH_MODEL_3D to a model trained with embedder.d_x=3");
+    return;
+  }
+  static Fixture f = make({}, model_path_3d());
+  TrackerOptions o = f.estimator->options();
+  o.particles = 400;
+  state.counters["latent_dim"] = static_cast<double>(f.estimator->model().max_latent_dim());
+  state.counters["activities"] = static_cast<double>(f.estimator->model().manifolds.size());
+  run_with(state, f, o);
+}
+BENCHMARK(BM_Track3D)->Unit(benchmark::kMicrosecond);
+
 // Args: particles, [tracker] switch_grid (0 = exact switching prior per particle).
 BENCHMARK(BM_Track)
     ->Args({100, 64})
@@ -120,8 +140,10 @@ void BM_TrackPoseEstimate(benchmark::State& state) {
   TrackerOptions o = stock().estimator->options();
   o.particles = 400;
   o.switch_grid = 64;
-  o.pose_estimate = names[state.range(0)];
-  state.SetLabel(o.pose_estimate);
+  using P = TrackerOptions::PoseEstimate;
+  static const P estimates[] = {P::Latent, P::Readout, P::ReadoutMixture, P::ReadoutBayes};
+  o.pose_estimate = estimates[state.range(0)];
+  state.SetLabel(names[state.range(0)]);
   run_with(state, stock(), o);
 }
 BENCHMARK(BM_TrackPoseEstimate)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
@@ -133,7 +155,7 @@ void BM_TrackReadoutBayes(benchmark::State& state) {
   TrackerOptions o = stock().estimator->options();
   o.particles = 400;
   o.switch_grid = 64;
-  o.pose_estimate = "readout_bayes";
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
   o.readout_prior_blend = static_cast<double>(state.range(0)) / 100.0;
   run_with(state, stock(), o);
 }
@@ -180,9 +202,9 @@ BENCHMARK(BM_PooledReadout)->Unit(benchmark::kMicrosecond);
 void BM_TrackActivityModel(benchmark::State& state) {
   if (!have_model(state)) return;
   TrackerOptions o = stock().estimator->options();
-  o.pose_estimate = "readout_bayes";
-  o.activity_model = state.range(0) ? "hmm" : "particles";
-  state.SetLabel(o.activity_model);
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = state.range(0) ? TrackerOptions::ActivityModel::Hmm : TrackerOptions::ActivityModel::Particles;
+  state.SetLabel(state.range(0) ? "hmm" : "particles");
   run_with(state, stock(), o);
 }
 BENCHMARK(BM_TrackActivityModel)->DenseRange(0, 1)->Unit(benchmark::kMicrosecond);
@@ -194,7 +216,7 @@ void BM_TrackOffline(benchmark::State& state) {
   Fixture& f = stock();
   const TrackerOptions stored = f.estimator->options();
   TrackerOptions o = stored;
-  o.mode = "offline";
+  o.mode = TrackerOptions::Mode::Offline;
   f.estimator->set_options(o);
   const Eigen::Index n = std::min<Eigen::Index>(state.range(0), f.stream.rows());
   std::vector<FrameEstimate> out;

@@ -316,9 +316,9 @@ TEST_CASE("the optional pose readout is trained, stored, and read out with the o
   const Eigen::MatrixXd truth = synthetic_set::test_poses(frames);
   const TrackerOptions stored = compound.options();
   TrackerOptions latent = stored, readout = stored, mixture = stored;
-  latent.pose_estimate = "latent";
-  readout.pose_estimate = "readout";
-  mixture.pose_estimate = "readout_mixture";
+  latent.pose_estimate = TrackerOptions::PoseEstimate::Latent;
+  readout.pose_estimate = TrackerOptions::PoseEstimate::Readout;
+  mixture.pose_estimate = TrackerOptions::PoseEstimate::ReadoutMixture;
   compound.set_options(latent);
   const auto a = run(compound, s, 3);
   compound.set_options(readout);
@@ -373,11 +373,14 @@ TEST_CASE("the optional pose readout is trained, stored, and read out with the o
 TEST_CASE("pose_estimate = readout needs a model with a pose readout", "[model]") {
   auto& compound = dynamic_cast<CompoundEstimator&>(*trained("compound").estimator);
   TrackerOptions o = compound.options();
-  o.pose_estimate = "readout";
+  o.pose_estimate = TrackerOptions::PoseEstimate::Readout;
   CHECK_THROWS_WITH(compound.set_options(o),
                     Catch::Contains("[tracker] pose_estimate = readout, but the model has no pose_readout"));
-  o.pose_estimate = "posterior";
-  CHECK_THROWS_WITH(o.validate(), Catch::Contains("[tracker] pose_estimate: expected latent, readout, readout_mixture or readout_bayes"));
+  // A choice is an enum once parsed: an unknown value fails in from(), naming every choice.
+  std::map<std::string, std::string> values = TrackerOptions::table().print(o);
+  values["pose_estimate"] = "posterior";
+  CHECK_THROWS_WITH(TrackerOptions::from(ParameterValues(values, "[tracker]")),
+                    Catch::Contains("pose_estimate must be latent, readout, readout_mixture or readout_bayes, found 'posterior'"));
 }
 
 namespace {
@@ -423,7 +426,7 @@ TEST_CASE("readout_bayes with a uniform activity weight is exactly the pooled se
 
   const Eigen::MatrixXd s = synthetic_set::test_stream(60);
   TrackerOptions o = compound.options();
-  o.pose_estimate = "readout_bayes";
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
   o.readout_prior_blend = 1;
   o.readout_min_mass = 0;
   compound.set_options(o);
@@ -485,14 +488,14 @@ TEST_CASE("pose_smoothing blends the output pose with the previous output and no
   }
   CHECK(worst < 1e-12);
   smooth.pose_smoothing = 1;
-  CHECK_THROWS_WITH(smooth.validate(), Catch::Contains("[tracker] pose_smoothing: expected a factor in [0, 1)"));
+  CHECK_THROWS_WITH(smooth.validate(), Catch::Contains("parameter 'pose_smoothing' in [tracker]: expected a value in [0, 1)"));
 }
 
 TEST_CASE("readout_bayes sums over every activity in one pass: readout_min_mass plays no part", "[model]") {
   const Trained& t = trained("compound", pooled_readout());
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
   TrackerOptions o = compound.options();
-  o.pose_estimate = "readout_bayes";
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
   o.readout_prior_blend = 0;  // the filter's mass alone: activities without particles weigh ~0
   o.readout_min_mass = 0;
   compound.set_options(o);
@@ -514,10 +517,10 @@ TEST_CASE("readout_bayes on a model without a pooled readout says how to train o
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
   REQUIRE_FALSE(compound.model().pooled_readout);
   TrackerOptions o = compound.options();
-  o.pose_estimate = "readout_bayes";
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
   CHECK_THROWS_WITH(compound.set_options(o), Catch::Contains("has no pooled readout") &&
                                                  Catch::Contains("[train] readout_bandwidth = pooled"));
-  o.pose_estimate = "readout";  // the per-activity readouts serve this one
+  o.pose_estimate = TrackerOptions::PoseEstimate::Readout;  // the per-activity readouts serve this one
   CHECK_NOTHROW(compound.set_options(o));
 }
 
@@ -535,8 +538,8 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
   const Eigen::MatrixXd s = synthetic_set::test_stream(60, &truth);
   const Eigen::MatrixXd y = synthetic_set::test_poses(60);
   TrackerOptions o = compound.options();
-  o.pose_estimate = "readout_bayes";
-  o.activity_model = "hmm";
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Hmm;
   o.readout_prior_blend = 0.2;
   o.pose_smoothing = 0.3;
   compound.set_options(o);
@@ -566,7 +569,7 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
   const double online_class = score(online, &online_pose);
   CHECK(online_class > 0.8);
 
-  o.mode = "offline";
+  o.mode = TrackerOptions::Mode::Offline;
   compound.set_options(o);
   CHECK_FALSE(compound.causal());
   FrameEstimate e;
@@ -588,7 +591,7 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
 
   SECTION("the HMM needs the pooled readout; offline histories are refused for training") {
     TrackerOptions bad = o;
-    bad.pose_estimate = "readout_mixture";
+    bad.pose_estimate = TrackerOptions::PoseEstimate::ReadoutMixture;
     CHECK_THROWS_WITH(bad.validate(), Catch::Contains("activity_model = hmm: needs pose_estimate = readout_bayes"));
     Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
     for (const auto& ov : pooled_readout({"train.readout_history=-3,0,3"})) config.set_override(ov);

@@ -16,9 +16,9 @@ namespace {
 TrackerOptions tuned() {
   TrackerOptions o;
   o.particles = 200;
-  o.sensor_covariance = "residual";
+  o.sensor_covariance = TrackerOptions::SensorCovariance::Residual;
   o.smoothness_weight = 0;
-  o.switch_prior = "peak_normalised";
+  o.switch_prior = TrackerOptions::SwitchPrior::PeakNormalised;
   o.switch_floor = 0.01;
   return o;
 }
@@ -170,7 +170,7 @@ TEST_CASE("tracker options are validated with the key's name", "[tracking]") {
   auto model = synthetic::two_activity_model();
   TrackerOptions o = tuned();
   o.top_fraction = 0;
-  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("[tracker] top_fraction"));
+  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("parameter 'top_fraction' in [tracker]: expected a value in (0, 1], found 0"));
   o = tuned();
   o.particles = 1;
   CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("particles") && Catch::Contains("2 activities"));
@@ -183,8 +183,8 @@ TEST_CASE("tracker options are validated with the key's name", "[tracking]") {
   // Every declared default passes its own check, and from()/to_values() round-trip.
   for (const auto& spec : TrackerOptions::parameters()) CHECK(check_value(spec, spec.default_value).empty());
   TrackerOptions back = TrackerOptions::from(tuned().to_values());
-  CHECK(back.sensor_covariance == "residual");
-  CHECK(back.switch_prior == "peak_normalised");
+  CHECK(back.sensor_covariance == TrackerOptions::SensorCovariance::Residual);
+  CHECK(back.switch_prior == TrackerOptions::SwitchPrior::PeakNormalised);
   CHECK(back.particles == 200);
 }
 
@@ -194,7 +194,7 @@ TEST_CASE("the literal switching prior is clamped to a probability", "[tracking]
   auto model = synthetic::two_activity_model();
   for (auto& m : model->manifolds) m.var_y.setConstant(1e-40);  // peak density ~e^90 in 2-D
   TrackerOptions o = tuned();
-  o.switch_prior = "literal";
+  o.switch_prior = TrackerOptions::SwitchPrior::Literal;
   ParticleFilter pf(model, o);
   pf.reset(1);
   FrameEstimate est;

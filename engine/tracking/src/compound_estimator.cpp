@@ -152,7 +152,7 @@ void CompoundEstimator::set_options(const TrackerOptions& options) {
   filter_ = std::make_unique<ParticleFilter>(model_, options);
 }
 
-bool CompoundEstimator::causal() const { return filter_->options().mode != "offline"; }
+bool CompoundEstimator::causal() const { return filter_->options().mode != TrackerOptions::Mode::Offline; }
 
 void CompoundEstimator::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
   if (!causal())

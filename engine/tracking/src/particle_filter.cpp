@@ -9,179 +9,105 @@
 namespace manitrack::engine {
 namespace {
 
+using PoseEstimate = TrackerOptions::PoseEstimate;
+
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 const double kLog2Pi = std::log(2.0 * M_PI);
-
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
 // Options
 
-std::vector<ParameterSpec> TrackerOptions::parameters() {
-  using T = ParameterType;
-  return {
-      {"particles", T::Int, "400", "number of particles over all activities (paper: 400 for 10 activities)", {}},
-      {"sensor_weight", T::Real, "1", "exponent of the sensor term N(s; f_x->s(x), Sigma_s) (paper: 1)", {}},
-      {"sensor_covariance", T::String, "data",
-       "Sigma_s: data = covariance of training sensors (paper), residual = of s - f_x->s(x)", {"data", "residual"}},
-      {"sensor_covariance_scale", T::Real, "1", "multiplies Sigma_s (paper: 1)", {}},
-      {"sensor_std_floor", T::Real, "0",
-       "lower bound on each sensor standard deviation, observation units (paper: 0 = none)", {}},
-      {"smoothness_weight", T::Real, "1",
-       "exponent of the smoothness term N(y_t-1; f_x->y(x), Sigma_y) (paper: 1; 0 = off)", {}},
-      {"smoothness_covariance_scale", T::Real, "1", "multiplies Sigma_y in the smoothness term (paper: 1)", {}},
-      {"prior_weight", T::Real, "1", "exponent of p_pose(x) in the particle weight (paper: 1)", {}},
-      {"switch_prior", T::String, "literal",
-       "switching prior Gaussian: literal density clamped to 1 (paper) or peak_normalised (peak 1)",
-       {"literal", "peak_normalised"}},
-      {"switch_covariance_scale", T::Real, "1", "multiplies Sigma_y in the switching prior (paper: 1)", {}},
-      {"switch_floor", T::Real, "0.01", "p_k, minimum switching probability per particle and frame", {}},
-      {"top_fraction", T::Real, "0.1", "fraction of highest-weight particles that decide the estimate", {}},
-      {"switch_grid", T::Int, "0",
-       "switching prior per particle: 0 = exact (paper), G = tabulated on a G x G latent grid (2-D manifolds)", {}},
-      {"pose_estimate", T::String, "latent",
-       "pose output: latent = f_x->y(x_hat) (paper); readout = the chosen activity's pose_readout "
-       "f_(x,s)->y(x_hat, s_t); readout_mixture = those of every activity, weighted by its particle mass; "
-       "readout_bayes = weighted by particle mass times the pooled activity density q(s)",
-       {"latent", "readout", "readout_mixture", "readout_bayes"}},
-      {"pose_smoothing", T::Real, "0",
-       "output pose = b * previous output + (1 - b) * this frame's pose (causal exponential smoothing; paper: 0)", {}},
-      {"readout_prior_blend", T::Real, "0",
-       "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled regression)", {}},
-      {"readout_min_mass", T::Real, "0.01",
-       "readout_mixture: activities holding less of the particle weight are left out (bounds the cost)", {}},
-      {"activity_model", T::String, "particles",
-       "the reported activity: particles = the top particles' vote (paper); hmm = an HMM over activities whose "
-       "evidence is each activity's kernel density of the pooled readout's input (needs readout_bayes)",
-       {"particles", "hmm"}},
-      {"hmm_stay", T::Real, "0.999", "activity_model = hmm: probability that the activity stays from frame to frame",
-       {}},
-      {"hmm_evidence_weight", T::Real, "1",
-       "activity_model = hmm: exponent of the activity densities in the evidence (< 1 tempers them)", {}},
-      {"hmm_filter_weight", T::Real, "0",
-       "activity_model = hmm: exponent of the filter's particle mass per activity in the evidence (0 = not used)",
-       {}},
-      {"mode", T::String, "online",
-       "online = causal, frame by frame (streams); offline = a recorded sequence at once: activity_model = hmm "
-       "runs forward-backward and the pose smoothing runs both ways (zero lag)",
-       {"online", "offline"}},
-  };
+const OptionTable<TrackerOptions>& TrackerOptions::table() {
+  using O = TrackerOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>("[tracker]")
+          .integer("particles", &O::particles, "number of particles over all activities (paper: 400 for 10 activities)",
+                   "[1, )")
+          .real("sensor_weight", &O::sensor_weight, "exponent of the sensor term N(s; f_x->s(x), Sigma_s) (paper: 1)",
+                "[0, )")
+          .choice("sensor_covariance", &O::sensor_covariance,
+                  {{"data", SensorCovariance::Data}, {"residual", SensorCovariance::Residual}},
+                  "Sigma_s: data = covariance of training sensors (paper), residual = of s - f_x->s(x)")
+          .real("sensor_covariance_scale", &O::sensor_covariance_scale, "multiplies Sigma_s (paper: 1)", "(0, )")
+          .real("sensor_std_floor", &O::sensor_std_floor,
+                "lower bound on each sensor standard deviation, observation units (paper: 0 = none)", "[0, )")
+          .real("smoothness_weight", &O::smoothness_weight,
+                "exponent of the smoothness term N(y_t-1; f_x->y(x), Sigma_y) (paper: 1; 0 = off)", "[0, )")
+          .real("smoothness_covariance_scale", &O::smoothness_covariance_scale,
+                "multiplies Sigma_y in the smoothness term (paper: 1)", "(0, )")
+          .real("prior_weight", &O::prior_weight, "exponent of p_pose(x) in the particle weight (paper: 1)", "[0, )")
+          .choice("switch_prior", &O::switch_prior,
+                  {{"literal", SwitchPrior::Literal}, {"peak_normalised", SwitchPrior::PeakNormalised}},
+                  "switching prior Gaussian: literal density clamped to 1 (paper) or peak_normalised (peak 1)")
+          .real("switch_covariance_scale", &O::switch_covariance_scale,
+                "multiplies Sigma_y in the switching prior (paper: 1)", "(0, )")
+          .real("switch_floor", &O::switch_floor, "p_k, minimum switching probability per particle and frame", "[0, 1]")
+          .real("top_fraction", &O::top_fraction, "fraction of highest-weight particles that decide the estimate",
+                "(0, 1]")
+          .integer("switch_grid", &O::switch_grid,
+                   "switching prior per particle: 0 = exact (paper), G = tabulated on a G x G latent grid (2-D "
+                   "manifolds, G >= 2)",
+                   "[0, 4096]")
+          .choice("pose_estimate", &O::pose_estimate,
+                  {{"latent", PoseEstimate::Latent},
+                   {"readout", PoseEstimate::Readout},
+                   {"readout_mixture", PoseEstimate::ReadoutMixture},
+                   {"readout_bayes", PoseEstimate::ReadoutBayes}},
+                  "pose output: latent = f_x->y(x_hat) (paper); readout = the chosen activity's pose_readout "
+                  "f_(x,s)->y(x_hat, s_t); readout_mixture = those of every activity, weighted by its particle mass; "
+                  "readout_bayes = weighted by particle mass times the pooled activity density q(s)")
+          .real("pose_smoothing", &O::pose_smoothing,
+                "output pose = b * previous output + (1 - b) * this frame's pose (causal exponential smoothing; "
+                "paper: 0)",
+                "[0, 1)")
+          .real("readout_prior_blend", &O::readout_prior_blend,
+                "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled "
+                "regression)",
+                "[0, 1]")
+          .real("readout_min_mass", &O::readout_min_mass,
+                "readout_mixture: activities holding less of the particle weight are left out (bounds the cost)",
+                "[0, 1)")
+          .choice("activity_model", &O::activity_model,
+                  {{"particles", ActivityModel::Particles}, {"hmm", ActivityModel::Hmm}},
+                  "the reported activity: particles = the top particles' vote (paper); hmm = an HMM over activities "
+                  "whose evidence is each activity's kernel density of the pooled readout's input (needs "
+                  "readout_bayes)")
+          .real("hmm_stay", &O::hmm_stay, "activity_model = hmm: probability that the activity stays from frame to frame",
+                "(0, 1)")
+          .real("hmm_evidence_weight", &O::hmm_evidence_weight,
+                "activity_model = hmm: exponent of the activity densities in the evidence (< 1 tempers them)", "[0, )")
+          .real("hmm_filter_weight", &O::hmm_filter_weight,
+                "activity_model = hmm: exponent of the filter's particle mass per activity in the evidence (0 = not "
+                "used)",
+                "[0, )")
+          .choice("mode", &O::mode, {{"online", Mode::Online}, {"offline", Mode::Offline}},
+                  "online = causal, frame by frame (streams); offline = a recorded sequence at once: activity_model = "
+                  "hmm runs forward-backward and the pose smoothing runs both ways (zero lag)");
+  return t;
+}
+
+std::string TrackerOptions::name(PoseEstimate v) {
+  TrackerOptions o;
+  o.pose_estimate = v;
+  return table().print(o).at("pose_estimate");
 }
 
 TrackerOptions TrackerOptions::from(const ParameterValues& v) {
-  TrackerOptions o;
-  o.particles = v.get_int_as<int>("particles");
-  o.sensor_weight = v.get_real("sensor_weight");
-  o.sensor_covariance = v.get_string("sensor_covariance");
-  o.sensor_covariance_scale = v.get_real("sensor_covariance_scale");
-  o.sensor_std_floor = v.get_real("sensor_std_floor");
-  o.smoothness_weight = v.get_real("smoothness_weight");
-  o.smoothness_covariance_scale = v.get_real("smoothness_covariance_scale");
-  o.prior_weight = v.get_real("prior_weight");
-  o.switch_prior = v.get_string("switch_prior");
-  o.switch_covariance_scale = v.get_real("switch_covariance_scale");
-  o.switch_floor = v.get_real("switch_floor");
-  o.top_fraction = v.get_real("top_fraction");
-  o.switch_grid = v.get_int_as<int>("switch_grid");
-  o.pose_estimate = v.get_string("pose_estimate");
-  o.readout_min_mass = v.get_real("readout_min_mass");
-  o.readout_prior_blend = v.get_real("readout_prior_blend");
-  o.pose_smoothing = v.get_real("pose_smoothing");
-  o.activity_model = v.get_string("activity_model");
-  o.hmm_stay = v.get_real("hmm_stay");
-  o.hmm_evidence_weight = v.get_real("hmm_evidence_weight");
-  o.hmm_filter_weight = v.get_real("hmm_filter_weight");
-  o.mode = v.get_string("mode");
+  TrackerOptions o = table().parse(v);
   o.validate();
   return o;
 }
 
-ParameterValues TrackerOptions::to_values() const {
-  std::map<std::string, std::string> m;
-  m["particles"] = std::to_string(particles);
-  auto real = [](double d) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", d);
-    return std::string(buf);
-  };
-  m["sensor_weight"] = real(sensor_weight);
-  m["sensor_covariance"] = sensor_covariance;
-  m["sensor_covariance_scale"] = real(sensor_covariance_scale);
-  m["sensor_std_floor"] = real(sensor_std_floor);
-  m["smoothness_weight"] = real(smoothness_weight);
-  m["smoothness_covariance_scale"] = real(smoothness_covariance_scale);
-  m["prior_weight"] = real(prior_weight);
-  m["switch_prior"] = switch_prior;
-  m["switch_covariance_scale"] = real(switch_covariance_scale);
-  m["switch_floor"] = real(switch_floor);
-  m["top_fraction"] = real(top_fraction);
-  m["switch_grid"] = std::to_string(switch_grid);
-  m["pose_estimate"] = pose_estimate;
-  m["readout_min_mass"] = real(readout_min_mass);
-  m["readout_prior_blend"] = real(readout_prior_blend);
-  m["pose_smoothing"] = real(pose_smoothing);
-  m["activity_model"] = activity_model;
-  m["hmm_stay"] = real(hmm_stay);
-  m["hmm_evidence_weight"] = real(hmm_evidence_weight);
-  m["hmm_filter_weight"] = real(hmm_filter_weight);
-  m["mode"] = mode;
-  return ParameterValues(std::move(m), "[tracker]");
-}
+ParameterValues TrackerOptions::to_values() const { return table().values(*this, "[tracker]"); }
 
 void TrackerOptions::validate() const {
-  auto fail = [](const std::string& key, const std::string& what, double found) {
-    throw Error("[tracker] " + key + ": expected " + what + ", found " + fmt(found));
-  };
-  if (particles < 1) fail("particles", "at least 1", particles);
-  if (!(sensor_weight >= 0)) fail("sensor_weight", "a weight >= 0", sensor_weight);
-  if (!(sensor_covariance_scale > 0)) fail("sensor_covariance_scale", "a scale > 0", sensor_covariance_scale);
-  if (!(sensor_std_floor >= 0)) fail("sensor_std_floor", "a standard deviation >= 0", sensor_std_floor);
-  if (!(smoothness_weight >= 0)) fail("smoothness_weight", "a weight >= 0", smoothness_weight);
-  if (!(smoothness_covariance_scale > 0))
-    fail("smoothness_covariance_scale", "a scale > 0", smoothness_covariance_scale);
-  if (!(prior_weight >= 0)) fail("prior_weight", "a weight >= 0", prior_weight);
-  if (!(switch_covariance_scale > 0)) fail("switch_covariance_scale", "a scale > 0", switch_covariance_scale);
-  if (!(switch_floor >= 0 && switch_floor <= 1)) fail("switch_floor", "a probability in [0, 1]", switch_floor);
-  if (!(top_fraction > 0 && top_fraction <= 1)) fail("top_fraction", "a fraction in (0, 1]", top_fraction);
-  if (switch_grid != 0 && (switch_grid < 2 || switch_grid > 4096)) {
-    fail("switch_grid", "0 (exact) or a grid size in [2, 4096]", switch_grid);
-  }
-  if (sensor_covariance != "data" && sensor_covariance != "residual") {
-    throw Error("[tracker] sensor_covariance: expected data or residual, found '" + sensor_covariance + "'");
-  }
-  if (switch_prior != "literal" && switch_prior != "peak_normalised") {
-    throw Error("[tracker] switch_prior: expected literal or peak_normalised, found '" + switch_prior + "'");
-  }
-  if (pose_estimate != "latent" && pose_estimate != "readout" && pose_estimate != "readout_mixture" &&
-      pose_estimate != "readout_bayes") {
-    throw Error("[tracker] pose_estimate: expected latent, readout, readout_mixture or readout_bayes, found '" +
-                pose_estimate + "'");
-  }
-  if (!(pose_smoothing >= 0 && pose_smoothing < 1)) fail("pose_smoothing", "a factor in [0, 1)", pose_smoothing);
-  if (!(readout_prior_blend >= 0 && readout_prior_blend <= 1)) {
-    fail("readout_prior_blend", "a fraction in [0, 1]", readout_prior_blend);
-  }
-  if (!(readout_min_mass >= 0 && readout_min_mass < 1)) {
-    fail("readout_min_mass", "a fraction in [0, 1)", readout_min_mass);
-  }
-  if (activity_model != "particles" && activity_model != "hmm")
-    throw Error("[tracker] activity_model: expected particles or hmm, found '" + activity_model + "'");
-  if (activity_model == "hmm" && pose_estimate != "readout_bayes")
+  table().validate(*this, "[tracker]");  // every declared range
+  if (switch_grid == 1) throw Error("[tracker] switch_grid: expected 0 (exact) or a grid size in [2, 4096], found 1");
+  if (activity_model == ActivityModel::Hmm && pose_estimate != PoseEstimate::ReadoutBayes)
     throw Error("[tracker] activity_model = hmm: needs pose_estimate = readout_bayes (the HMM's evidence comes from "
-                "the pooled readout's per-activity kernel sums), found pose_estimate = " + pose_estimate);
-  if (!(hmm_stay > 0 && hmm_stay < 1)) fail("hmm_stay", "a probability in (0, 1)", hmm_stay);
-  if (!(hmm_evidence_weight >= 0) || !std::isfinite(hmm_evidence_weight))
-    fail("hmm_evidence_weight", "a weight >= 0", hmm_evidence_weight);
-  if (!(hmm_filter_weight >= 0) || !std::isfinite(hmm_filter_weight))
-    fail("hmm_filter_weight", "a weight >= 0", hmm_filter_weight);
-  if (mode != "online" && mode != "offline")
-    throw Error("[tracker] mode: expected online or offline, found '" + mode + "'");
+                "the pooled readout's per-activity kernel sums), found pose_estimate = " + name(pose_estimate));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -201,19 +127,15 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   dy_ = model_->pose_dim;
   ds_ = model_->sensor_dim;
 
-  pose_output_ = options_.pose_estimate == "readout"           ? PoseOutput::Readout
-                 : options_.pose_estimate == "readout_mixture" ? PoseOutput::Mixture
-                 : options_.pose_estimate == "readout_bayes"   ? PoseOutput::Bayes
-                                                               : PoseOutput::Latent;
   // readout / readout_mixture read the per-activity readouts; readout_bayes only the pooled one
   // (whose input dimension d_s already says that it reads the observation alone).
-  const bool use_readout = pose_output_ == PoseOutput::Readout || pose_output_ == PoseOutput::Mixture;
+  const bool use_readout = options_.pose_estimate == PoseEstimate::Readout || options_.pose_estimate == PoseEstimate::ReadoutMixture;
   if (use_readout && !model_->has_pose_readout()) {
-    throw Error("[tracker] pose_estimate = " + options_.pose_estimate + ", but the model has no pose_readout "
+    throw Error("[tracker] pose_estimate = " + TrackerOptions::name(options_.pose_estimate) + ", but the model has no pose_readout "
                 "component (for every activity); train it with a [pose_readout] section, e.g. 'plugin = "
                 "nadaraya_watson', or use pose_estimate = latent");
   }
-  if (pose_output_ == PoseOutput::Bayes) {
+  if (options_.pose_estimate == PoseEstimate::ReadoutBayes) {
     const Regressor* pooled = model_->pooled_readout.get();
     const Eigen::Index dz = ds_ * static_cast<Eigen::Index>(model_->readout_history.size());
     if (!pooled || pooled->group_count() != m_ || pooled->input_dim() != dz || pooled->output_dim() != dy_) {
@@ -223,11 +145,11 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
                   "manitrack 0.2 must be retrained");
     }
   }
-  if (pose_output_ == PoseOutput::Bayes) {
+  if (options_.pose_estimate == PoseEstimate::ReadoutBayes) {
     history_ = data::HistoryBuffer(model_->readout_history, ds_);
     feature_.resize(history_.feature_dim());
   }
-  use_hmm_ = options_.activity_model == "hmm";
+  use_hmm_ = options_.activity_model == TrackerOptions::ActivityModel::Hmm;
   if (use_hmm_) {
     if (model_->pooled_group_rows.size() != m_ || !(model_->pooled_group_rows.array() > 0).all())
       throw Error("[tracker] activity_model = hmm needs the pooled readout's rows per activity, which this model "
@@ -242,7 +164,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     frame_.raw_pose.resize(dy_);
     group_log_mass_.resize(1, m_);
   }
-  const bool residual = options_.sensor_covariance == "residual";
+  const bool residual = options_.sensor_covariance == TrackerOptions::SensorCovariance::Residual;
   const double floor2 = options_.sensor_std_floor * options_.sensor_std_floor;
   terms_.resize(m_);
   for (int m = 0; m < m_; ++m) {
@@ -276,7 +198,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     t.smooth_log_norm = -0.5 * (vsm.log() + kLog2Pi).sum();
     Eigen::ArrayXd vsw = vy * options_.switch_covariance_scale;
     t.switch_inv_var = vsw.inverse();
-    t.switch_log_norm = options_.switch_prior == "literal" ? -0.5 * (vsw.log() + kLog2Pi).sum() : 0.0;
+    t.switch_log_norm = options_.switch_prior == TrackerOptions::SwitchPrior::Literal ? -0.5 * (vsw.log() + kLog2Pi).sum() : 0.0;
   }
 
   x_.setZero(n_, dx_);
@@ -462,7 +384,7 @@ void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use
     obs_mask_[j] = seen ? 1.0 : 0.0;
   }
   const bool smooth = use_smoothness && options_.smoothness_weight != 0.0;
-  const bool literal_switch = options_.switch_prior == "literal";
+  const bool literal_switch = options_.switch_prior == TrackerOptions::SwitchPrior::Literal;
   const Eigen::VectorXd& y0 = model_->standing_pose;
 
   for (int m = 0; m < m_; ++m) {
@@ -533,13 +455,13 @@ void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
     in.rightCols(ds_) = obs_.matrix().transpose();
     am.pose_readout->predict(in, y);
   };
-  if (pose_output_ == PoseOutput::Readout) {
+  if (options_.pose_estimate == PoseEstimate::Readout) {
     readout(best, latent_est_, yq);
     return;
   }
   // Share of the (normalised) weight on each activity.
   for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
-  if (pose_output_ == PoseOutput::Bayes) {
+  if (options_.pose_estimate == PoseEstimate::ReadoutBayes) {
     // Posterior mean with the pooled density, in one kernel sum over every activity's frames:
     // activity α's frames weigh w_α, its particle mass blended with a uniform share (b = 1 is
     // the pooled sensor -> pose regression). The floor keeps every weight > 0 (an activity
@@ -644,7 +566,7 @@ void ParticleFilter::finish_pose(int best, FrameEstimate& out) {
   // f_{x→y}(x̂) (obs_mask_ is all 1 for a complete frame).
   if (use_hmm_ && frame_.complete) {
     combine_groups(hmm_.belief(), frame_, out.pose);
-  } else if (pose_output_ != PoseOutput::Latent && obs_mask_.minCoeff() > 0 && !use_hmm_) {
+  } else if (options_.pose_estimate != PoseEstimate::Latent && obs_mask_.minCoeff() > 0 && !use_hmm_) {
     read_out_pose(best, yq);
   } else {
     Eigen::Map<const Eigen::MatrixXd> xq(latent_est_.data(), 1, d);
@@ -668,7 +590,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   }
   diag_.switched = 0;
   diag_.reinitialised = false;
-  if (pose_output_ == PoseOutput::Bayes) history_.push(s, feature_);
+  if (options_.pose_estimate == PoseEstimate::ReadoutBayes) history_.push(s, feature_);
   if (!started_) {
     initialise();
     started_ = true;

@@ -38,6 +38,7 @@
 #include "manitrack/engine/activity_hmm.hpp"
 #include "manitrack/engine/compound_model.hpp"
 #include "manitrack/engine/estimator.hpp"
+#include "manitrack/sdk/options.hpp"
 #include "manitrack/sdk/parameters.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
@@ -45,7 +46,17 @@ namespace manitrack::engine {
 
 // The [tracker] section. Defaults are the literal method (share/configs/paper.ini); the
 // tuned values of share/configs/default.ini are given as "default.ini:" where they differ.
+//
+// Each option is declared once: the member and its default here, its name, one-line doc and range
+// or choices in TrackerOptions::table() (particle_filter.cpp); parameters(), from(), to_values()
+// and validate() all follow from that table. Choices are enums, so the filter compares no string.
 struct TrackerOptions {
+  enum class SensorCovariance { Data, Residual };
+  enum class SwitchPrior { Literal, PeakNormalised };
+  enum class PoseEstimate { Latent, Readout, ReadoutMixture, ReadoutBayes };
+  enum class ActivityModel { Particles, Hmm };
+  enum class Mode { Online, Offline };
+
   // n, the number of particles over all activities (method.md: 400 for 10 activities; scale it
   // linearly with the number of activities). At start they are split evenly across manifolds.
   int particles = 400;
@@ -55,7 +66,7 @@ struct TrackerOptions {
   // Which Σ_s: "data" = diagonal covariance of the training sensors S^α (method.md);
   // "residual" = covariance of S^α - f_{x→s}(X^α), i.e. what the map fails to explain, which
   // is the quantity a likelihood needs. default.ini: residual.
-  std::string sensor_covariance = "data";
+  SensorCovariance sensor_covariance = SensorCovariance::Data;
   // Multiplies Σ_s. Raise it when test sensors are noisier than training sensors.
   double sensor_covariance_scale = 1.0;
   // Lower bound on every sensor standard deviation (observation units, degrees for pitch/roll),
@@ -74,7 +85,7 @@ struct TrackerOptions {
   // "literal" = N(f(x); y0, Σ_y) as a density, clamped so p_switch ≤ 1 (method.md);
   // "peak_normalised" = the same Gaussian scaled to peak 1 before adding p_k. default.ini:
   // peak_normalised.
-  std::string switch_prior = "literal";
+  SwitchPrior switch_prior = SwitchPrior::Literal;
   // Multiplies Σ_y in the switching prior; >1 widens the region around y0 where particles switch.
   double switch_covariance_scale = 1.0;
   // p_k, the constant minimum switching probability per particle and frame. Higher finds a new
@@ -105,7 +116,7 @@ struct TrackerOptions {
   // model's grouped pooled readout (CompoundModel::pooled_readout; [train] readout_bandwidth =
   // pooled): readout_prior_blend = 1 is exactly the pooled direct regression and 0 trusts the
   // filter's activity posterior alone.
-  std::string pose_estimate = "latent";
+  PoseEstimate pose_estimate = PoseEstimate::Latent;
   // readout_mixture: activities whose share of the weight is below this are left out (each
   // one costs a readout evaluation per frame; readout_bayes sums over all in one pass).
   double readout_min_mass = 0.01;
@@ -124,7 +135,7 @@ struct TrackerOptions {
   // raised to that floor, so no activity is excluded for good by one frame. The pose is then
   // readout_bayes with the HMM posterior in place of the particle mass. Needs pose_estimate =
   // readout_bayes. default.ini: hmm.
-  std::string activity_model = "particles";
+  ActivityModel activity_model = ActivityModel::Particles;
   double hmm_stay = 0.999;
   double hmm_evidence_weight = 1.0;
   double hmm_filter_weight = 0.0;
@@ -132,9 +143,12 @@ struct TrackerOptions {
   // sequence at once (CompoundEstimator::estimate_sequence), with forward-backward smoothing of
   // the activity HMM (activity_model = hmm) and the pose smoothing run forward and backward
   // (zero lag). The filter itself is the same causal filter in both modes.
-  std::string mode = "online";
+  Mode mode = Mode::Online;
 
-  static std::vector<ParameterSpec> parameters();
+  static const OptionTable<TrackerOptions>& table();
+  static std::vector<ParameterSpec> parameters() { return table().specs(); }
+  // The config text of a choice ("readout_bayes"), for messages.
+  static std::string name(PoseEstimate v);
   // From resolved [tracker] values (every key present; see resolve_parameters).
   static TrackerOptions from(const ParameterValues& values);
   ParameterValues to_values() const;
@@ -246,8 +260,6 @@ class ParticleFilter {
   std::vector<double> vote_weight_;
   Eigen::ArrayXd obs_, obs_mask_;        // ds: observed value (0 if missing), 1/0 mask
   Eigen::VectorXd latent_est_;
-  enum class PoseOutput { Latent, Readout, Mixture, Bayes };  // [tracker] pose_estimate
-  PoseOutput pose_output_ = PoseOutput::Latent;
   // The pose from the readouts (pose_estimate != latent) of a complete observation obs_.
   void read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> pose);
   Eigen::MatrixXd readout_obs_;   // 1 x d_s observation (readout_bayes)
