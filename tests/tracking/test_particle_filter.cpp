@@ -16,9 +16,9 @@ namespace {
 TrackerOptions tuned() {
   TrackerOptions o;
   o.particles = 200;
-  o.sensor_covariance = "residual";
+  o.sensor_covariance = TrackerOptions::SensorCovariance::Residual;
   o.smoothness_weight = 0;
-  o.switch_prior = "peak_normalised";
+  o.switch_prior = TrackerOptions::SwitchPrior::PeakNormalised;
   o.switch_floor = 0.01;
   return o;
 }
@@ -170,7 +170,7 @@ TEST_CASE("tracker options are validated with the key's name", "[tracking]") {
   auto model = synthetic::two_activity_model();
   TrackerOptions o = tuned();
   o.top_fraction = 0;
-  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("[tracker] top_fraction"));
+  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("parameter 'top_fraction' in [tracker]: expected a value in (0, 1], found 0"));
   o = tuned();
   o.particles = 1;
   CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("particles") && Catch::Contains("2 activities"));
@@ -183,8 +183,8 @@ TEST_CASE("tracker options are validated with the key's name", "[tracking]") {
   // Every declared default passes its own check, and from()/to_values() round-trip.
   for (const auto& spec : TrackerOptions::parameters()) CHECK(check_value(spec, spec.default_value).empty());
   TrackerOptions back = TrackerOptions::from(tuned().to_values());
-  CHECK(back.sensor_covariance == "residual");
-  CHECK(back.switch_prior == "peak_normalised");
+  CHECK(back.sensor_covariance == TrackerOptions::SensorCovariance::Residual);
+  CHECK(back.switch_prior == TrackerOptions::SwitchPrior::PeakNormalised);
   CHECK(back.particles == 200);
 }
 
@@ -194,7 +194,7 @@ TEST_CASE("the literal switching prior is clamped to a probability", "[tracking]
   auto model = synthetic::two_activity_model();
   for (auto& m : model->manifolds) m.var_y.setConstant(1e-40);  // peak density ~e^90 in 2-D
   TrackerOptions o = tuned();
-  o.switch_prior = "literal";
+  o.switch_prior = TrackerOptions::SwitchPrior::Literal;
   ParticleFilter pf(model, o);
   pf.reset(1);
   FrameEstimate est;
@@ -215,9 +215,9 @@ TEST_CASE("a missing sensor value is imputed for the readout by the filter's pre
   shift_map(0, 0) = 1.0;
   model->manifolds[0].pose_regressor = std::make_shared<synthetic::LinearMap>(shift_map, Eigen::RowVector2d(10.0, 0.0));
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  auto run = [&](const std::string& missing) {
+  auto run = [&](TrackerOptions::MissingValues missing) {
     TrackerOptions o = tuned();
-    o.pose_estimate = "readout";
+    o.pose_estimate = TrackerOptions::PoseEstimate::Readout;
     o.missing_values = missing;
     ParticleFilter pf(model, o);
     pf.reset(9);
@@ -230,8 +230,8 @@ TEST_CASE("a missing sensor value is imputed for the readout by the filter's pre
     pf.step(Eigen::Vector2d(nan, 0.0), est);
     return est;
   };
-  const FrameEstimate imputed = run("impute");
-  const FrameEstimate fallback = run("fallback");
+  const FrameEstimate imputed = run(TrackerOptions::MissingValues::Impute);
+  const FrameEstimate fallback = run(TrackerOptions::MissingValues::Fallback);
   INFO("imputed pose " << imputed.pose.transpose() << ", fallback " << fallback.pose.transpose());
   CHECK(imputed.activity == 0);
   CHECK(imputed.pose[0] == Approx(0.8).margin(0.12));  // the predictive mean of s_0 near x = 0.8
@@ -242,9 +242,9 @@ TEST_CASE("a missing sensor value is imputed for the readout by the filter's pre
 }
 
 TEST_CASE("[tracker] missing_values accepts impute or fallback only", "[tracking]") {
-  TrackerOptions o = tuned();
-  o.missing_values = "zero";
-  CHECK_THROWS_WITH(ParticleFilter(synthetic::two_activity_model(), o), Catch::Contains("missing_values"));
+  ParameterValues v = TrackerOptions{}.to_values();
+  v.set("missing_values", "zero");
+  CHECK_THROWS_WITH(TrackerOptions::from(v), Catch::Contains("missing_values") && Catch::Contains("impute"));
 }
 
 TEST_CASE("missing_hold_frames keeps a value's last observation through a short gap only", "[tracking]") {
@@ -252,7 +252,7 @@ TEST_CASE("missing_hold_frames keeps a value's last observation through a short 
   for (auto& a : model->manifolds)
     a.pose_readout = std::make_shared<synthetic::LinearMap>(Eigen::Matrix2d::Identity(), Eigen::RowVector2d::Zero());
   TrackerOptions o = tuned();
-  o.pose_estimate = "readout";
+  o.pose_estimate = TrackerOptions::PoseEstimate::Readout;
   o.missing_hold_frames = 2;
   ParticleFilter pf(model, o);
   pf.reset(9);

@@ -160,7 +160,7 @@ void CompoundEstimator::set_runtime_options(const ParameterValues& values) {
   set_options(TrackerOptions::from(values));
 }
 
-bool CompoundEstimator::causal() const { return filter_->options().mode != "offline"; }
+bool CompoundEstimator::causal() const { return filter_->options().mode != TrackerOptions::Mode::Offline; }
 
 void CompoundEstimator::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
   if (!causal())
