@@ -3,7 +3,7 @@
 //
 // Where Sigma_x comes from (parameter `covariance`):
 //   latent      the paper: the diagonal covariance of the whole training embedding X
-//               (per-column variance, N - 1 denominator). method.md measured that this
+//               (per-column variance, N - 1 denominator). docs/method.md ("Dynamics within an activity"): this
 //               step is far too large (particles jump across the manifold every frame);
 //               kept for reproducing the paper.
 //   consecutive the mean squared per-frame step: Sigma_jj = mean over all pairs (i, i+1)

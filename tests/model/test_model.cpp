@@ -403,8 +403,10 @@ TEST_CASE("the optional pose readout is trained, stored, and read out with the o
   CHECK(e_readout < e_latent);
   CHECK(e_mixture < e_latent);
 
-  SECTION("a frame with a missing sensor value falls back to f_x->y of the latent estimate") {
-    compound.set_options(readout);
+  SECTION("missing_values = fallback: a frame with a missing sensor value reports f_x->y of the latent estimate") {
+    TrackerOptions fallback = readout;
+    fallback.missing_values = TrackerOptions::MissingValues::Fallback;
+    compound.set_options(fallback);
     compound.reset(3);
     FrameEstimate est;
     for (Eigen::Index f = 0; f < 40; ++f) compound.step(s.row(f).transpose(), est);
@@ -414,6 +416,19 @@ TEST_CASE("the optional pose readout is trained, stored, and read out with the o
     const ActivityModel& m = model.manifolds[est.activity];
     const Eigen::MatrixXd expected = m.pose_regressor->predict(est.latent.transpose());
     CHECK((est.pose.transpose() - expected).norm() < 1e-12);
+  }
+  SECTION("missing_values = impute (the default): the readout still reads the frame, with the value imputed") {
+    compound.set_options(readout);
+    compound.reset(3);
+    FrameEstimate est;
+    for (Eigen::Index f = 0; f < 40; ++f) compound.step(s.row(f).transpose(), est);
+    Eigen::VectorXd partial = s.row(40).transpose();
+    partial[1] = std::numeric_limits<double>::quiet_NaN();
+    compound.step(partial, est);
+    const ActivityModel& m = model.manifolds[est.activity];
+    const Eigen::MatrixXd latent_pose = m.pose_regressor->predict(est.latent.transpose());
+    CHECK(est.pose.allFinite());
+    CHECK((est.pose.transpose() - latent_pose).norm() > 1e-6);  // not the fallback
   }
   SECTION("the readout survives the model file") {
     compound.set_options(readout);

@@ -14,6 +14,7 @@
 #include "manitrack/data/bvh.hpp"
 #include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "fnv1a.hpp"
 
 #ifndef MANITRACK_DEFAULT_DATA_DIR
 #define MANITRACK_DEFAULT_DATA_DIR "../shared/data"
@@ -81,14 +82,7 @@ const std::vector<SkeletonProfile>& profiles() {
   return p;
 }
 
-std::uint64_t fnv1a(const std::string& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
+using detail::fnv1a;
 
 // Seeded Fisher-Yates with a splitmix64 stream (portable, unlike std::shuffle).
 template <class T>

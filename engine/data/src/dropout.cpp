@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "manitrack/sdk/error.hpp"
+#include "fnv1a.hpp"
 
 namespace manitrack::data {
 namespace {
@@ -20,14 +21,7 @@ std::uint64_t mix(std::uint64_t z) {
   return z ^ (z >> 31);
 }
 
-std::uint64_t fnv1a(const std::string& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
+using detail::fnv1a;
 
 std::string known(const std::vector<std::string>& names) {
   std::string out;

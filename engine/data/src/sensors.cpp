@@ -5,6 +5,7 @@
 
 #include "manitrack/data/rotation.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "fnv1a.hpp"
 
 namespace manitrack::data {
 namespace {
@@ -41,14 +42,7 @@ class Rng {
   bool has_spare_ = false;
 };
 
-std::uint64_t fnv1a(const std::string& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
+using detail::fnv1a;
 
 }  // namespace
 

@@ -25,7 +25,7 @@ struct CompoundEstimator::LatentIndex {
 };
 
 SectionSpec tracker_section() {
-  return {"tracker", TrackerOptions::parameters(), "the switching particle filter (method.md eq. 1-4)"};
+  return {"tracker", TrackerOptions::parameters(), "the switching particle filter (docs/method.md, Tracking: eq. 1-4)"};
 }
 
 std::vector<SectionSpec> engine_sections() {

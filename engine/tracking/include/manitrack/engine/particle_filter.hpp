@@ -1,4 +1,4 @@
-// The switching particle filter of method.md, equations (1)-(4) and section 2.3.
+// The switching particle filter of docs/method.md "Tracking", equations (1)-(4).
 //
 // State per particle: latent pose x (a row of d_x numbers) and activity index α. Each frame
 //   1. resample systematically by the previous weights;
@@ -15,7 +15,7 @@
 //      optional pose_readout (pose_estimate = readout), which adds what the current observation
 //      says about the pose beyond the low-dimensional manifold.
 // The switching probability of a particle is p_switch(x) = min(1, g(f_{x→y}(x)) + p_k) with
-//   g = N(f_{x→y}(x); y0, c_w Σ_y) as a density             (switch_prior = literal; method.md)
+//   g = N(f_{x→y}(x); y0, c_w Σ_y) as a density             (switch_prior = literal; docs/method.md)
 //   g = exp(-½ (f-y0)ᵀ (c_w Σ_y)⁻¹ (f-y0)), the density / its peak  (switch_prior = peak_normalised)
 // The literal density in ~60 dimensions peaks near e^100; the min(1, ·) keeps it a probability.
 //
@@ -58,13 +58,13 @@ struct TrackerOptions {
   enum class Mode { Online, Offline };
   enum class MissingValues { Impute, Fallback };
 
-  // n, the number of particles over all activities (method.md: 400 for 10 activities; scale it
+  // n, the number of particles over all activities (docs/method.md: 400 for 10 activities; scale it
   // linearly with the number of activities). At start they are split evenly across manifolds.
   int particles = 400;
   // Exponent of the sensor term N(s; f_{x→s}(x), Σ_s). Lower it (<1) to temper a sharp
   // likelihood that collapses the particle set.
   double sensor_weight = 1.0;
-  // Which Σ_s: "data" = diagonal covariance of the training sensors S^α (method.md);
+  // Which Σ_s: "data" = diagonal covariance of the training sensors S^α (docs/method.md "Covariances");
   // "residual" = covariance of S^α - f_{x→s}(X^α), i.e. what the map fails to explain, which
   // is the quantity a likelihood needs. default.ini: residual.
   SensorCovariance sensor_covariance = SensorCovariance::Data;
@@ -76,14 +76,14 @@ struct TrackerOptions {
   double sensor_std_floor = 0.0;
   // Exponent of the smoothness term N(y_{t-1}; f_{x→y}(x), Σ_y). 1 = paper. With ~60 pose
   // dimensions against 12 sensor values it dominates and locks the filter onto its current
-  // activity (method.md); 0 switches it off. default.ini: 0.
+  // activity (docs/method.md "Tracking"); 0 switches it off. default.ini: 0.
   double smoothness_weight = 1.0;
   // Multiplies Σ_y in the smoothness term (tempering: >1 flattens it).
   double smoothness_covariance_scale = 1.0;
   // Exponent of p_pose(x) in the weight. 1 = paper; 0 leaves the prior to the initialisation and
   // switching only.
   double prior_weight = 1.0;
-  // "literal" = N(f(x); y0, Σ_y) as a density, clamped so p_switch ≤ 1 (method.md);
+  // "literal" = N(f(x); y0, Σ_y) as a density, clamped so p_switch ≤ 1 (docs/method.md "The standing pose y0 and the switching prior");
   // "peak_normalised" = the same Gaussian scaled to peak 1 before adding p_k. default.ini:
   // peak_normalised.
   SwitchPrior switch_prior = SwitchPrior::Literal;
