@@ -403,32 +403,29 @@ TEST_CASE("the optional pose readout is trained, stored, and read out with the o
   CHECK(e_readout < e_latent);
   CHECK(e_mixture < e_latent);
 
+  // Frame 40 with its second sensor value missing, after 40 complete frames: the pose and
+  // f_x->y of the reported latent (what missing_values = fallback reports).
+  const auto missing_frame = [&](const TrackerOptions& options) {
+    compound.set_options(options);
+    compound.reset(3);
+    FrameEstimate est;
+    for (Eigen::Index f = 0; f < 40; ++f) compound.step(s.row(f).transpose(), est);
+    Eigen::VectorXd partial = s.row(40).transpose();
+    partial[1] = std::numeric_limits<double>::quiet_NaN();
+    compound.step(partial, est);
+    const Eigen::MatrixXd latent_pose = model.manifolds[est.activity].pose_regressor->predict(est.latent.transpose());
+    return std::make_pair(est.pose, latent_pose);
+  };
   SECTION("missing_values = fallback: a frame with a missing sensor value reports f_x->y of the latent estimate") {
     TrackerOptions fallback = readout;
     fallback.missing_values = TrackerOptions::MissingValues::Fallback;
-    compound.set_options(fallback);
-    compound.reset(3);
-    FrameEstimate est;
-    for (Eigen::Index f = 0; f < 40; ++f) compound.step(s.row(f).transpose(), est);
-    Eigen::VectorXd partial = s.row(40).transpose();
-    partial[1] = std::numeric_limits<double>::quiet_NaN();
-    compound.step(partial, est);
-    const ActivityModel& m = model.manifolds[est.activity];
-    const Eigen::MatrixXd expected = m.pose_regressor->predict(est.latent.transpose());
-    CHECK((est.pose.transpose() - expected).norm() < 1e-12);
+    const auto [pose, expected] = missing_frame(fallback);
+    CHECK((pose.transpose() - expected).norm() < 1e-12);
   }
   SECTION("missing_values = impute (the default): the readout still reads the frame, with the value imputed") {
-    compound.set_options(readout);
-    compound.reset(3);
-    FrameEstimate est;
-    for (Eigen::Index f = 0; f < 40; ++f) compound.step(s.row(f).transpose(), est);
-    Eigen::VectorXd partial = s.row(40).transpose();
-    partial[1] = std::numeric_limits<double>::quiet_NaN();
-    compound.step(partial, est);
-    const ActivityModel& m = model.manifolds[est.activity];
-    const Eigen::MatrixXd latent_pose = m.pose_regressor->predict(est.latent.transpose());
-    CHECK(est.pose.allFinite());
-    CHECK((est.pose.transpose() - latent_pose).norm() > 1e-6);  // not the fallback
+    const auto [pose, latent_pose] = missing_frame(readout);
+    CHECK(pose.allFinite());
+    CHECK((pose.transpose() - latent_pose).norm() > 1e-6);  // not the fallback
   }
   SECTION("the readout survives the model file") {
     compound.set_options(readout);

@@ -99,16 +99,19 @@ std::shared_ptr<const SensorIndex::Tree> SensorIndex::tree_for(std::uint64_t mas
 
 std::size_t SensorIndex::scan(const double* query, std::uint64_t mask, std::size_t k, Eigen::Index* rows,
                               double* squared_distances) const {
-  std::vector<Eigen::Index> columns;
+  Eigen::Index columns[64];
+  int present = 0;
   for (Eigen::Index d = 0; d < points_.cols(); ++d)
-    if (mask >> d & 1u) columns.push_back(d);
+    if (mask >> d & 1u) columns[present++] = d;
   const Eigen::Index n = points_.rows();
-  std::vector<std::pair<double, Eigen::Index>> all(static_cast<std::size_t>(n));
+  // Reused per thread: a stream with random dropouts scans on most frames (const, so no member).
+  thread_local std::vector<std::pair<double, Eigen::Index>> all;
+  all.resize(static_cast<std::size_t>(n));
   for (Eigen::Index i = 0; i < n; ++i) {
     const double* row = points_.row(i).data();
     double d2 = 0;
-    for (const Eigen::Index c : columns) {
-      const double e = row[c] - query[c];
+    for (int k = 0; k < present; ++k) {
+      const double e = row[columns[k]] - query[columns[k]];
       d2 += e * e;
     }
     all[static_cast<std::size_t>(i)] = {d2, i};
