@@ -102,6 +102,28 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
+std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& candidates,
+                                       std::size_t max_count) {
+  const std::size_t limit = std::max<std::size_t>(2, name.size() / 2);
+  std::vector<std::pair<std::size_t, std::size_t>> scored;  // (distance, index in candidates)
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    const std::string& c = candidates[i];
+    // The length difference is a lower bound of the edit distance.
+    const std::size_t gap = c.size() > name.size() ? c.size() - name.size() : name.size() - c.size();
+    if (gap > limit) continue;
+    const std::size_t d = edit_distance(name, c);
+    if (d <= limit) scored.emplace_back(d, i);
+  }
+  std::stable_sort(scored.begin(), scored.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::string> out;
+  for (const auto& [d, i] : scored) {
+    if (out.size() == max_count) break;
+    if (std::find(out.begin(), out.end(), candidates[i]) == out.end()) out.push_back(candidates[i]);
+  }
+  return out;
+}
+
 const char* to_string(ParameterType type) {
   switch (type) {
     case ParameterType::Int: return "int";
@@ -200,15 +222,15 @@ ParameterValues resolve_parameters(const std::vector<ParameterSpec>& specs,
     const std::string& value = given_entry.second;
     auto it = std::find_if(specs.begin(), specs.end(), [&](const ParameterSpec& s) { return s.name == name; });
     if (it == specs.end()) {
-      std::string nearest;
-      std::size_t best = static_cast<std::size_t>(-1);
-      for (const auto& s : specs) {
-        std::size_t d = edit_distance(name, s.name);
-        if (d < best) { best = d; nearest = s.name; }
-      }
+      std::vector<std::string> names;
+      for (const auto& s : specs) names.push_back(s.name);
+      const std::vector<std::string> near = nearest_names(name, names, 1);
+      std::string names_list;
+      for (const auto& n : names) names_list += (names_list.empty() ? "" : ", ") + n;
       throw Error("unknown parameter '" + name + "'" + (context.empty() ? "" : " in " + context) +
-                  (nearest.empty() ? std::string(" (this plugin takes no parameters)")
-                                   : "; did you mean '" + nearest + "'?"));
+                  (names.empty()   ? std::string(" (this plugin takes no parameters)")
+                   : near.empty() ? "; its parameters are " + names_list
+                                  : "; did you mean '" + near.front() + "'?"));
     }
     std::string problem = check_value(*it, value);
     if (!problem.empty()) {

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <random>
 #include <sstream>
 
 #include <catch2/catch.hpp>
@@ -138,6 +139,9 @@ TEST_CASE("unknown parameters and bad values are refused before the factory runs
   const PluginRegistry registry(only({kGood}));
   CHECK_THAT(error_of([&] { registry.create<manitrack::Embedder>("fixture_embedder", {{"scael", "2"}}); }),
              Contains("unknown parameter 'scael' in plugin 'fixture_embedder'; did you mean 'scale'?"));
+  // Nothing near: the parameters it does take, not a far-off guess.
+  CHECK_THAT(error_of([&] { registry.create<manitrack::Embedder>("fixture_embedder", {{"bandwidth_rule", "2"}}); }),
+             Contains("unknown parameter 'bandwidth_rule' in plugin 'fixture_embedder'; its parameters are "));
   CHECK_THAT(error_of([&] { registry.create<manitrack::Embedder>("fixture_embedder", {{"dims", "2.5"}}); }),
              Contains("expected an integer, found '2.5'"));
   CHECK_THAT(error_of([&] { registry.create<manitrack::Regressor>("fixture_regressor", {{"kernel", "tophat"}}); }),
@@ -308,9 +312,41 @@ TEST_CASE("search order: MANITRACK_PLUGIN_PATH left to right, then option direct
 }
 
 TEST_CASE("nearest names ignore far-off candidates") {
-  using manitrack::engine::nearest_names;
+  using manitrack::nearest_names;
   CHECK(nearest_names("partciles", {"particles", "p_switch", "seed"}) == std::vector<std::string>{"particles"});
   CHECK(nearest_names("zzz", {"particles", "seed"}).empty());
+  // Nearest first, ties in candidate order, each name once.
+  CHECK(nearest_names("seed", {"seeds", "sed", "seed2", "sed"}) == std::vector<std::string>{"seeds", "sed", "seed2"});
+  CHECK(nearest_names("seed", {"seeds", "sed"}, 1) == std::vector<std::string>{"seeds"});
+  // A long junk name suggests nothing against short names (and is not compared with them).
+  CHECK(nearest_names(std::string(60000, 'k'), {"k", "kk", "particles"}).empty());
+}
+
+TEST_CASE("nearest names: the length bound never changes the answer") {
+  // Against every candidate scored by the full edit distance, on deterministic random names.
+  std::mt19937 rng(7);
+  auto random_name = [&](std::size_t max_len) {
+    std::string s(std::uniform_int_distribution<std::size_t>(0, max_len)(rng), 'a');
+    for (char& c : s) c = static_cast<char>('a' + std::uniform_int_distribution<int>(0, 3)(rng));
+    return s;
+  };
+  for (int trial = 0; trial < 300; ++trial) {
+    const std::string name = random_name(14);
+    std::vector<std::string> candidates;
+    for (int i = 0; i < 8; ++i) candidates.push_back(random_name(14));
+    const std::size_t limit = std::max<std::size_t>(2, name.size() / 2);
+    std::vector<std::pair<std::size_t, std::string>> brute;
+    for (const auto& c : candidates) {
+      const std::size_t d = manitrack::edit_distance(name, c);
+      if (d <= limit && std::none_of(brute.begin(), brute.end(), [&](const auto& b) { return b.second == c; }))
+        brute.emplace_back(d, c);
+    }
+    std::stable_sort(brute.begin(), brute.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<std::string> expected;
+    for (std::size_t i = 0; i < brute.size() && i < 3; ++i) expected.push_back(brute[i].second);
+    INFO("name '" << name << "'");
+    CHECK(manitrack::nearest_names(name, candidates) == expected);
+  }
 }
 
 // ---------------------------------------------------------------------------- trust

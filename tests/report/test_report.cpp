@@ -89,6 +89,64 @@ Eigen::MatrixXd bvh_poses(const fs::path& path, const data::BodyModel& body) {
 
 }  // namespace
 
+TEST_CASE("prior contours of a 3-D manifold are the prior's marginal over the third dimension", "[report]") {
+  register_compound_methods();
+  PluginRegistry::Options o;
+  o.use_environment = false;
+  o.use_install_prefix = false;
+  const PluginRegistry registry(o);
+  // d_x = 3 and an exact Gaussian KDE (full kernel covariance H): its marginal over x3 has the
+  // closed form mean_i N([x1 x2]; p_i[0:2], H[0:2, 0:2]), the oracle below.
+  std::string text = synthetic_set::config_text();
+  const std::string embedder = "k = 10\n", prior = "[prior]\nplugin = gaussian_kde\n";
+  text.insert(text.find(embedder) + embedder.size(), "d_x = 3\n");
+  text.insert(text.find(prior) + prior.size(), "evaluation = exact\ncovariance = full\n");
+  const Config config = Config::from_string(text, "synthetic3.ini");
+  const TrainContext ctx{config, registry, nullptr, false};
+  const TrainingSet set = synthetic_set::training_set();
+  SensorSetup sensors;
+  sensors.sensors = {{"a", "SegA", "EndA", "left"}, {"b", "SegB", "EndB", "right"}};
+  sensors.columns = set.sensor_columns;
+  const TrainedMethod t = train_method("compound", set, sensors, ctx, text);
+  const CompoundModel& model = dynamic_cast<const CompoundEstimator&>(*t.estimator).model();
+
+  report::SequenceView view;
+  for (const ActivityModel& a : model.manifolds) {
+    REQUIRE(a.latent_dim == 3);
+    report::SequenceView::Manifold m;
+    m.name = a.name;
+    m.points = a.latent_train.leftCols(2);
+    view.manifolds.push_back(m);
+  }
+  report::add_prior_density(view, *t.estimator);
+  for (std::size_t k = 0; k < view.manifolds.size(); ++k) {
+    const report::SequenceView::Manifold& m = view.manifolds[k];
+    REQUIRE(m.grid == 48);
+    REQUIRE(m.density.size() == 48 * 48);
+    CHECK(m.density.maxCoeff() == Approx(1.0));
+    StateArchive prior;
+    model.manifolds[k].prior->save(prior);
+    const Eigen::MatrixXd& points = prior.get_matrix("points");
+    const Eigen::Matrix2d H2 = prior.get_matrix("kernel_covariance").topLeftCorner(2, 2);
+    const Eigen::Matrix2d inv = H2.inverse();
+    Eigen::VectorXd oracle(48 * 48);
+    for (int i = 0; i < 48; ++i)
+      for (int j = 0; j < 48; ++j) {
+        const Eigen::Vector2d x(m.lo[0] + (j + 0.5) / 48 * (m.hi[0] - m.lo[0]), m.lo[1] + (i + 0.5) / 48 * (m.hi[1] - m.lo[1]));
+        double sum = 0;
+        for (Eigen::Index r = 0; r < points.rows(); ++r) {
+          const Eigen::Vector2d d = x - points.row(r).head<2>().transpose();
+          sum += std::exp(-0.5 * d.dot(inv * d));
+        }
+        oracle[i * 48 + j] = sum;
+      }
+    oracle /= oracle.maxCoeff();
+    INFO("manifold " << m.name << ": largest difference to the closed-form marginal "
+                     << (m.density - oracle).cwiseAbs().maxCoeff());
+    CHECK((m.density - oracle).cwiseAbs().maxCoeff() < 1e-3);
+  }
+}
+
 TEST_CASE("CSV tables name the file, line and column of a bad cell", "[report]") {
   const report::CsvTable t = report::parse_csv_table("# comment\nframe,activity,x\r\n0,walk,1.5\n\n1,run,abc\n", "e.csv");
   REQUIRE(t.rows.size() == 2);

@@ -111,18 +111,19 @@ const MethodEntry& find_method(const std::string& name) {
   std::lock_guard<std::mutex> lock(t.mutex);
   auto it = t.entries.find(name);
   if (it != t.entries.end()) return it->second;
-  std::string list, nearest;
-  std::size_t best = static_cast<std::size_t>(-1);
+  std::string list;
+  std::vector<std::string> names;
   for (const auto& [n, e] : t.entries) {
     list += (list.empty() ? "" : ", ") + n;
-    std::size_t d = edit_distance(name, n);
-    if (d < best) { best = d; nearest = n; }
+    names.push_back(n);
   }
   if (list.empty()) {
     throw Error("unknown method '" + name + "': no methods are registered (the app must call "
                 "register_compound_methods() / register_baseline_methods() first)");
   }
-  throw Error("unknown method '" + name + "'; registered methods: " + list + "; did you mean '" + nearest + "'?");
+  const std::vector<std::string> near = nearest_names(name, names, 1);
+  throw Error("unknown method '" + name + "'; registered methods: " + list +
+              (near.empty() ? std::string() : "; did you mean '" + near.front() + "'?"));
 }
 
 std::vector<std::string> method_names() {

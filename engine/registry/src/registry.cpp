@@ -285,24 +285,6 @@ std::string untrusted_reason(const std::string& path) {
   return {};
 }
 
-std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& candidates,
-                                       std::size_t max_count) {
-  const std::size_t limit = std::max<std::size_t>(2, name.size() / 2);
-  std::vector<std::pair<std::size_t, std::string>> scored;
-  for (const auto& c : candidates) {
-    const std::size_t d = edit_distance(name, c);
-    if (d <= limit) scored.emplace_back(d, c);
-  }
-  std::sort(scored.begin(), scored.end());
-  scored.erase(std::unique(scored.begin(), scored.end()), scored.end());
-  std::vector<std::string> out;
-  for (const auto& [d, c] : scored) {
-    if (out.size() == max_count) break;
-    out.push_back(c);
-  }
-  return out;
-}
-
 std::string PluginRegistry::application_directory() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);

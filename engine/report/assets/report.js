@@ -99,7 +99,7 @@
     document.body.appendChild(box);
     document.body.appendChild(el('p', { class: 'note', text: 'First two latent coordinates of each activity\'s ' +
       'training frames (colour: training time, light to dark), the prior p(x) as contours (orange, at 0.1, 0.3, ' +
-      '0.6 and 0.9 of its maximum), the tracked path where the filter chose that manifold (black) and the current frame (red).' }));
+      '0.6 and 0.9 of its maximum; for a 3-D manifold its marginal over the third coordinate), the tracked path where the filter chose that manifold (black) and the current frame (red).' }));
   }
 
   // ---------------------------------------------------------------- skeleton view
@@ -273,11 +273,13 @@
     v.sx = function (x) { return 6 + (v.canvas.width - 12) * (x - x0 + mx) / (x1 - x0 + 2 * mx); };
     v.sy = function (y) { return v.canvas.height - 6 - (v.canvas.height - 12) * (y - y0 + my) / (y1 - y0 + 2 * my); };
     v.bg = offscreen(v.canvas, function (g) {
-      if (v.m.density) drawContours(g, v);
       for (let i = 0; i < n; i++) {
         g.fillStyle = 'hsl(210,60%,' + (85 - 50 * i / Math.max(1, n - 1)).toFixed(0) + '%)';
         g.fillRect(v.sx(pts[2 * i]) - 1.5, v.sy(pts[2 * i + 1]) - 1.5, 3, 3);
       }
+      // Over the points: a tight prior (walk: many frames, a narrow bandwidth) follows the
+      // dense point cloud closely and would be hidden under it.
+      if (v.m.density) drawContours(g, v);
       if (!D.latent) return;
       g.strokeStyle = 'rgba(0,0,0,0.7)'; g.lineWidth = 1; g.beginPath();
       let open = false;

@@ -205,22 +205,43 @@ void add_prior_density(SequenceView& v, const engine::Estimator& estimator) {
   for (SequenceView::Manifold& m : v.manifolds) {
     const auto it = std::find_if(model.manifolds.begin(), model.manifolds.end(),
                                  [&](const engine::ActivityModel& a) { return a.name == m.name; });
-    if (it == model.manifolds.end() || !it->prior || it->latent_dim != 2 || m.points.rows() == 0) continue;
+    if (it == model.manifolds.end() || !it->prior || it->latent_dim < 2 || it->latent_dim > 3 ||
+        m.points.rows() == 0)
+      continue;
     // The box the page draws: the points' range with an 8 % margin on each side.
     const Eigen::Vector2d lo0 = m.points.colwise().minCoeff().transpose(), hi0 = m.points.colwise().maxCoeff().transpose();
     const Eigen::Vector2d margin = ((hi0 - lo0).array().max(1e-9) * 0.08).matrix();
     m.lo = lo0 - margin;
     m.hi = hi0 + margin;
-    Eigen::MatrixXd grid(n * n, 2);
+    // Nodes of the third dimension (one node, unused, for a 2-D manifold).
+    const bool marginal = it->latent_dim == 3;
+    constexpr int kDepthNodes = 48;
+    const int nz = marginal ? kDepthNodes : 1;
+    double z_lo = 0, z_step = 0;
+    if (marginal) {
+      const auto z = it->latent_train.col(2);
+      const double span = std::max(z.maxCoeff() - z.minCoeff(), 1e-9);
+      z_lo = z.minCoeff() - 0.5 * span;  // kernels of the outermost points fall off inside
+      z_step = 2.0 * span / nz;
+    }
+    Eigen::MatrixXd grid(n * n * nz, it->latent_dim);
     for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) {
-        grid(i * n + j, 0) = m.lo[0] + (j + 0.5) / n * (m.hi[0] - m.lo[0]);
-        grid(i * n + j, 1) = m.lo[1] + (i + 0.5) / n * (m.hi[1] - m.lo[1]);
-      }
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < nz; ++k) {
+          const Eigen::Index r = (static_cast<Eigen::Index>(i) * n + j) * nz + k;
+          grid(r, 0) = m.lo[0] + (j + 0.5) / n * (m.hi[0] - m.lo[0]);
+          grid(r, 1) = m.lo[1] + (i + 0.5) / n * (m.hi[1] - m.lo[1]);
+          if (marginal) grid(r, 2) = z_lo + (k + 0.5) * z_step;
+        }
     const Eigen::VectorXd logp = it->prior->log_density(grid);
     const double top = logp.maxCoeff();
     if (!std::isfinite(top)) continue;
-    m.density = (logp.array() - top).exp().matrix();
+    // Sum over the depth nodes per cell (relative to the largest value, so nothing underflows
+    // to an all-zero plot), then scale to a maximum of 1; the node spacing cancels.
+    Eigen::VectorXd density = Eigen::VectorXd::Zero(n * n);
+    for (Eigen::Index c = 0; c < n * n; ++c)
+      density[c] = (logp.segment(c * nz, nz).array() - top).exp().sum();
+    m.density = density / density.maxCoeff();
     m.grid = n;
   }
 }

@@ -242,12 +242,6 @@ std::shared_ptr<T> PluginRegistry::create(const std::string& name,
   return std::shared_ptr<T>(object, typed);
 }
 
-// Up to `max_count` entries of `candidates` nearest to `name` by edit distance, nearest
-// first, leaving out those farther than max(2, name.size()/2) edits (a suggestion that far
-// off misleads more than it helps). Shared by the registry and the config validator.
-std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& candidates,
-                                       std::size_t max_count = 3);
-
 // Why the absolute path `path` may not be trusted to hold code, or "" when it may: it and
 // every folder above it must be owned by root or the effective user and not be writable by
 // group or others (a folder above it may be, if it has the sticky bit: /tmp). The sentence

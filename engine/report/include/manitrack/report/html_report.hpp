@@ -34,8 +34,9 @@ struct SequenceView {
   struct Manifold {
     std::string name;
     Eigen::MatrixXd points;                 // training embedding, first two dims, time order
-    // The prior p(x) on a grid over the points' box (add_prior_density; 2-D manifolds only):
-    // density[i * n + j] at x = lo + (j + 0.5) / n (hi - lo) (first dim), y likewise with i.
+    // The prior p(x) on a grid over the points' box (add_prior_density; for a 3-D manifold its
+    // marginal over the third latent dimension): density[i * n + j] at
+    // x = lo + (j + 0.5) / n (hi - lo) (first dim), y likewise with i.
     Eigen::VectorXd density;                // n x n row-major, scaled to max 1; empty if none
     Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();
     int grid = 0;
@@ -55,9 +56,12 @@ SequenceView load_sequence_view(const engine::ModelFile& model, const std::strin
 // column per model activity). Throws naming the file on another frame count or a missing column.
 void add_particle_mass(SequenceView& view, const CsvTable& mass);
 
-// Evaluates each 2-D manifold's prior density (the model's KDE p^a_pose(x)) on a 48 x 48 grid
-// for the contours of the manifold plots. Needs the estimator loaded with its plugins; does
-// nothing for methods other than the compound tracker.
+// Evaluates each manifold's prior density (the model's KDE p^a_pose(x)) on a 48 x 48 grid for
+// the contours of the manifold plots. The plots show the first two latent dimensions, so a 3-D
+// manifold gets the marginal p(x1, x2) = ∫ p(x1, x2, x3) dx3 (midpoint rule over the training
+// latents' x3 range plus half of it each side, 48 nodes); manifolds of 4 or more dimensions
+// get none. Needs the estimator loaded with its plugins; does nothing for methods other than
+// the compound tracker.
 void add_prior_density(SequenceView& view, const engine::Estimator& estimator);
 
 struct ReportOptions {
