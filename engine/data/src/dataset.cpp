@@ -15,6 +15,7 @@
 #include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 #include "fnv1a.hpp"
+#include "split.hpp"
 
 #ifndef MANITRACK_DEFAULT_DATA_DIR
 #define MANITRACK_DEFAULT_DATA_DIR "../shared/data"
@@ -95,21 +96,6 @@ void seeded_shuffle(std::vector<T>& v, std::uint64_t seed) {
     return z ^ (z >> 31);
   };
   for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[next() % i]);
-}
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
 }
 
 // Runs body(i) for i in [0, n) on up to 4 threads (file parsing and per-recording work are
@@ -199,7 +185,7 @@ MotionFile load_motion_file(const std::string& path, const LoadOptions& options)
   if (options.fps > 0) m = resample(m, options.fps);
   out.motion = std::move(m);
   // Names: Bandai dataset-{1,2}_{content}_{style}_{NNN}; CMU [CMU_]SS_TT.
-  const std::vector<std::string> parts = split(out.name, '_');
+  const std::vector<std::string> parts = detail::split_fields(out.name, '_');
   if (parts.size() == 4 && parts[0].rfind("dataset-", 0) == 0) {
     out.activity = parts[1];
     out.subject = parts[2];
@@ -225,7 +211,7 @@ std::vector<ManifestEntry> parse_manifest(const std::string& text, const std::st
     ++ln;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> cells = split(line, ',');
+    std::vector<std::string> cells = detail::split_fields(line, ',');
     if (header.empty()) {
       header = cells;
       const std::vector<std::string> need = {"file", "subject", "activity", "take"};

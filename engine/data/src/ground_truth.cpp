@@ -8,24 +8,10 @@
 
 #include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "split.hpp"
 
 namespace manitrack::data {
 namespace {
-
-std::vector<std::string> split_line(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : line) {
-    if (c == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
 
 void write_file(const std::string& path, const std::string& text) {
   io::write_file_atomically(path, text);
@@ -64,7 +50,7 @@ NumericTable read_table(const std::string& path) {
     ++ln;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
-    const std::vector<std::string> cells = split_line(line);
+    const std::vector<std::string> cells = detail::split_fields(line, ',');
     if (t.columns.empty() && rows.empty() && ln == 1) {
       if (cells[0] != "frame") throw Error(path + ":1:1: expected the header to start with 'frame', found '" + cells[0] + "'");
       t.columns.assign(cells.begin() + 1, cells.end());
@@ -140,7 +126,7 @@ GroundTruth read_ground_truth(const std::string& dir) {
       ++ln;
       if (!line.empty() && line.back() == '\r') line.pop_back();
       if (line.empty()) continue;
-      const auto cells = split_line(line);
+      const auto cells = detail::split_fields(line, ',');
       if (ln == 1) {
         if (cells.size() != 2 || cells[0] != "frame" || cells[1] != "activity")
           throw Error(path + ":1:1: expected the header 'frame,activity'");

@@ -7,6 +7,7 @@
 
 #include "manitrack/data/rotation.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "split.hpp"
 
 namespace manitrack::data {
 namespace {
@@ -19,21 +20,6 @@ std::string join(const std::vector<std::string>& v, char sep) {
     if (i) out += sep;
     out += v[i];
   }
-  return out;
-}
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
   return out;
 }
 
@@ -296,7 +282,7 @@ BodyModel BodyModel::load(const StateArchive& ar, const std::string& prefix) {
                 std::to_string(kBodyFormat) + "; retrain the model");
   }
   auto s = std::make_shared<Skeleton>();
-  s->names = split(ar.get_string(prefix + "skeleton.names"), '\n');
+  s->names = detail::split_fields(ar.get_string(prefix + "skeleton.names"), '\n');
   const Eigen::MatrixXd& parents = ar.get_matrix(prefix + "skeleton.parents");
   s->offsets = ar.get_matrix(prefix + "skeleton.offsets");
   s->end_sites = ar.get_matrix(prefix + "skeleton.end_sites");
@@ -316,7 +302,7 @@ BodyModel BodyModel::load(const StateArchive& ar, const std::string& prefix) {
     s->parents.push_back(static_cast<int>(stored));
   }
   if (ar.has(prefix + "skeleton.channels")) {
-    const std::vector<std::string> lines = split(ar.get_string(prefix + "skeleton.channels"), '\n');
+    const std::vector<std::string> lines = detail::split_fields(ar.get_string(prefix + "skeleton.channels"), '\n');
     if (static_cast<Eigen::Index>(lines.size()) != J) {
       throw Error("body model entry '" + prefix + "skeleton.channels' has " + std::to_string(lines.size()) +
                   " lines for " + std::to_string(J) + " joints (corrupt model file)");
@@ -339,7 +325,7 @@ BodyModel BodyModel::load(const StateArchive& ar, const std::string& prefix) {
   }
   BodyModel b;
   b.skeleton_ = std::move(s);
-  b.joint_names_ = split(ar.get_string(prefix + "joint_set"), '\n');
+  b.joint_names_ = detail::split_fields(ar.get_string(prefix + "joint_set"), '\n');
   b.prepare();
   b.reference_ = ar.get_matrix(prefix + "reference");
   if (b.reference_.rows() != 1 || b.reference_.cols() != 4 * J) {
