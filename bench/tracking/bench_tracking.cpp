@@ -57,6 +57,12 @@ Fixture make(const CompoundModel::ParameterOverrides& overrides, const char* pat
     f.stream.middleRows(start, n) = a.sensor_regressor->predict(x);
   }
   for (Eigen::Index i = 0; i < f.stream.size(); ++i) f.stream.data()[i] += noise(rng);
+  // Warm-up: a loaded model builds its regression grids at their first query (3-D: seconds),
+  // which must not be timed as the first frame (with a 3-D model that one frame outlasted the
+  // benchmark's minimum time, so BM_Track3D reported one iteration).
+  FrameEstimate est;
+  f.estimator->reset(1);
+  for (Eigen::Index t = 0; t < 30; ++t) f.estimator->step(f.stream.row(t).transpose(), est);
   return f;
 }
 
@@ -67,10 +73,14 @@ bool have_model(benchmark::State& state) {
   return false;
 }
 
-void run(benchmark::State& state, Fixture& f) {
+// warm_frames: frames stepped before the timed ones (not timed), e.g. so that a 3-D
+// switch_grid table, filled as the particles visit it, is measured in its steady state.
+void run(benchmark::State& state, Fixture& f, Eigen::Index warm_frames = 0) {
   FrameEstimate est;
   f.estimator->reset(1);
   Eigen::Index t = 0;
+  for (; t < warm_frames; ++t) f.estimator->step(f.stream.row(t % f.stream.rows()).transpose(), est);
+  t %= f.stream.rows();
   for (auto _ : state) {
     f.estimator->step(f.stream.row(t).transpose(), est);
     benchmark::DoNotOptimize(est.pose.data());
@@ -88,7 +98,7 @@ Fixture& stock() {
 
 // Runs `f` with tracker options `o` (an option the model cannot serve skips the benchmark with
 // its message), then restores the options it had.
-void run_with(benchmark::State& state, Fixture& f, const TrackerOptions& o) {
+void run_with(benchmark::State& state, Fixture& f, const TrackerOptions& o, Eigen::Index warm_frames = 0) {
   const TrackerOptions stored = f.estimator->options();
   try {
     f.estimator->set_options(o);
@@ -96,7 +106,7 @@ void run_with(benchmark::State& state, Fixture& f, const TrackerOptions& o) {
     state.SkipWithError(e.what());
     return;
   }
-  run(state, f);
+  run(state, f, warm_frames);
   f.estimator->set_options(stored);
 }
 
@@ -108,20 +118,53 @@ void BM_Track(benchmark::State& state) {
   run_with(state, stock(), o);
 }
 // d_x = 3 (issue 14): the model of MANITRACK_BENCH_MODEL_3D with its stored [tracker] options and
-// 400 particles; gaussian_kde's evaluation = auto gives each prior a 3-D grid.
-void BM_Track3D(benchmark::State& state) {
+// 400 particles; gaussian_kde's evaluation = auto gives each prior a 3-D grid, switch_grid a
+// G x G x G table per manifold, filled as the particles visit it.
+Fixture* fixture_3d(benchmark::State& state) {
   if (!model_path_3d()) {
     state.SkipWithError("set MANITRACK_BENCH_MODEL_3D to a model trained with embedder.d_x=3");
-    return;
+    return nullptr;
   }
   static Fixture f = make({}, model_path_3d());
-  TrackerOptions o = f.estimator->options();
-  o.particles = 400;
   state.counters["latent_dim"] = static_cast<double>(f.estimator->model().max_latent_dim());
   state.counters["activities"] = static_cast<double>(f.estimator->model().manifolds.size());
-  run_with(state, f, o);
+  return &f;
 }
-BENCHMARK(BM_Track3D)->Unit(benchmark::kMicrosecond);
+// BM_Track3D/<G>: switch_grid G (0 = exact switching prior), timed after one untimed pass over
+// the 3,000-frame stream (the steady state; BM_Track3DFirstPass times that pass).
+void BM_Track3D(benchmark::State& state) {
+  Fixture* f = fixture_3d(state);
+  if (!f) return;
+  TrackerOptions o = f->estimator->options();
+  o.particles = 400;
+  o.switch_grid = static_cast<int>(state.range(0));
+  run_with(state, *f, o, f->stream.rows());
+}
+BENCHMARK(BM_Track3D)->Arg(0)->Arg(64)->Unit(benchmark::kMicrosecond);
+
+// The first pass over the stream with a new filter (switch_grid 64), per frame: the 3-D table's
+// nodes are evaluated as the particles first reach them (a far-field pose regression each).
+void BM_Track3DFirstPass(benchmark::State& state) {
+  Fixture* f = fixture_3d(state);
+  if (!f) return;
+  const TrackerOptions stored = f->estimator->options();
+  TrackerOptions o = stored;
+  o.particles = 400;
+  o.switch_grid = 64;
+  FrameEstimate est;
+  for (auto _ : state) {
+    state.PauseTiming();
+    f->estimator->set_options(o);  // a new filter: an empty table
+    f->estimator->reset(1);
+    state.ResumeTiming();
+    for (Eigen::Index t = 0; t < f->stream.rows(); ++t) f->estimator->step(f->stream.row(t).transpose(), est);
+    benchmark::DoNotOptimize(est.pose.data());
+  }
+  f->estimator->set_options(stored);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * f->stream.rows()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Track3DFirstPass)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Args: particles, [tracker] switch_grid (0 = exact switching prior per particle).
 BENCHMARK(BM_Track)

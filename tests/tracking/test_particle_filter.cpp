@@ -1,6 +1,8 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "manitrack/engine/particle_filter.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -270,4 +272,109 @@ TEST_CASE("missing_hold_frames keeps a value's last observation through a short 
   CHECK(est.pose[0] == 0.5);
   o.missing_hold_frames = -1;
   CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("missing_hold_frames"));
+}
+
+// switch_grid on 3-D manifolds (issue 14): a G x G x G table of the switching distance, filled
+// as the particles reach its cells. The same contract as the 2-D table (tests/model, "the
+// tabulated switching prior tracks like the exact one"): close to the exact distance inside the
+// box, and tracking that agrees with the exact switching prior.
+TEST_CASE("the 3-D switch_grid table interpolates the exact switching distance", "[tracking]") {
+  auto model = synthetic::three_d_model();
+  TrackerOptions exact_o = tuned(), table_o = tuned();
+  exact_o.switch_grid = 0;
+  table_o.switch_grid = 64;
+  ParticleFilter exact(model, exact_o), table(model, table_o);
+  CHECK_FALSE(exact.switching_tabulated(0));
+  REQUIRE(table.switching_tabulated(0));
+  REQUIRE(table.switching_tabulated(1));
+  std::mt19937_64 rng(9);
+  for (int m = 0; m < 2; ++m) {
+    const auto& train = model->manifolds[m].latent_train;
+    const Eigen::RowVector3d lo = train.colwise().minCoeff(), hi = train.colwise().maxCoeff();
+    std::uniform_real_distribution<double> u(0, 1);
+    double max_err = 0, max_d = 0;
+    for (int k = 0; k < 2000; ++k) {
+      Eigen::RowVector3d x;
+      for (int j = 0; j < 3; ++j) x[j] = lo[j] + u(rng) * (hi[j] - lo[j]);
+      const double d = exact.switching_distance(m, x);
+      max_err = std::max(max_err, std::abs(table.switching_distance(m, x) - d));
+      max_d = std::max(max_d, d);
+    }
+    INFO("manifold " << m << ": max |table - exact| " << max_err << " of distances up to " << max_d);
+    CHECK(max_d > 10);  // the distance varies over the box: the test can fail
+    CHECK(max_err < 2e-3 * max_d);
+    // A coarse table is measurably worse: the tolerance above is not vacuous.
+    TrackerOptions coarse_o = tuned();
+    coarse_o.switch_grid = 3;
+    ParticleFilter coarse(model, coarse_o);
+    double coarse_err = 0;
+    for (int k = 0; k < 200; ++k) {
+      Eigen::RowVector3d x;
+      for (int j = 0; j < 3; ++j) x[j] = lo[j] + u(rng) * (hi[j] - lo[j]);
+      coarse_err = std::max(coarse_err, std::abs(coarse.switching_distance(m, x) - exact.switching_distance(m, x)));
+    }
+    CHECK(coarse_err > 10 * max_err);
+    // Outside the box the table is clamped to its face, like the 2-D one.
+    const Eigen::RowVector3d inside(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2] + 0.1 * (hi[2] - lo[2]));
+    const Eigen::RowVector3d outside = inside + Eigen::RowVector3d(0, 0, 5);
+    CHECK(table.switching_distance(m, outside) == table.switching_distance(m, inside));
+  }
+  CHECK_THROWS_WITH(table.switching_distance(0, Eigen::RowVector2d(0, 0)), Catch::Contains("d_x = 3"));
+}
+
+TEST_CASE("the 3-D switch_grid table tracks like the exact switching prior", "[tracking]") {
+  const int half = 60;
+  auto seq = synthetic::three_d_sequence(half, 0.05, 7);
+  auto model = synthetic::three_d_model();
+  TrackerOptions exact_o = tuned(), table_o = tuned();
+  exact_o.switch_grid = 0;
+  table_o.switch_grid = 64;
+  ParticleFilter exact(model, exact_o), table(model, table_o);
+  int agree = 0, correct_exact = 0, correct_table = 0, frames = 0, decisive = 0;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Run a = track(exact, seq.s, seed), b = track(table, seq.s, seed);
+    for (int t = 0; t < 2 * half; ++t, ++frames) {
+      agree += a.frames[t].activity == b.frames[t].activity;
+      if (std::sin(M_PI * (t % half) / half) < 0.6) continue;  // near the shared standing pose
+      ++decisive;
+      correct_exact += a.frames[t].activity == seq.activity[t];
+      correct_table += b.frames[t].activity == seq.activity[t];
+    }
+  }
+  INFO("agree " << agree << "/" << frames << ", correct of " << decisive << ": exact " << correct_exact
+                 << ", tabulated " << correct_table);
+  CHECK(agree >= 0.95 * frames);
+  CHECK(correct_exact >= 0.9 * decisive);  // the problem is trackable, so agreeing is not trivial
+  CHECK(correct_table >= correct_exact - 5);
+}
+
+TEST_CASE("a 3-D table filled lazily gives the filter's results whatever it held before", "[tracking]") {
+  // The second run of one filter finds the nodes the first evaluated; a new filter starts empty.
+  // Each node's value does not depend on when it was evaluated, so the runs are bit-identical.
+  auto seq = synthetic::three_d_sequence(40, 0.05, 3);
+  auto model = synthetic::three_d_model();
+  TrackerOptions o = tuned();
+  o.switch_grid = 64;
+  ParticleFilter used(model, o);
+  track(used, seq.s, 21);
+  ParticleFilter fresh(model, o);
+  const Run a = track(used, seq.s, 11), b = track(fresh, seq.s, 11);
+  for (std::size_t t = 0; t < a.frames.size(); ++t) {
+    CHECK(a.frames[t].activity == b.frames[t].activity);
+    CHECK(a.frames[t].latent == b.frames[t].latent);
+    CHECK(a.frames[t].pose == b.frames[t].pose);
+  }
+}
+
+TEST_CASE("switch_grid on a 3-D manifold is bounded in memory", "[tracking]") {
+  auto model = synthetic::three_d_model();
+  TrackerOptions o = tuned();
+  o.switch_grid = 128;  // 16 MiB a manifold: accepted
+  CHECK_NOTHROW(ParticleFilter(model, o));
+  o.switch_grid = 129;
+  CHECK_THROWS_WITH(ParticleFilter(model, o), Catch::Contains("[tracker] switch_grid") && Catch::Contains("d_x = 3") &&
+                                                  Catch::Contains("at most 128"));
+  // Manifolds of other dimensions keep the range [2, 4096].
+  o.switch_grid = 1000;
+  CHECK_NOTHROW(ParticleFilter(synthetic::two_activity_model(), o));
 }

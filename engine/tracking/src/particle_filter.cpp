@@ -48,7 +48,7 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                 "(0, 1]")
           .integer("switch_grid", &O::switch_grid,
                    "switching prior per particle: 0 = exact (paper), G = tabulated on a G x G latent grid (2-D "
-                   "manifolds, G >= 2)",
+                   "manifolds) or a G x G x G grid (3-D manifolds, G <= 128), G >= 2",
                    "[0, 4096]")
           .choice("pose_estimate", &O::pose_estimate,
                   {{"latent", PoseEstimate::Latent},
@@ -210,6 +210,15 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     t.switch_log_norm = options_.switch_prior == TrackerOptions::SwitchPrior::Literal ? -0.5 * (vsw.log() + kLog2Pi).sum() : 0.0;
   }
 
+  for (int m = 0; m < m_; ++m) {
+    const long long g = options_.switch_grid;
+    if (model_->manifolds[m].latent_dim == 3 && g * g * g > TrackerOptions::kMaxSwitchNodes3d)
+      throw Error("[tracker] switch_grid: " + std::to_string(g) + " would tabulate manifold '" +
+                  model_->manifolds[m].name + "' (d_x = 3) on " + std::to_string(g * g * g) +
+                  " nodes (" + std::to_string(g * g * g * 8 / (1 << 20)) + " MiB); expected at most 128 for 3-D "
+                  "manifolds (or 0 = exact)");
+  }
+
   x_.setZero(n_, dx_);
   x_next_.setZero(n_, dx_);
   manifold_.assign(n_, 0);
@@ -252,6 +261,7 @@ void ParticleFilter::tabulate_switching(int m) {
   const ActivityModel& a = model_->manifolds[m];
   Terms& t = terms_[m];
   const int g = options_.switch_grid;
+  if (g != 0 && a.latent_dim == 3 && a.latent_train.rows() > 0) return tabulate_switching_3d(m);
   if (g == 0 || a.latent_dim != 2 || a.latent_train.rows() == 0) return;
   const Eigen::RowVector2d lo = a.latent_train.colwise().minCoeff(), hi = a.latent_train.colwise().maxCoeff();
   const Eigen::RowVector2d margin = 0.1 * (hi - lo).cwiseMax(1e-9);
@@ -278,19 +288,160 @@ void ParticleFilter::tabulate_switching(int m) {
   if (cache) cache->add({m, g, t.switch_inv_var.matrix(), t.switch_table});
 }
 
+// The 3-D table: the same box and margin as in 2-D, G nodes a dimension, filled lazily. A 3-D
+// embedding is a curved sheet in its bounding box, so most of the box is far from the training
+// data, where f_x->y is a far-field kernel sum (the kd-tree path of a grid regressor): filling
+// all G^3 nodes at G = 64 took ~70 s of CPU per filter for bandai-10's 10 activities, while the
+// particles visit a small part of the box. So a node is evaluated when a particle first lands in
+// a cell it bounds (one batch of pose regressions per manifold and frame), and kept. A node's
+// value does not depend on when it is filled, so the table is the eagerly filled one. It is not
+// kept in the model's SwitchingTables (whose file format holds G x G tables).
+void ParticleFilter::tabulate_switching_3d(int m) {
+  const ActivityModel& a = model_->manifolds[m];
+  Terms& t = terms_[m];
+  const Eigen::Index g = options_.switch_grid;
+  const auto latent = a.latent_train.leftCols(3);
+  const Eigen::RowVector3d lo = latent.colwise().minCoeff(), hi = latent.colwise().maxCoeff();
+  const Eigen::RowVector3d margin = 0.1 * (hi - lo).cwiseMax(1e-9);
+  t.lo0 = lo[0] - margin[0];
+  t.lo1 = lo[1] - margin[1];
+  t.lo2 = lo[2] - margin[2];
+  t.step0 = (hi[0] - lo[0] + 2 * margin[0]) / static_cast<double>(g - 1);
+  t.step1 = (hi[1] - lo[1] + 2 * margin[1]) / static_cast<double>(g - 1);
+  t.step2 = (hi[2] - lo[2] + 2 * margin[2]) / static_cast<double>(g - 1);
+  t.volume_nodes = g;
+  t.switch_volume.assign(static_cast<std::size_t>(g * g * g), std::nan(""));  // NaN: not evaluated yet
+}
+
+namespace {
+
+// Bilinear interpolation of a G x G switching table at latent point (x0, x1), clamped to its box.
+double interpolate_table(const Eigen::MatrixXd& table, double lo0, double lo1, double step0, double step1, double x0,
+                         double x1) {
+  const Eigen::Index g = table.rows();
+  const double u = std::clamp((x0 - lo0) / step0, 0.0, static_cast<double>(g - 1));
+  const double v = std::clamp((x1 - lo1) / step1, 0.0, static_cast<double>(g - 1));
+  const Eigen::Index i = std::min<Eigen::Index>(static_cast<Eigen::Index>(u), g - 2);
+  const Eigen::Index j = std::min<Eigen::Index>(static_cast<Eigen::Index>(v), g - 2);
+  const double fu = u - i, fv = v - j;
+  return (1 - fu) * ((1 - fv) * table(i, j) + fv * table(i, j + 1)) +
+         fu * ((1 - fv) * table(i + 1, j) + fv * table(i + 1, j + 1));
+}
+
+// A point's cell in a G x G x G table ((i G + j) G + k), clamped to its box: the flat index of
+// its lower corner and the position inside the cell, each in [0, 1].
+struct VolumeCell {
+  Eigen::Index base = 0;
+  double f[3] = {0, 0, 0};
+};
+VolumeCell locate_volume(Eigen::Index g, const double lo[3], const double step[3], const double x[3]) {
+  VolumeCell c;
+  Eigen::Index idx[3];
+  for (int d = 0; d < 3; ++d) {
+    const double u = std::clamp((x[d] - lo[d]) / step[d], 0.0, static_cast<double>(g - 1));
+    idx[d] = std::min<Eigen::Index>(static_cast<Eigen::Index>(u), g - 2);
+    c.f[d] = u - static_cast<double>(idx[d]);
+  }
+  c.base = (idx[0] * g + idx[1]) * g + idx[2];
+  return c;
+}
+// Flat offset of corner q (bit 2: +i, bit 1: +j, bit 0: +k) from the lower corner.
+Eigen::Index corner_offset(Eigen::Index g, int q) { return ((q >> 2) & 1) * g * g + ((q >> 1) & 1) * g + (q & 1); }
+// Trilinear blend of the 8 corner values (indexed as corner_offset's q).
+double blend_volume(const double v[8], const double f[3]) {
+  const double near = (1 - f[1]) * ((1 - f[2]) * v[0] + f[2] * v[1]) + f[1] * ((1 - f[2]) * v[2] + f[2] * v[3]);
+  const double far = (1 - f[1]) * ((1 - f[2]) * v[4] + f[2] * v[5]) + f[1] * ((1 - f[2]) * v[6] + f[2] * v[7]);
+  return (1 - f[0]) * near + f[0] * far;
+}
+
+}  // namespace
+
+// Node n of manifold m's 3-D table, as a latent point.
+Eigen::RowVector3d ParticleFilter::volume_node(int m, Eigen::Index n) const {
+  const Terms& t = terms_[m];
+  const Eigen::Index g = t.volume_nodes;
+  return {t.lo0 + static_cast<double>(n / (g * g)) * t.step0, t.lo1 + static_cast<double>((n / g) % g) * t.step1,
+          t.lo2 + static_cast<double>(n % g) * t.step2};
+}
+
+// Squared Mahalanobis distances to y0 of f_x->y at the rows of `fy`.
+Eigen::VectorXd ParticleFilter::distance_to_standing(int m, const Eigen::MatrixXd& fy) const {
+  Eigen::VectorXd d(fy.rows());
+  for (Eigen::Index r = 0; r < fy.rows(); ++r)
+    d[r] = ((fy.row(r).transpose() - model_->standing_pose).array().square() * terms_[m].switch_inv_var).sum();
+  return d;
+}
+
 // acc_b_[off, off+cnt) = bilinear interpolation of the tabulated Mahalanobis distance.
 void ParticleFilter::switching_from_table(int m, Eigen::Index off, Eigen::Index cnt) {
   const Terms& t = terms_[m];
-  const Eigen::Index g = t.switch_table.rows();
-  for (Eigen::Index r = off; r < off + cnt; ++r) {
-    const double u = std::clamp((x_(r, 0) - t.lo0) / t.step0, 0.0, static_cast<double>(g - 1));
-    const double v = std::clamp((x_(r, 1) - t.lo1) / t.step1, 0.0, static_cast<double>(g - 1));
-    const Eigen::Index i = std::min<Eigen::Index>(static_cast<Eigen::Index>(u), g - 2);
-    const Eigen::Index j = std::min<Eigen::Index>(static_cast<Eigen::Index>(v), g - 2);
-    const double fu = u - i, fv = v - j;
-    acc_b_[r] = (1 - fu) * ((1 - fv) * t.switch_table(i, j) + fv * t.switch_table(i, j + 1)) +
-                fu * ((1 - fv) * t.switch_table(i + 1, j) + fv * t.switch_table(i + 1, j + 1));
+  for (Eigen::Index r = off; r < off + cnt; ++r)
+    acc_b_[r] = interpolate_table(t.switch_table, t.lo0, t.lo1, t.step0, t.step1, x_(r, 0), x_(r, 1));
+}
+
+// acc_b_[off, off+cnt) = trilinear interpolation of the 3-D table, first evaluating (in one
+// batch) the nodes of the particles' cells that no particle visited before.
+void ParticleFilter::switching_from_volume(int m, Eigen::Index off, Eigen::Index cnt) {
+  Terms& t = terms_[m];
+  const Eigen::Index g = t.volume_nodes;
+  const double lo[3] = {t.lo0, t.lo1, t.lo2}, step[3] = {t.step0, t.step1, t.step2};
+  double* volume = t.switch_volume.data();
+  cells_.resize(static_cast<std::size_t>(cnt));
+  pending_.clear();
+  for (Eigen::Index r = 0; r < cnt; ++r) {
+    const double x[3] = {x_(off + r, 0), x_(off + r, 1), x_(off + r, 2)};
+    const VolumeCell c = locate_volume(g, lo, step, x);
+    cells_[static_cast<std::size_t>(r)] = {c.base, {c.f[0], c.f[1], c.f[2]}};
+    for (int q = 0; q < 8; ++q) {
+      const Eigen::Index n = c.base + corner_offset(g, q);
+      if (std::isnan(volume[n])) {
+        volume[n] = -1;  // queued (a distance is >= 0)
+        pending_.push_back(n);
+      }
+    }
   }
+  if (!pending_.empty()) {
+    const auto count = static_cast<Eigen::Index>(pending_.size());
+    Eigen::MatrixXd nodes(count, 3), fy(count, dy_);
+    for (Eigen::Index p = 0; p < count; ++p) nodes.row(p) = volume_node(m, pending_[static_cast<std::size_t>(p)]);
+    model_->manifolds[m].pose_regressor->predict(nodes, fy);
+    const Eigen::VectorXd d = distance_to_standing(m, fy);
+    for (Eigen::Index p = 0; p < count; ++p) volume[pending_[static_cast<std::size_t>(p)]] = d[p];
+  }
+  for (Eigen::Index r = 0; r < cnt; ++r) {
+    const Cell3& c = cells_[static_cast<std::size_t>(r)];
+    double v[8];
+    for (int q = 0; q < 8; ++q) v[q] = volume[c.base + corner_offset(g, q)];
+    acc_b_[off + r] = blend_volume(v, c.f);
+  }
+}
+
+double ParticleFilter::switching_distance(int m, const Eigen::Ref<const Eigen::RowVectorXd>& x) const {
+  if (m < 0 || m >= m_) throw Error("ParticleFilter::switching_distance: no manifold " + std::to_string(m));
+  const ActivityModel& a = model_->manifolds[m];
+  if (x.size() != a.latent_dim)
+    throw Error("ParticleFilter::switching_distance: manifold '" + a.name + "' has d_x = " +
+                std::to_string(a.latent_dim) + ", the point has " + std::to_string(x.size()) + " values");
+  const Terms& t = terms_[m];
+  if (t.switch_table.size() > 0) return interpolate_table(t.switch_table, t.lo0, t.lo1, t.step0, t.step1, x[0], x[1]);
+  if (!t.switch_volume.empty()) {  // the corners not evaluated yet are evaluated, not kept
+    const Eigen::Index g = t.volume_nodes;
+    const double lo[3] = {t.lo0, t.lo1, t.lo2}, step[3] = {t.step0, t.step1, t.step2}, p[3] = {x[0], x[1], x[2]};
+    const VolumeCell c = locate_volume(g, lo, step, p);
+    Eigen::MatrixXd nodes(8, 3), fy(8, dy_);
+    for (int q = 0; q < 8; ++q) nodes.row(q) = volume_node(m, c.base + corner_offset(g, q));
+    a.pose_regressor->predict(nodes, fy);
+    const Eigen::VectorXd d = distance_to_standing(m, fy);
+    double v[8];
+    for (int q = 0; q < 8; ++q) {
+      const double stored = t.switch_volume[static_cast<std::size_t>(c.base + corner_offset(g, q))];
+      v[q] = stored >= 0 ? stored : d[q];
+    }
+    return blend_volume(v, c.f);
+  }
+  Eigen::MatrixXd fy(1, dy_);
+  a.pose_regressor->predict(x, fy);
+  return distance_to_standing(m, fy)[0];
 }
 
 void ParticleFilter::reset(std::uint64_t seed) {
@@ -414,7 +565,7 @@ void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use
     a.sensor_regressor->predict(xa, pred_s_.middleRows(off, cnt));
     // f_{x→y} of every particle is needed by the smoothness term and by the exact switching
     // prior; with the smoothness term off and the switching distance tabulated it is skipped.
-    const bool tabulated = t.switch_table.size() > 0;
+    const bool tabulated = t.tabulated();
     if (smooth || !tabulated) a.pose_regressor->predict(xa, pred_y_.middleRows(off, cnt));
 
     // Sensor term: -½ Σ_j mask_j [(f_j - s_j)² / σ_j² + log 2πσ_j²], column by column (the
@@ -434,7 +585,8 @@ void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use
     auto sw = acc_b_.segment(off, cnt).array();
     if (smooth) smo.setZero();
     if (tabulated) {
-      switching_from_table(m, off, cnt);
+      if (t.switch_volume.empty()) switching_from_table(m, off, cnt);
+      else switching_from_volume(m, off, cnt);
     } else {
       sw.setZero();
     }

@@ -96,11 +96,15 @@ struct TrackerOptions {
   double top_fraction = 0.1;
   // How the switching prior's Mahalanobis distance (f_{x→y}(x) - y0)ᵀ Σ⁻¹ (f_{x→y}(x) - y0) is
   // evaluated per particle. 0 = exactly, from f_{x→y} of every particle every frame (paper).
-  // G > 0 = for 2-D manifolds, tabulated once on a G x G grid over the training embedding's
-  // bounding box (plus 10 % margin; clamped outside) and interpolated bilinearly, which saves
-  // the d_y-output pose regression of every particle when the smoothness term is off (the
+  // G > 0 = tabulated once per manifold over the training embedding's bounding box (plus 10 %
+  // margin; clamped outside): on a G x G grid, interpolated bilinearly, for 2-D manifolds; on a
+  // G x G x G grid, interpolated trilinearly, for 3-D ones (G^3 doubles: 2 MiB a manifold at
+  // G = 64; G^3 may not exceed kMaxSwitchNodes3d); other dimensions stay exact. It saves the
+  // d_y-output pose regression of every particle when the smoothness term is off (the
   // tracker's largest cost). default.ini: 64.
   int switch_grid = 0;
+  // Nodes of one 3-D switch_grid table at most (G <= 128: 16 MiB of doubles per manifold).
+  static constexpr long long kMaxSwitchNodes3d = 128LL * 128 * 128;
   // What the pose estimate is read from. "latent" = f_{x→y}(x̂), the method's estimate (paper).
   // "readout" = the model's pose_readout regression f_{(x,s)→y}(x̂, s_t) of the chosen activity:
   // the tracker supplies activity and latent position (temporal context, disambiguation) and the
@@ -215,6 +219,12 @@ class ParticleFilter {
   // First row and row count of manifold `m`'s block.
   Eigen::Index block_start(int m) const { return offset_[m]; }
   Eigen::Index block_size(int m) const { return offset_[m + 1] - offset_[m]; }
+  // The switching prior's squared Mahalanobis distance (f_{x→y}(x) - y0)ᵀ Σ⁻¹ (f_{x→y}(x) - y0)
+  // of manifold m at latent point x (latent_dim entries) as the filter evaluates it: from its
+  // switch_grid table when it has one, else exactly. For tests of the tables' accuracy.
+  double switching_distance(int m, const Eigen::Ref<const Eigen::RowVectorXd>& x) const;
+  // Whether manifold m's switching distance is tabulated (switch_grid > 0 and d_x = 2 or 3).
+  bool switching_tabulated(int m) const { return terms_[static_cast<std::size_t>(m)].tabulated(); }
 
  private:
   void initialise();
@@ -242,9 +252,25 @@ class ParticleFilter {
     // switch_grid: the squared Mahalanobis distance to y0 at G x G nodes (row = x0 index).
     Eigen::MatrixXd switch_table;
     double lo0 = 0, lo1 = 0, step0 = 1, step1 = 1;
+    // ... or, for a 3-D manifold, at G x G x G nodes: node (i, j, k) at (i G + j) G + k, NaN
+    // until a particle first lands in a cell the node bounds (tabulate_switching_3d).
+    std::vector<double> switch_volume;
+    Eigen::Index volume_nodes = 0;  // G of switch_volume
+    double lo2 = 0, step2 = 1;
+    bool tabulated() const { return switch_table.size() > 0 || !switch_volume.empty(); }
   };
   void tabulate_switching(int m);
+  void tabulate_switching_3d(int m);
   void switching_from_table(int m, Eigen::Index off, Eigen::Index cnt);
+  void switching_from_volume(int m, Eigen::Index off, Eigen::Index cnt);
+  Eigen::RowVector3d volume_node(int m, Eigen::Index n) const;
+  Eigen::VectorXd distance_to_standing(int m, const Eigen::MatrixXd& fy) const;
+  struct Cell3 {  // a particle's cell in a 3-D table (see switching_from_volume)
+    Eigen::Index base;
+    double f[3];
+  };
+  std::vector<Cell3> cells_;
+  std::vector<Eigen::Index> pending_;
   std::vector<Terms> terms_;
 
   Rng rng_;
