@@ -117,6 +117,16 @@ void BM_Track(benchmark::State& state) {
   o.switch_grid = static_cast<int>(state.range(1));
   run_with(state, stock(), o);
 }
+// Args: particles, [tracker] switch_grid (0 = exact switching prior per particle). Registered (so
+// run) before the 3-D benchmarks: after them, with the 3-D model and its tables in the process, the
+// same binary measured BM_Track/400/64 about 30 % slower (123-128 µs against 91-97 µs alone).
+BENCHMARK(BM_Track)
+    ->Args({100, 64})
+    ->Args({400, 0})
+    ->Args({400, 64})
+    ->Args({1600, 64})
+    ->Unit(benchmark::kMicrosecond);
+
 // d_x = 3 (issue 14): the model of MANITRACK_BENCH_MODEL_3D with its stored [tracker] options and
 // 400 particles; gaussian_kde's evaluation = auto gives each prior a 3-D grid, switch_grid a
 // G x G x G table per manifold, filled as the particles visit it.
@@ -166,13 +176,6 @@ void BM_Track3DFirstPass(benchmark::State& state) {
 }
 BENCHMARK(BM_Track3DFirstPass)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-// Args: particles, [tracker] switch_grid (0 = exact switching prior per particle).
-BENCHMARK(BM_Track)
-    ->Args({100, 64})
-    ->Args({400, 0})
-    ->Args({400, 64})
-    ->Args({1600, 64})
-    ->Unit(benchmark::kMicrosecond);
 
 // The cost of the pose output: BM_TrackPoseEstimate/<k>, 400 particles, switch_grid 64,
 // [tracker] pose_estimate = latent (0), readout (1), readout_mixture (2), readout_bayes (3).
