@@ -294,8 +294,10 @@ void ParticleFilter::tabulate_switching(int m) {
 // all G^3 nodes at G = 64 took ~70 s of CPU per filter for bandai-10's 10 activities, while the
 // particles visit a small part of the box. So a node is evaluated when a particle first lands in
 // a cell it bounds (one batch of pose regressions per manifold and frame), and kept. A node's
-// value does not depend on when it is filled, so the table is the eagerly filled one. It is not
-// kept in the model's SwitchingTables (whose file format holds G x G tables).
+// value does not depend on when it is filled (for a regressor whose prediction of a row does not
+// depend on the other rows of the batch, as nadaraya_watson's), so the table is the eagerly
+// filled one. It is not kept in the model's SwitchingTables (whose file format holds G x G
+// tables), and it costs G^3 doubles per 3-D manifold from construction on.
 void ParticleFilter::tabulate_switching_3d(int m) {
   const ActivityModel& a = model_->manifolds[m];
   Terms& t = terms_[m];
