@@ -17,6 +17,7 @@
 #include "manitrack/plugins/common/regular_grid.hpp"
 #include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "manitrack/sdk/memory.hpp"
 
 namespace manitrack::plugins {
 namespace {
@@ -954,6 +955,13 @@ void NadarayaWatson::load(const StateArchive& archive) {
       groups[static_cast<std::size_t>(i)] = static_cast<int>(g(i, 0));
     }
   }
+  // The copies change the layout (the archive's matrices are column-major, X_ and Z_ keep rows
+  // contiguous), so they are written into fresh memory: size both first and advise them for
+  // huge pages together before writing (sdk/memory.hpp: first-touch page faults were a third
+  // of a fresh process's model load). Assigning to the sized matrices does not reallocate.
+  X_.resize(X.rows(), X.cols());
+  Z_.resize(Z.rows(), Z.cols());
+  advise_huge_pages({fresh_buffer(X_), fresh_buffer(Z_)});
   X_ = X;
   Z_ = Z;
   set_groups(groups);

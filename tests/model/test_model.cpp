@@ -1,11 +1,13 @@
 #include <catch2/catch.hpp>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <thread>
 
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
@@ -14,6 +16,7 @@
 #include "manitrack/engine/session.hpp"
 #include "manitrack/engine/train.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "manitrack/sdk/memory.hpp"
 #include "manitrack/sdk/version.hpp"
 #include "synthetic_set.hpp"
 
@@ -185,6 +188,28 @@ TEST_CASE("a default-like model reloads to bit-identical estimates, storing shar
     for (auto it = back.estimator.entries().begin(); it != back.estimator.entries().end();)
       it = it->first.rfind("model/switching_table", 0) == 0 ? back.estimator.entries().erase(it) : std::next(it);
     require_identical(reference, run(*take_estimator(back, registry()), s, 7));
+  }
+  SECTION("read from a file (mapped) and from a named pipe (read): the same entries and estimates") {
+    const fs::path dir = fs::temp_directory_path() / ("manitrack-model-map-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const fs::path file = dir / "m.mtm", pipe = dir / "m.fifo";
+    { std::ofstream(file, std::ios::binary) << bytes; }
+    REQUIRE(::mkfifo(pipe.c_str(), 0600) == 0);
+    std::thread writer([&] { std::ofstream(pipe, std::ios::binary) << bytes; });
+    ModelFile from_pipe = read_model_file(pipe.string());  // not a regular file: read, not mapped
+    writer.join();
+    ModelFile from_file = read_model_file(file.string());
+    for (const ModelFile* m : {&from_file, &from_pipe}) {
+      REQUIRE(m->estimator.entries().size() == t.file.estimator.entries().size());
+      for (const auto& [key, value] : t.file.estimator.entries()) {
+        INFO(key);
+        REQUIRE(m->estimator.has(key));
+        CHECK(m->estimator.entries().at(key) == value);
+      }
+    }
+    require_identical(reference, run(*take_estimator(from_file, registry()), s, 7));
+    CHECK_THROWS_WITH(read_model_file(dir.string()), Catch::Contains("is a directory"));
+    fs::remove_all(dir);
   }
   SECTION("a file of format version 2 asks for retraining") {
     std::string old = bytes;
@@ -726,4 +751,27 @@ TEST_CASE("a checksum-valid model file with a non-finite number is refused", "[m
   m.estimator.put("activity.0.sigma_x", Eigen::MatrixXd::Identity(2, 2));
   m.estimator.put("bandwidth", std::numeric_limits<double>::infinity());
   CHECK_THROWS_WITH(parse_model(serialize_model(m), "inf.mtm"), Catch::Contains("'bandwidth'") && Catch::Contains("not finite"));
+}
+
+TEST_CASE("advise_huge_pages keeps what the buffers hold", "[model][memory]") {
+  // The model reader and nadaraya_watson advise their fresh matrices before filling them; the
+  // advice may collapse pages already written (here the first half of `a`) into a huge page,
+  // i.e. copy them. Every value must read back, written before or after the advice.
+  Eigen::MatrixXd a(1000, 700), b(300, 900), small(10, 10);  // 5.6 MB, 2.2 MB, below the minimum
+  const auto value = [](Eigen::Index r, Eigen::Index c, double m) { return m * (static_cast<double>(r) * 1e-3 + c); };
+  for (Eigen::Index c = 0; c < a.cols() / 2; ++c)
+    for (Eigen::Index r = 0; r < a.rows(); ++r) a(r, c) = value(r, c, 1);
+  small.setConstant(7);
+  advise_huge_pages({fresh_buffer(a), fresh_buffer(b), fresh_buffer(small), FreshBuffer{}, FreshBuffer{a.data(), 8}});
+  for (Eigen::Index c = a.cols() / 2; c < a.cols(); ++c)
+    for (Eigen::Index r = 0; r < a.rows(); ++r) a(r, c) = value(r, c, 1);
+  for (Eigen::Index c = 0; c < b.cols(); ++c)
+    for (Eigen::Index r = 0; r < b.rows(); ++r) b(r, c) = value(r, c, -2);
+  Eigen::Index wrong = 0;
+  for (Eigen::Index c = 0; c < a.cols(); ++c)
+    for (Eigen::Index r = 0; r < a.rows(); ++r) wrong += a(r, c) != value(r, c, 1);
+  for (Eigen::Index c = 0; c < b.cols(); ++c)
+    for (Eigen::Index r = 0; r < b.rows(); ++r) wrong += b(r, c) != value(r, c, -2);
+  CHECK(wrong == 0);
+  CHECK((small.array() == 7).all());
 }

@@ -1,9 +1,13 @@
 #include "manitrack/engine/model_file.hpp"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -14,6 +18,7 @@
 #include "manitrack/engine/io.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
+#include "manitrack/sdk/memory.hpp"
 #include "manitrack/sdk/version.hpp"
 
 namespace manitrack::engine {
@@ -213,36 +218,53 @@ struct Writer {
 };
 
 // ---- reading, every read bounds-checked
+//
+// An archive is read in two passes over its entries: the first checks every entry and sizes
+// its matrix (allocating, not writing), the second copies the numbers in. Why: in a fresh
+// process every page written is a first-touch page fault; sizing all matrices first lets them
+// be advised for huge pages together (advise_huge_pages: adjacent blocks' mappings merge, so a
+// 2 MiB page can span two matrices) before any is written.
 struct Reader {
-  const std::string& bytes;
+  const char* data;
+  std::size_t size;
   std::size_t pos;
   const std::string& name;
   std::vector<const Eigen::MatrixXd*> shared;  // as Writer::shared, for the archive being read
+
+  // A sized matrix of the archive being read and where its numbers are in the file.
+  struct Fill {
+    Eigen::MatrixXd* m = nullptr;
+    const char* values = nullptr;  // column-major: the whole matrix, or (shared rows) its new rows
+    std::uint64_t n_new = 0;       // shared rows: rows at `values`
+    bool shared_rows = false;
+    std::vector<Segment> segments;
+  };
+  std::vector<Fill> fills;
 
   [[noreturn]] void fail(const std::string& what) const {
     throw Error("model file '" + name + "' is corrupt at byte " + std::to_string(pos) + ": " + what);
   }
   void need(std::size_t n, const char* what) const {
-    if (n > bytes.size() - pos) fail(std::string("expected ") + std::to_string(n) + " more bytes for " + what);
+    if (n > size - pos) fail(std::string("expected ") + std::to_string(n) + " more bytes for " + what);
   }
   template <class T>
   T pod(const char* what) {
     need(sizeof(T), what);
     T v;
-    std::memcpy(&v, bytes.data() + pos, sizeof(T));
+    std::memcpy(&v, data + pos, sizeof(T));
     pos += sizeof(T);
     return v;
   }
   std::string str(const char* what) {
     const auto n = pod<std::uint64_t>(what);
     need(n, what);
-    std::string s = bytes.substr(pos, n);
+    std::string s(data + pos, n);
     pos += n;
     return s;
   }
   std::vector<std::string> strings(const char* what) {
     const auto n = pod<std::uint64_t>(what);
-    if (n > bytes.size()) fail(std::string("implausible count for ") + what);
+    if (n > size) fail(std::string("implausible count for ") + what);
     std::vector<std::string> v;
     for (std::uint64_t i = 0; i < n; ++i) v.push_back(str(what));
     return v;
@@ -250,19 +272,18 @@ struct Reader {
   // Each dimension is bounded by the file size even for an empty matrix (0 x 2^60 holds
   // no bytes, but every loop over its columns would run forever: found by fuzz_model).
   void check_size(std::int64_t rows, std::int64_t cols, const std::string& key) const {
-    if (rows < 0 || cols < 0 || static_cast<std::uint64_t>(rows) > bytes.size() ||
-        static_cast<std::uint64_t>(cols) > bytes.size() ||
-        (rows > 0 && static_cast<std::uint64_t>(cols) > bytes.size() / 8 / rows)) {
+    if (rows < 0 || cols < 0 || static_cast<std::uint64_t>(rows) > size || static_cast<std::uint64_t>(cols) > size ||
+        (rows > 0 && static_cast<std::uint64_t>(cols) > size / 8 / rows)) {
       fail("implausible matrix size " + std::to_string(rows) + " x " + std::to_string(cols) + " for '" + key + "'");
     }
   }
   // A checksum proves the bytes are the ones written, not that they are numbers: a NaN
   // in a stored matrix would reach every output. Nothing this engine saves is NaN.
-  void require_finite(const char* data, std::size_t n, std::int64_t rows, const std::string& key,
+  void require_finite(const char* values, std::size_t n, std::int64_t rows, const std::string& key,
                       const char* what) const {
     for (std::size_t i = 0; i < n; ++i) {
       double v;
-      std::memcpy(&v, data + 8 * i, 8);
+      std::memcpy(&v, values + 8 * i, 8);
       if (!std::isfinite(v)) {
         fail("matrix '" + key + "' in " + what + " holds a non-finite value (NaN or infinite) at row " +
              std::to_string(static_cast<std::int64_t>(i) % rows) + ", column " +
@@ -276,9 +297,12 @@ struct Reader {
     check_size(rows, cols, key);
     const std::size_t n_bytes = sizeof(double) * static_cast<std::size_t>(rows * cols);
     need(n_bytes, what);
-    require_finite(bytes.data() + pos, static_cast<std::size_t>(rows * cols), rows, key, what);
+    require_finite(data + pos, static_cast<std::size_t>(rows * cols), rows, key, what);
     m.resize(rows, cols);
-    if (n_bytes > 0) std::memcpy(m.data(), bytes.data() + pos, n_bytes);  // an empty matrix has no data()
+    Fill f;
+    f.m = &m;
+    f.values = data + pos;
+    fills.push_back(std::move(f));
     pos += n_bytes;
   }
   void read_shared_matrix(Eigen::MatrixXd& m, const std::string& key, const char* what) {
@@ -302,7 +326,7 @@ struct Reader {
     }
     const std::size_t n_values = static_cast<std::size_t>(n_new) * static_cast<std::size_t>(cols);
     need(sizeof(double) * n_values, what);
-    const char* fresh = bytes.data() + pos;
+    const char* fresh = data + pos;
     require_finite(fresh, n_values, static_cast<std::int64_t>(std::max<std::uint64_t>(n_new, 1)), key, what);
     // Every row is written by exactly one segment, from a row that exists.
     std::vector<char> covered(static_cast<std::size_t>(rows), 0);
@@ -327,34 +351,59 @@ struct Reader {
     }
     if (std::find(covered.begin(), covered.end(), 0) != covered.end()) fail("'" + key + "' has rows no segment writes");
     m.resize(rows, cols);
-    for (const Segment& s : segments) {
-      for (Eigen::Index c = 0; c < cols; ++c) {
-        double* dst = m.data() + c * rows;
-        if (s.source == kNewRows) {
-          const char* src = fresh + 8 * static_cast<std::size_t>(c * static_cast<Eigen::Index>(n_new));
-          if (s.dst_step == 1 && s.src_step == 1) {
-            std::memcpy(dst + s.dst_first, src + 8 * s.src_first, 8 * static_cast<std::size_t>(s.count));
-            continue;
-          }
-          for (std::int64_t k = 0; k < s.count; ++k)
-            std::memcpy(dst + s.dst_first + s.dst_step * k, src + 8 * (s.src_first + s.src_step * k), 8);
-        } else {
-          const Eigen::MatrixXd& from = *shared[s.source];
-          const double* src = from.data() + c * from.rows();
-          for (std::int64_t k = 0; k < s.count; ++k) dst[s.dst_first + s.dst_step * k] = src[s.src_first + s.src_step * k];
-        }
-      }
-    }
+    Fill f;
+    f.m = &m;
+    f.values = fresh;
+    f.n_new = n_new;
+    f.shared_rows = true;
+    f.segments = std::move(segments);
+    fills.push_back(std::move(f));
     pos += sizeof(double) * n_values;
     shared.push_back(&m);
   }
+  // The second pass: every matrix of the archive is sized and checked; copy the numbers in,
+  // in file order (a segment reads only earlier matrices, which are filled by then).
+  void fill_matrices() {
+    std::vector<FreshBuffer> buffers;
+    buffers.reserve(fills.size());
+    for (const Fill& f : fills) buffers.push_back(fresh_buffer(*f.m));
+    advise_huge_pages(buffers.data(), buffers.size());
+    for (const Fill& f : fills) {
+      Eigen::MatrixXd& m = *f.m;
+      if (!f.shared_rows) {
+        if (m.size() > 0) std::memcpy(m.data(), f.values, sizeof(double) * static_cast<std::size_t>(m.size()));
+        continue;  // an empty matrix has no data()
+      }
+      const Eigen::Index rows = m.rows();
+      for (const Segment& s : f.segments) {
+        for (Eigen::Index c = 0; c < m.cols(); ++c) {
+          double* dst = m.data() + c * rows;
+          if (s.source == kNewRows) {
+            const char* src = f.values + 8 * static_cast<std::size_t>(c * static_cast<Eigen::Index>(f.n_new));
+            if (s.dst_step == 1 && s.src_step == 1) {
+              std::memcpy(dst + s.dst_first, src + 8 * s.src_first, 8 * static_cast<std::size_t>(s.count));
+              continue;
+            }
+            for (std::int64_t k = 0; k < s.count; ++k)
+              std::memcpy(dst + s.dst_first + s.dst_step * k, src + 8 * (s.src_first + s.src_step * k), 8);
+          } else {
+            const Eigen::MatrixXd& from = *shared[s.source];
+            const double* src = from.data() + c * from.rows();
+            for (std::int64_t k = 0; k < s.count; ++k) dst[s.dst_first + s.dst_step * k] = src[s.src_first + s.src_step * k];
+          }
+        }
+      }
+    }
+    fills.clear();
+  }
   StateArchive archive(const char* what) {
     shared.clear();
+    fills.clear();
     StateArchive ar;
     ar.plugin = str(what);
     ar.state_version = static_cast<int>(pod<std::int64_t>(what));
     const auto n = pod<std::uint64_t>(what);
-    if (n > bytes.size()) fail(std::string("implausible entry count in ") + what);
+    if (n > size) fail(std::string("implausible entry count in ") + what);
     for (std::uint64_t i = 0; i < n; ++i) {
       std::string key = str(what);
       if (ar.has(key)) fail("entry '" + key + "' appears twice in " + what);
@@ -370,8 +419,8 @@ struct Reader {
         case kString: ar.entries()[key] = str(what); break;
         case kMatrix:
         case kMatrixRows: {
-          // Filled in place: a shared matrix is read by later segments through its address
-          // (std::map nodes do not move).
+          // Sized in place and filled after the last entry: fills and later segments reach the
+          // matrix through its address (std::map nodes do not move).
           StateArchive::Value& slot = ar.entries()[key];
           slot = Eigen::MatrixXd();
           auto& m = std::get<Eigen::MatrixXd>(slot);
@@ -383,9 +432,76 @@ struct Reader {
           fail("unknown entry type " + std::to_string(tag) + " for '" + key + "' in " + what);
       }
     }
+    fill_matrices();
     return ar;
   }
 };
+
+// The bytes of a model file: mapped read-only where it is a regular file (no heap copy of the
+// file, so none of its pages is a first-touch fault of the process: MAP_POPULATE maps the
+// page cache in one call), otherwise read with io::read_file, which also gives the messages
+// for a missing, unreadable or non-regular file. Model files are replaced by renaming
+// (io::write_file_atomically), so the mapped file keeps its contents while it is read.
+class FileBytes {
+ public:
+  explicit FileBytes(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    struct stat st {};
+    if (fd >= 0 && ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+      void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (p != MAP_FAILED) {
+        map_ = p;
+        size_ = static_cast<std::size_t>(st.st_size);
+      }
+    }
+    if (fd >= 0) ::close(fd);
+    if (!map_) {
+      copy_ = io::read_file(path, "model file");
+      size_ = copy_.size();
+    }
+  }
+  ~FileBytes() {
+    if (map_) ::munmap(map_, size_);
+  }
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+  const char* data() const { return map_ ? static_cast<const char*>(map_) : copy_.data(); }
+  std::size_t size() const { return size_; }
+
+ private:
+  void* map_ = nullptr;
+  std::size_t size_ = 0;
+  std::string copy_;
+};
+
+// Lets glibc's malloc serve the blocks of a model load from its heap instead of one mmap each.
+// Why: glibc mmaps every block above its threshold (128 KiB in a fresh process) and unmaps it
+// on free, so (1) the archive's ~270 matrices lie in separate mappings, each with its header
+// page already written, which keeps most 2 MiB regions from becoming huge pages, and (2) the
+// memory of the archive's matrices, freed as each plugin has copied its state, is returned to
+// the kernel, and the next plugin's copy faults in fresh pages again. From the heap, the
+// matrices of an archive are one contiguous run (advised for huge pages at once) and the
+// plugins' copies reuse the freed matrices' pages: 1.2 k instead of 12 k page faults for the
+// default model (docs/results.md section 12). The means is glibc's own dynamic threshold
+// (mallopt(3), M_MMAP_THRESHOLD): freeing an mmapped block of at most 32 MiB raises the
+// threshold to that block's size (and the trim threshold to twice it); a load would raise it
+// anyway at its first free of a large matrix, moments later, only to a smaller size. Once per
+// process; elsewhere than glibc, nothing.
+void keep_large_blocks_on_the_heap() {
+#if defined(__GLIBC__)
+  static const bool done = [] {
+    // Just below glibc's DEFAULT_MMAP_THRESHOLD_MAX (32 MiB with 8-byte longs), with room for
+    // the block header; volatile so that the pair is not optimised away.
+    const std::size_t bytes = 4u * 1024u * 1024u * sizeof(long) - (std::size_t(64) << 10);
+    void* volatile block = std::malloc(bytes);
+    std::free(block);
+    return true;
+  }();
+  (void)done;
+#endif
+}
+
+ModelFile parse(const char* data, std::size_t size, const std::string& name);
 
 }  // namespace
 
@@ -429,19 +545,21 @@ std::string serialize_model(const ModelFile& model) {
   return h.out + p.out;
 }
 
-ModelFile parse_model(const std::string& bytes, const std::string& name) {
-  if (bytes.size() < kHeaderSize) {
-    if (bytes.size() >= sizeof kMagic && std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
+namespace {
+
+ModelFile parse(const char* data, std::size_t size, const std::string& name) {
+  if (size < kHeaderSize) {
+    if (size >= sizeof kMagic && std::memcmp(data, kMagic, sizeof kMagic) != 0) {
       throw Error("'" + name + "' is not a manitrack model file (wrong magic bytes)");
     }
-    throw Error("model file '" + name + "' is truncated: " + std::to_string(bytes.size()) +
+    throw Error("model file '" + name + "' is truncated: " + std::to_string(size) +
                 " bytes, shorter than the 32-byte header");
   }
-  if (std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
+  if (std::memcmp(data, kMagic, sizeof kMagic) != 0) {
     throw Error("'" + name + "' is not a manitrack model file (wrong magic bytes; expected a file written by "
                 "manitrack-train)");
   }
-  Reader r{bytes, sizeof kMagic, name};
+  Reader r{data, size, sizeof kMagic, name, {}, {}};
   ModelFile model;
   model.format_version = r.pod<std::uint32_t>("format version");
   if (model.format_version != kModelFormatVersion) {
@@ -456,15 +574,15 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
                 ", this build uses ABI " + std::to_string(MANITRACK_SDK_ABI_VERSION) +
                 "; plugin states may differ: retrain the model");
   }
-  const auto size = r.pod<std::uint64_t>("payload size");
+  const auto payload = r.pod<std::uint64_t>("payload size");
   const auto stored_checksum = r.pod<std::uint64_t>("checksum");
-  if (bytes.size() - kHeaderSize != size) {
+  if (size - kHeaderSize != payload) {
     throw Error("model file '" + name + "' is " +
-                std::string(bytes.size() - kHeaderSize < size ? "truncated" : "followed by extra bytes") +
-                ": the header announces " + std::to_string(size) + " bytes of payload, the file has " +
-                std::to_string(bytes.size() - kHeaderSize));
+                std::string(size - kHeaderSize < payload ? "truncated" : "followed by extra bytes") +
+                ": the header announces " + std::to_string(payload) + " bytes of payload, the file has " +
+                std::to_string(size - kHeaderSize));
   }
-  if (checksum(bytes.data() + kHeaderSize, size) != stored_checksum) {
+  if (checksum(data + kHeaderSize, payload) != stored_checksum) {
     throw Error("model file '" + name + "' is corrupt: its checksum does not match its contents");
   }
   model.sdk_version = r.str("SDK version");
@@ -491,15 +609,25 @@ ModelFile parse_model(const std::string& bytes, const std::string& name) {
     model.body = std::make_shared<const data::BodyModel>(data::BodyModel::load(body));
   }
   model.estimator = r.archive("estimator state");
-  if (r.pos != bytes.size()) r.fail("unexpected bytes after the estimator state");
+  if (r.pos != size) r.fail("unexpected bytes after the estimator state");
   return model;
+}
+
+}  // namespace
+
+ModelFile parse_model(const std::string& bytes, const std::string& name) {
+  return parse(bytes.data(), bytes.size(), name);
 }
 
 void write_model_file(const std::string& path, const ModelFile& model) {
   io::write_file_atomically(path, serialize_model(model));
 }
 
-ModelFile read_model_file(const std::string& path) { return parse_model(io::read_file(path, "model file"), path); }
+ModelFile read_model_file(const std::string& path) {
+  keep_large_blocks_on_the_heap();
+  const FileBytes bytes(path);
+  return parse(bytes.data(), bytes.size(), path);
+}
 
 std::unique_ptr<Estimator> load_estimator(const ModelFile& model, const PluginRegistry& registry) {
   const MethodEntry& entry = find_method(model.method);
