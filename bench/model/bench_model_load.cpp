@@ -20,8 +20,9 @@
 // A fresh process has no memory to reuse: every page the load writes is a first-touch page
 // fault (~12 us each on the development VM), which the warm figures below never pay.
 //
-// WARM (the steps of a load in a process that has loaded the model before; glibc keeps the
-// freed memory, so the pages are already mapped and these show the computing alone):
+// WARM (the steps of a load in a process that has loaded the model before: one untimed load
+// first, then glibc reuses the freed memory, so the pages are already mapped and these show
+// the computing alone):
 //   BM_ReadModelFile    read + check + parse the file (read_model_file)
 //   BM_LoadEstimator    restore the estimator from the parsed file, which is kept
 //                       (load_estimator: creates the plugins through the registry, loads their
@@ -175,6 +176,7 @@ BENCHMARK(BM_LoadModelCold)->Unit(benchmark::kMillisecond)->UseManualTime()->Ite
 
 void BM_ReadModelFile(benchmark::State& state) {
   if (!have_model(state)) return;
+  (void)read_model_file(model_path());  // warm-up, untimed
   for (auto _ : state) {
     ModelFile file = read_model_file(model_path());
     benchmark::DoNotOptimize(file.estimator.entries().size());
@@ -186,6 +188,7 @@ void BM_LoadEstimator(benchmark::State& state) {
   if (!have_model(state)) return;
   register_methods();
   const ModelFile file = read_model_file(model_path());
+  (void)load_estimator(file, registry());  // warm-up, untimed
   for (auto _ : state) {
     std::unique_ptr<Estimator> estimator = load_estimator(file, registry());
     benchmark::DoNotOptimize(estimator.get());
@@ -196,7 +199,10 @@ BENCHMARK(BM_LoadEstimator)->Unit(benchmark::kMillisecond)->UseRealTime();
 void BM_LoadModel(benchmark::State& state) {
   if (!have_model(state)) return;
   register_methods();
-  (void)registry();
+  {  // warm-up, untimed
+    ModelFile file = read_model_file(model_path());
+    (void)take_estimator(file, registry());
+  }
   for (auto _ : state) {
     ModelFile file = read_model_file(model_path());
     std::unique_ptr<Estimator> estimator = take_estimator(file, registry());
