@@ -222,8 +222,9 @@ struct Writer {
 // An archive is read in two passes over its entries: the first checks every entry and sizes
 // its matrix (allocating, not writing), the second copies the numbers in. Why: in a fresh
 // process every page written is a first-touch page fault; sizing all matrices first lets them
-// be advised for huge pages together (advise_huge_pages: adjacent blocks' mappings merge, so a
-// 2 MiB page can span two matrices) before any is written.
+// be advised for huge pages together before any is written (advise_huge_pages; the matrices lie
+// one after the other on the heap, see keep_large_blocks_on_the_heap, so a 2 MiB page can span
+// several of them).
 struct Reader {
   const char* data;
   std::size_t size;
