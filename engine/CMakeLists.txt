@@ -5,6 +5,7 @@ add_subdirectory(registry)    # manitrack::registry: plugin discovery and loadin
 add_subdirectory(config)      # manitrack::config: INI composition and validation
 add_subdirectory(data)        # manitrack::data: BVH, poses, metrics, sensors, sensor CSV, datasets
 add_subdirectory(estimator)   # manitrack::estimator: the Estimator interface and the method table
+add_subdirectory(schema)      # manitrack::schema: the [model] [data] [train] [tracker] sections, declared once
 add_subdirectory(model)       # manitrack::model: the compound model, training, the model file
 add_subdirectory(tracking)    # manitrack::tracking: the particle filter and the compound estimator
 add_subdirectory(baselines)   # manitrack::baselines: nearest_neighbour, direct_regression

@@ -6,6 +6,6 @@ add_library(manitrack_model STATIC
   src/train.cpp)
 add_library(manitrack::model ALIAS manitrack_model)
 target_include_directories(manitrack_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(manitrack_model PUBLIC manitrack::estimator manitrack::data manitrack::config
+target_link_libraries(manitrack_model PUBLIC manitrack::schema manitrack::estimator manitrack::data manitrack::config
   manitrack::registry manitrack::sdk Eigen3::Eigen)
 set_target_properties(manitrack_model PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -7,6 +7,6 @@ add_library(manitrack_tracking STATIC
   src/estimate_csv.cpp)
 add_library(manitrack::tracking ALIAS manitrack_tracking)
 target_include_directories(manitrack_tracking PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(manitrack_tracking PUBLIC manitrack::model manitrack::estimator manitrack::sdk Eigen3::Eigen
+target_link_libraries(manitrack_tracking PUBLIC manitrack::model manitrack::schema manitrack::estimator manitrack::sdk Eigen3::Eigen
   PRIVATE nanoflann::nanoflann)
 set_target_properties(manitrack_tracking PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -19,23 +19,6 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-std::vector<std::string> split_list(const std::string& text) {
-  std::vector<std::string> out;
-  std::string cur;
-  auto flush = [&] {
-    auto b = cur.find_first_not_of(" \t");
-    auto e = cur.find_last_not_of(" \t");
-    if (b != std::string::npos) out.push_back(cur.substr(b, e - b + 1));
-    cur.clear();
-  };
-  for (char c : text) {
-    if (c == ',') flush();
-    else cur += c;
-  }
-  flush();
-  return out;
-}
-
 Eigen::VectorXd column_variance(const Eigen::MatrixXd& m) {
   if (m.rows() < 2) return Eigen::VectorXd::Zero(m.cols());
   const Eigen::RowVectorXd mean = m.colwise().mean();
@@ -228,12 +211,12 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
     a.components.resize(6);
     a.pose_readout =
         make_component<Regressor>(ctx, Role::PoseReadout, config_activity, a.components[5], readout_forced);
-    Eigen::MatrixXd xs_s(complete.size(), (options.readout_latent ? a.latent_dim : 0) + rows.s.cols());
+    Eigen::MatrixXd xs_s(complete.size(), (options.readout_latent() ? a.latent_dim : 0) + rows.s.cols());
     Eigen::MatrixXd ys(complete.size(), rows.y.cols());
-    if (options.readout_latent) xs_s << xs, ss;
+    if (options.readout_latent()) xs_s << xs, ss;
     else xs_s = ss;
     for (std::size_t k = 0; k < complete.size(); ++k) ys.row(k) = rows.y.row(complete[k]);
-    const int k = options.readout_pooled ? options.readout_frame_step : 1;
+    const int k = options.readout_pooled() ? options.readout_frame_step : 1;
     fitting(5, [&] { fit_distinct(*a.pose_readout, every_kth(xs_s, k), every_kth(ys, k)); });
     rep.seconds_readout = seconds_since(t0);
   }
@@ -334,102 +317,10 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
 
 }  // namespace
 
-SectionSpec model_section() {
-  return {"model",
-          {{"method", ParameterType::String, "compound",
-            "the method trained: compound | global_manifold | nearest_neighbour | direct_regression",
-            {}}},
-          "which method this config trains"};
-}
-
-std::string model_method(const Config& config) { return section_values(config, model_section()).get_string("method"); }
-
-SectionSpec train_section() {
-  using T = ParameterType;
-  return {"train",
-          {{"standing_activities", T::String, "",
-            "activities whose clips start standing, for y0 (comma separated; empty = automatic)", {}},
-           {"standing_lead_frames", T::Int, "10", "frames at the start of a clip averaged into y0", {}},
-           {"frame_step", T::Int, "1", "keep every k-th training frame for every component (1 = all)", {}},
-           {"readout_inputs", T::String, "latent+sensors",
-            "inputs of the optional [pose_readout]: latent+sensors = [x s], sensors = s only",
-            {"latent+sensors", "sensors"}},
-           {"readout_bandwidth", T::String, "own",
-            "own = each activity's readout tunes its bandwidth; pooled = one scalar bandwidth, tuned on all "
-            "activities' frames, for every readout, plus the grouped pooled readout of pose_estimate = readout_bayes "
-            "(needs readout_inputs = sensors and a plugin with bandwidth_rule = fixed, e.g. nadaraya_watson)",
-            {"own", "pooled"}},
-           {"readout_frame_step", T::Int, "1",
-            "readout_bandwidth = pooled: the readouts and the pooled readout keep every k-th training frame "
-            "(their cost per tracked frame falls by k; the bandwidth is tuned on every frame)",
-            {}},
-           {"readout_history", T::String, "0",
-            "readout_bandwidth = pooled: frame offsets of the pooled readout's input, e.g. '0,-4,-8' = "
-            "[s_t, s_t-4, s_t-8] (causal offsets <= 0; '0' = the current frame alone)",
-            {}}},
-          "how the compound model is trained"};
-}
-
-TrainOptions TrainOptions::from(const ParameterValues& v) {
-  TrainOptions o;
-  o.standing_activities = split_list(v.get_string("standing_activities"));
-  o.standing_lead_frames = v.get_int_as<int>("standing_lead_frames");
-  o.frame_step = v.get_int_as<int>("frame_step");
-  o.readout_latent = v.get_string("readout_inputs") == "latent+sensors";
-  o.readout_pooled = v.get_string("readout_bandwidth") == "pooled";
-  o.readout_frame_step = v.get_int_as<int>("readout_frame_step");
-  if (o.readout_frame_step < 1) throw Error("[train] readout_frame_step: expected at least 1");
-  o.readout_history = data::ObservationHistory::parse(v.get_string("readout_history"), "[train] readout_history");
-  if (!o.readout_history.causal())
-    throw Error("[train] readout_history = " + o.readout_history.to_string() +
-                ": expected causal offsets (<= 0); the tracker reads the feature online. Offline smoothing is "
-                "[tracker] mode = offline.");
-  if (!o.readout_history.is_current_only() && !o.readout_pooled)
-    throw Error("[train] readout_history = " + o.readout_history.to_string() +
-                ": needs readout_bandwidth = pooled (the history is the pooled readout's input).");
-  if (o.readout_pooled && o.readout_latent) {
-    throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
-                "between activities, so one bandwidth cannot serve them all)");
-  }
-  if (o.standing_lead_frames < 1) throw Error("[train] standing_lead_frames: expected at least 1");
-  if (o.frame_step < 1) throw Error("[train] frame_step: expected at least 1");
-  return o;
-}
-
-SectionSpec data_section() {
-  using T = ParameterType;
-  return {"data",
-          {{"observation", T::String, "pitch-roll",
-            "sensor observation: pitch-roll (2 per sensor, the paper's) or gravity (3 per sensor)",
-            {"pitch-roll", "gravity"}},
-           {"noise", T::Bool, "false", "noisy virtual sensors (per-frame angle noise + mounting offset)", {}},
-           {"noise_seed", T::Int, "1", "seed of the sensor noise", {}},
-           {"noise_angle_sd", T::Real, "2", "per-frame Gaussian noise on every angle, degrees", {}},
-           {"noise_mounting_sd", T::Real, "5", "per-recording mounting offset, degrees per axis", {}},
-           {"fps", T::Real, "30", "frame rate every recording is brought to", {}},
-           {"frame_step", T::Int, "1", "keep every k-th frame of every recording (quick runs)", {}},
-           {"order_seed", T::Int, "1", "seed of the activity order in test sequences", {}}},
-          "how recordings are built from the mocap files"};
-}
-
-data::FoldOptions fold_options(const ParameterValues& v) {
-  data::FoldOptions o;
-  o.observation = data::parse_observation(v.get_string("observation"));
-  o.noise.enabled = v.get_bool("noise");
-  o.noise.seed = v.get_int_as<std::uint64_t>("noise_seed");
-  o.noise.angle_sd_deg = v.get_real("noise_angle_sd");
-  o.noise.mounting_sd_deg = v.get_real("noise_mounting_sd");
-  o.fps = v.get_real("fps");
-  o.frame_step = v.get_int_as<int>("frame_step");
-  o.order_seed = v.get_int_as<std::uint64_t>("order_seed");
-  if (o.frame_step < 1) throw Error("[data] frame_step: expected at least 1, found " + std::to_string(o.frame_step));
-  return o;
-}
-
-CompoundModel train_compound_model(const TrainingSet& set, const TrainContext& ctx, bool global, TrainReport* report) {
+CompoundModel train_compound_model(const TrainingSet& set, const TrainContext& ctx, const TrainOptions& options,
+                                   bool global, TrainReport* report) {
   set.validate();
   const auto t_start = Clock::now();
-  const TrainOptions options = TrainOptions::from(section_values(ctx.config, train_section()));
   TrainReport local;
   TrainReport& rep = report ? *report : local;
   rep = {};
@@ -451,7 +342,7 @@ CompoundModel train_compound_model(const TrainingSet& set, const TrainContext& c
 
   const int count = global ? 1 : static_cast<int>(set.activities.size());
   ForcedParameters readout_forced;
-  if (options.readout_pooled && chooses(ctx.config, Role::PoseReadout, "")) {
+  if (options.readout_pooled() && chooses(ctx.config, Role::PoseReadout, "")) {
     readout_forced = train_pooled_readout(set, ctx, options, global, model, rep);
   }
   for (int m = 0; m < count; ++m) {

@@ -24,111 +24,6 @@ struct CompoundEstimator::LatentIndex {
   std::vector<double> dist = std::vector<double>(kGlobalVoteNeighbours);
 };
 
-SectionSpec tracker_section() {
-  return {"tracker", TrackerOptions::parameters(), "the switching particle filter (docs/method.md, Tracking: eq. 1-4)"};
-}
-
-std::vector<SectionSpec> engine_sections() {
-  return {model_section(), data_section(), train_section(), tracker_section()};
-}
-
-std::vector<SectionSpec> config_sections(const Config& config, const PluginRegistry& registry) {
-  std::vector<SectionSpec> sections = engine_sections();
-  for (const std::string& name : method_names()) {
-    const MethodEntry& method = find_method(name);
-    if (method.sections) method.sections(config, registry, sections);
-  }
-  return sections;
-}
-
-namespace {
-
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) {
-    if (!line.empty()) out.push_back(line);
-  }
-  return out;
-}
-
-// Where a plugin's constructor error points: the line of the parameter it names (quoted, or
-// followed by " must" / " =", as plugins word range errors), looked up in the sections that
-// feed the choice ([role.activity], [role], [plugin]); else the section header.
-std::string blamed_location(const Config& config, Role role, const std::string& section, const std::string& message) {
-  std::vector<std::string> feeding{section, section_name(role)};
-  if (const auto plugin = config.get(section, "plugin")) feeding.push_back(plugin->value);
-  else if (const auto base = config.get(section_name(role), "plugin")) feeding.push_back(base->value);
-  for (const auto& s : feeding) {
-    for (const auto& [key, entry] : config.section(s)) {
-      if (key == "plugin") continue;
-      if (message.find("'" + key + "'") != std::string::npos || message.find(" " + key + " must") != std::string::npos ||
-          message.find(": " + key + " must") != std::string::npos || message.find(" " + key + " =") != std::string::npos) {
-        return location(entry);
-      }
-    }
-  }
-  return config.section_location(section);
-}
-
-// The problems of one config, each line as validate() words it.
-std::vector<std::string> config_problems(const Config& config, const std::string& given_method,
-                                         const PluginRegistry& registry) {
-  std::vector<std::string> problems;
-  std::string method = given_method;
-  try {
-    if (method.empty()) method = model_method(config);
-    find_method(method);
-  } catch (const Error& e) {
-    for (auto& l : lines_of(e.what())) problems.push_back(l);
-  }
-  const bool compound = method == "compound" || method == "global_manifold";
-  try {
-    validate(config, registry, config_sections(config, registry), {},
-             compound ? compound_roles() : std::vector<Role>{});
-  } catch (const Error& e) {
-    for (auto& l : lines_of(e.what())) problems.push_back(l);
-  }
-  if (!problems.empty()) return problems;
-  // Every key is known and typed: now let each chosen plugin check its values (ranges,
-  // combinations) by constructing it, which is cheap and reads no data.
-  for (Role role : all_roles()) {
-    const std::string base = section_name(role);
-    std::vector<std::pair<std::string, std::string>> sections;  // section, activity
-    if (config.get(base, "plugin")) sections.emplace_back(base, "");
-    for (const auto& section : config.sections()) {
-      if (section.rfind(base + ".", 0) == 0 && chooses(config, role, section.substr(base.size() + 1))) {
-        sections.emplace_back(section, section.substr(base.size() + 1));
-      }
-    }
-    for (const auto& [section, activity] : sections) {
-      try {
-        const ComponentChoice choice = component(config, role, activity);
-        registry.create_plugin(choice.plugin, kind_of(role), choice.parameters, choice.context);
-      } catch (const Error& e) {
-        problems.push_back(blamed_location(config, role, section, e.what()) + ": " + e.what());
-      }
-    }
-  }
-  return problems;
-}
-
-}  // namespace
-
-void validate_configs(const std::vector<LabelledConfig>& configs, const PluginRegistry& registry) {
-  std::vector<std::string> all;
-  for (const auto& c : configs) {
-    for (const auto& p : config_problems(*c.config, c.method, registry)) {
-      const std::string line = c.label.empty() ? p : c.label + ": " + p;
-      if (std::find(all.begin(), all.end(), line) == all.end()) all.push_back(line);
-    }
-  }
-  if (all.empty()) return;
-  std::string message;
-  for (const auto& l : all) message += (message.empty() ? "" : "\n") + l;
-  throw Error(message);
-}
-
 CompoundEstimator::CompoundEstimator(std::shared_ptr<const CompoundModel> model, TrackerOptions options)
     : model_(std::move(model)) {
   filter_ = std::make_unique<ParticleFilter>(model_, std::move(options));
@@ -277,11 +172,12 @@ std::unique_ptr<CompoundEstimator> CompoundEstimator::load(StateArchive archive,
 void register_compound_methods() {
   auto train = [](bool global) {
     return [global](const TrainingSet& set, const TrainContext& ctx) -> std::unique_ptr<Estimator> {
-      TrackerOptions options = TrackerOptions::from(section_values(ctx.config, tracker_section()));
+      // The config's engine sections, read once (engine/schema); training itself reads none.
+      const EngineOptions options = EngineOptions::from(ctx.config);
       TrainReport report;
-      auto model = std::make_shared<CompoundModel>(train_compound_model(set, ctx, global, &report));
+      auto model = std::make_shared<CompoundModel>(train_compound_model(set, ctx, options.train, global, &report));
       if (ctx.log) *ctx.log << report.full();
-      return std::make_unique<CompoundEstimator>(std::move(model), options);
+      return std::make_unique<CompoundEstimator>(std::move(model), options.tracker);
     };
   };
   auto load = [](const StateArchive& ar, const PluginRegistry& registry) -> std::unique_ptr<Estimator> {

@@ -23,8 +23,10 @@
 // Header-only (templates): nothing here crosses the plugin boundary but ParameterSpec.
 #pragma once
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <map>
@@ -38,14 +40,21 @@
 
 namespace manitrack {
 
-// Shortest decimal text that reads back as exactly `v` ("0.01", "1", "1e-05"; %.17g at most).
+// Shortest decimal text that reads back as exactly `v` ("0.01", "1", "1e-05", "30"; %.17g at most).
 inline std::string format_real(double v) {
   char buf[40];
   for (int precision = 1; precision <= 17; ++precision) {
     std::snprintf(buf, sizeof buf, "%.*g", precision, v);
     if (std::strtod(buf, nullptr) == v) break;
   }
-  return buf;
+  std::string text = buf;
+  // %g writes an exponent once it reaches the precision: 30 is "3e+01" at precision 1. A whole
+  // number is written out when that is not longer ("30", "100", "10000"; "1e+06" stays).
+  if (text.find('e') != std::string::npos && std::fabs(v) < 1e17 && v == std::floor(v)) {
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    if (std::strlen(buf) <= text.size()) text = buf;
+  }
+  return text;
 }
 
 template <class Settings>

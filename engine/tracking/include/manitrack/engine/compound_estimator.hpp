@@ -19,36 +19,14 @@
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/estimator.hpp"
 #include "manitrack/engine/particle_filter.hpp"
+#include "manitrack/engine/schema.hpp"
 
 namespace manitrack::engine {
 
 constexpr int kGlobalVoteNeighbours = 10;
 
-// The [tracker] section (TrackerOptions::parameters()).
-SectionSpec tracker_section();
-// Every engine section: [model], [train], [data], [tracker] (for validate / resolved_ini).
-std::vector<SectionSpec> engine_sections();
-// The sections to validate `config` against: engine_sections(), plus, when the config has a
-// [direct_regression] section (the baseline's, see baselines.hpp), one declaring its keys
-// `regressor`, `activity` and the chosen regressor plugin's parameters.
-std::vector<SectionSpec> config_sections(const Config& config, const PluginRegistry& registry);
-
-// A config to check before any data are read, and how messages name it ("" for the one
-// config of manitrack-train, "--methods item 'rbf'" for an evaluation column).
-struct LabelledConfig {
-  std::string label;
-  const Config* config = nullptr;
-  std::string method;  // the method it trains; "" = its [model] method
-};
-
-// Up-front validation, the same in every app that trains: for each config, validate()
-// against config_sections() (with the five compound roles required when [model] method is
-// compound or global_manifold), the method name, and then a trial construction of every
-// chosen plugin with its parameters (role and per-activity sections), so that the range
-// checks plugins make in their constructors fail now, not after minutes of loading and
-// training. Throws one manitrack::Error listing every problem of every config, one per line,
-// each starting with the label (when given) and file:line; identical lines are listed once.
-void validate_configs(const std::vector<LabelledConfig>& configs, const PluginRegistry& registry);
+// The engine sections ([tracker] among them), engine_sections(), config_sections() and the
+// up-front validate_configs() are engine/schema's (schema.hpp).
 
 class CompoundEstimator final : public Estimator {
  public:

@@ -38,131 +38,14 @@
 #include "manitrack/engine/activity_hmm.hpp"
 #include "manitrack/engine/compound_model.hpp"
 #include "manitrack/engine/estimator.hpp"
-#include "manitrack/sdk/options.hpp"
+#include "manitrack/engine/schema.hpp"
 #include "manitrack/sdk/parameters.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
 namespace manitrack::engine {
 
-// The [tracker] section. Defaults are the literal method (share/configs/paper.ini); the
-// tuned values of share/configs/default.ini are given as "default.ini:" where they differ.
-//
-// Each option is declared once: the member and its default here, its name, one-line doc and range
-// or choices in TrackerOptions::table() (particle_filter.cpp); parameters(), from(), to_values()
-// and validate() all follow from that table. Choices are enums, so the filter compares no string.
-struct TrackerOptions {
-  enum class SensorCovariance { Data, Residual };
-  enum class SwitchPrior { Literal, PeakNormalised };
-  enum class PoseEstimate { Latent, Readout, ReadoutMixture, ReadoutBayes };
-  enum class ActivityModel { Particles, Hmm };
-  enum class Mode { Online, Offline };
-  enum class MissingValues { Impute, Fallback };
-
-  // n, the number of particles over all activities (docs/method.md: 400 for 10 activities; scale it
-  // linearly with the number of activities). At start they are split evenly across manifolds.
-  int particles = 400;
-  // Exponent of the sensor term N(s; f_{x→s}(x), Σ_s). Lower it (<1) to temper a sharp
-  // likelihood that collapses the particle set.
-  double sensor_weight = 1.0;
-  // Which Σ_s: "data" = diagonal covariance of the training sensors S^α (docs/method.md "Covariances");
-  // "residual" = covariance of S^α - f_{x→s}(X^α), i.e. what the map fails to explain, which
-  // is the quantity a likelihood needs. default.ini: residual.
-  SensorCovariance sensor_covariance = SensorCovariance::Data;
-  // Multiplies Σ_s. Raise it when test sensors are noisier than training sensors.
-  double sensor_covariance_scale = 1.0;
-  // Lower bound on every sensor standard deviation (observation units, degrees for pitch/roll),
-  // applied after the scale: keeps a near-perfect training fit from making the likelihood a
-  // needle. 0 = none (paper). default.ini: about the sensor noise.
-  double sensor_std_floor = 0.0;
-  // Exponent of the smoothness term N(y_{t-1}; f_{x→y}(x), Σ_y). 1 = paper. With ~60 pose
-  // dimensions against 12 sensor values it dominates and locks the filter onto its current
-  // activity (docs/method.md "Tracking"); 0 switches it off. default.ini: 0.
-  double smoothness_weight = 1.0;
-  // Multiplies Σ_y in the smoothness term (tempering: >1 flattens it).
-  double smoothness_covariance_scale = 1.0;
-  // Exponent of p_pose(x) in the weight. 1 = paper; 0 leaves the prior to the initialisation and
-  // switching only.
-  double prior_weight = 1.0;
-  // "literal" = N(f(x); y0, Σ_y) as a density, clamped so p_switch ≤ 1 (docs/method.md "The standing pose y0 and the switching prior");
-  // "peak_normalised" = the same Gaussian scaled to peak 1 before adding p_k. default.ini:
-  // peak_normalised.
-  SwitchPrior switch_prior = SwitchPrior::Literal;
-  // Multiplies Σ_y in the switching prior; >1 widens the region around y0 where particles switch.
-  double switch_covariance_scale = 1.0;
-  // p_k, the constant minimum switching probability per particle and frame. Higher finds a new
-  // activity sooner but spends more particles away from the current one.
-  double switch_floor = 0.01;
-  // Fraction of the n particles, highest weight first, that decide the estimate (at least 1).
-  double top_fraction = 0.1;
-  // How the switching prior's Mahalanobis distance (f_{x→y}(x) - y0)ᵀ Σ⁻¹ (f_{x→y}(x) - y0) is
-  // evaluated per particle. 0 = exactly, from f_{x→y} of every particle every frame (paper).
-  // G > 0 = for 2-D manifolds, tabulated once on a G x G grid over the training embedding's
-  // bounding box (plus 10 % margin; clamped outside) and interpolated bilinearly, which saves
-  // the d_y-output pose regression of every particle when the smoothness term is off (the
-  // tracker's largest cost). default.ini: 64.
-  int switch_grid = 0;
-  // What the pose estimate is read from. "latent" = f_{x→y}(x̂), the method's estimate (paper).
-  // "readout" = the model's pose_readout regression f_{(x,s)→y}(x̂, s_t) of the chosen activity:
-  // the tracker supplies activity and latent position (temporal context, disambiguation) and the
-  // current observation supplies the detail a 2-D manifold cannot hold. Needs a model trained with
-  // a [pose_readout] component; a frame with a missing sensor value falls back to "latent".
-  // "readout_mixture" = the posterior mean over activities: Σ_α m_α f^α_{(x,s)→y}(x̂_α, s_t) / Σ m_α
-  // with m_α the share of the particle weight on activity α and x̂_α the weighted mean of its
-  // particles (the chosen activity keeps x̂); near-identical activities (wave / raise one hand)
-  // then blend instead of committing to one.
-  // "readout_bayes" = Σ_α w_α q_α(s_t) f^α_{s→y}(s_t) / Σ_α w_α q_α(s_t), q_α(s) the pooled
-  // activity density (activity α's share of the kernel mass at s) and w_α the tracker's activity
-  // weight (1 - readout_prior_blend) m_α + readout_prior_blend / M. Computed in one pass as
-  // Σ_i w_α(i) K(s_t - s_i) y_i / Σ_i w_α(i) K(s_t - s_i) over every activity's frames by the
-  // model's grouped pooled readout (CompoundModel::pooled_readout; [train] readout_bandwidth =
-  // pooled): readout_prior_blend = 1 is exactly the pooled direct regression and 0 trusts the
-  // filter's activity posterior alone.
-  PoseEstimate pose_estimate = PoseEstimate::Latent;
-  // readout_mixture: activities whose share of the weight is below this are left out (each
-  // one costs a readout evaluation per frame; readout_bayes sums over all in one pass).
-  double readout_min_mass = 0.01;
-  // readout_bayes: blend of the particle mass with a uniform activity weight, in [0, 1].
-  double readout_prior_blend = 0;
-  // Causal exponential smoothing of the output pose: ŷ_t ← b ŷ_{t-1} + (1 - b) ŷ_t, b in [0, 1).
-  // Trades white sensor noise for lag. 0 = none (paper).
-  double pose_smoothing = 0;
-  // A frame with missing sensor values (pose_estimate != latent): "impute" gives the readouts
-  // each missing value as the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p);
-  // "fallback" reports f_{x→y}(x̂) for the frame (the behaviour before 0.4).
-  MissingValues missing_values = MissingValues::Impute;
-  // impute: a value missing for at most this many consecutive frames keeps its last observed
-  // value instead (0 = always the predictive mean).
-  int missing_hold_frames = 0;
-  // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
-  // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
-  // probability hmm_stay per frame, and its evidence at frame t is
-  //   log e_α = hmm_evidence_weight · log(K_α(z_t) / N_α) + hmm_filter_weight · log(m_α + 1e-3),
-  // K_α(z_t) the kernel mass of activity α's N_α training frames in the pooled readout at the
-  // observation feature z_t (a kernel density of the activity, with the pooled bandwidth) and m_α
-  // the filter's particle mass. Evidence below the frame's best by more than 30 (log units) is
-  // raised to that floor, so no activity is excluded for good by one frame. The pose is then
-  // readout_bayes with the HMM posterior in place of the particle mass. Needs pose_estimate =
-  // readout_bayes. default.ini: hmm.
-  ActivityModel activity_model = ActivityModel::Particles;
-  double hmm_stay = 0.999;
-  double hmm_evidence_weight = 1.0;
-  double hmm_filter_weight = 0.0;
-  // "online" (causal, frame by frame; the only mode for streams) or "offline": a recorded
-  // sequence at once (CompoundEstimator::estimate_sequence), with forward-backward smoothing of
-  // the activity HMM (activity_model = hmm) and the pose smoothing run forward and backward
-  // (zero lag). The filter itself is the same causal filter in both modes.
-  Mode mode = Mode::Online;
-
-  static const OptionTable<TrackerOptions>& table();
-  static std::vector<ParameterSpec> parameters() { return table().specs(); }
-  // The config text of a choice ("readout_bayes"), for messages.
-  static std::string name(PoseEstimate v);
-  // From resolved [tracker] values (every key present; see resolve_parameters).
-  static TrackerOptions from(const ParameterValues& values);
-  ParameterValues to_values() const;
-  // Throws manitrack::Error naming the [tracker] key and the accepted range.
-  void validate() const;
-};
+// The [tracker] section, TrackerOptions, is declared with the other engine sections in
+// engine/schema (schema.hpp): every option once, with its doc and range or choices.
 
 // Per-frame figures for diagnostics and tests.
 struct FilterDiagnostics {

@@ -1,0 +1,270 @@
+// The engine's own config sections, declared once: [model] [data] [train] [tracker].
+//
+// Each section is a plain struct whose member initialisers are the defaults, and one
+// OptionTable (sdk/options.hpp) that declares every key once: name, member, one-line doc, and a
+// range (numbers) or choices (an enum). Everything else follows from the table:
+//   <section>_section()   the SectionSpec that validate() checks a config against up front (every
+//                         key with file:line and the nearest valid name), that resolved_ini()
+//                         prints with every default, and that the model file's config text shows;
+//   X::from(values)       resolved values -> the typed struct (choices become enums), plus the
+//                         checks that involve more than one key;
+//   EngineOptions::from   all four at once from a config, for the code that trains.
+// The structs are read by engine/model (TrainOptions), engine/tracking (TrackerOptions), engine/data
+// users (DataOptions -> data::FoldOptions) and the apps ([model] method); none of them declares a key.
+//
+// This library sits below engine/model and engine/tracking (it links config, registry, data and
+// the method table of engine/estimator only), so the schema is complete without either of them and
+// training reads its sections in one place before any component is built (docs/config.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "manitrack/data/dataset.hpp"
+#include "manitrack/data/history.hpp"
+#include "manitrack/engine/config.hpp"
+#include "manitrack/engine/registry.hpp"
+#include "manitrack/sdk/options.hpp"
+#include "manitrack/sdk/parameters.hpp"
+
+namespace manitrack::engine {
+
+// ---------------------------------------------------------------------------------------- [model]
+// Which method the config trains: any name in the method table (estimator.hpp), e.g. compound,
+// global_manifold, nearest_neighbour, direct_regression. Free text, not a choice: methods are
+// registered at run time, and validate_configs() checks the name against the table.
+struct ModelOptions {
+  std::string method = "compound";
+
+  static const OptionTable<ModelOptions>& table();
+  static ModelOptions from(const ParameterValues& values);
+};
+SectionSpec model_section();
+// [model] method of `config` (its default when the config does not say).
+std::string model_method(const Config& config);
+
+// ----------------------------------------------------------------------------------------- [data]
+// How training/test data are built from a named split (manitrack-train --split, manitrack-evaluate):
+// observation kind, noise, frame rate, frame step, test order seed. fold_options() is the
+// data::FoldOptions these give (the sensor set, joint set and data root stay the source's defaults).
+struct DataOptions {
+  data::Observation observation = data::Observation::PitchRoll;
+  bool noise = false;               // noisy virtual sensors
+  std::uint64_t noise_seed = 1;
+  double noise_angle_sd = 2;        // degrees, per frame
+  double noise_mounting_sd = 5;     // degrees per axis, per recording
+  double fps = 30;
+  int frame_step = 1;
+  std::uint64_t order_seed = 1;
+
+  static const OptionTable<DataOptions>& table();
+  // From resolved [data] values; throws manitrack::Error naming the key on a value out of range.
+  static DataOptions from(const ParameterValues& values);
+  data::FoldOptions fold_options() const;
+};
+SectionSpec data_section();
+data::FoldOptions fold_options(const ParameterValues& data_values);
+
+// ---------------------------------------------------------------------------------------- [train]
+struct TrainOptions {
+  enum class ReadoutInputs { LatentAndSensors, Sensors };
+  enum class ReadoutBandwidth { Own, Pooled };
+
+  // Activities whose clips start standing, used for y0, as written (comma separated). Empty =
+  // automatic: every clip whose first `standing_lead_frames` move at most twice the median speed.
+  // from() splits it into standing_activities.
+  std::string standing_activities_text;
+  int standing_lead_frames = 10;  // frames at the start of a clip averaged into y0
+  // Keep every k-th training frame (all components see the thinned set). 1 = all frames (paper).
+  // Raise to trade accuracy for training speed; the embedder's own `subsample` is usually better.
+  int frame_step = 1;
+  // Inputs of the optional pose_readout: [x s] (latent and observation) or s only (a per-activity
+  // sensor -> pose regression; the tracker then supplies only the activity).
+  ReadoutInputs readout_inputs = ReadoutInputs::LatentAndSensors;
+  // pooled: one bandwidth for every readout plus the grouped pooled readout
+  // (CompoundModel::pooled_readout).
+  ReadoutBandwidth readout_bandwidth = ReadoutBandwidth::Own;
+  // readout_bandwidth = pooled: the readouts and the pooled readout keep every k-th of their
+  // training frames (speed; the bandwidth is still tuned on all of them). 1 = all.
+  int readout_frame_step = 1;
+  // readout_bandwidth = pooled: the input of the pooled readout is the observation history
+  // [s_{t+o} for o in the offsets] (data/history.hpp) instead of s_t alone ("0"), as written.
+  // Causal offsets only: the tracker builds the same feature online from the frames it has seen.
+  // from() parses it into readout_history.
+  std::string readout_history_text = "0";
+
+  // Filled by from():
+  std::vector<std::string> standing_activities;
+  data::ObservationHistory readout_history;
+
+  bool readout_latent() const { return readout_inputs == ReadoutInputs::LatentAndSensors; }
+  bool readout_pooled() const { return readout_bandwidth == ReadoutBandwidth::Pooled; }
+
+  static const OptionTable<TrainOptions>& table();
+  // From resolved [train] values; throws manitrack::Error naming the key when a value is out of
+  // range or the keys do not go together (readout_history without pooled, ...).
+  static TrainOptions from(const ParameterValues& values);
+};
+SectionSpec train_section();
+
+// -------------------------------------------------------------------------------------- [tracker]
+// The [tracker] section. Defaults are the literal method (share/configs/paper.ini); the
+// tuned values of share/configs/default.ini are given as "default.ini:" where they differ.
+//
+// Each option is declared once: the member and its default here, its name, one-line doc and range
+// or choices in TrackerOptions::table() (schema.cpp); parameters(), from(), to_values()
+// and validate() all follow from that table. Choices are enums, so the filter compares no string.
+struct TrackerOptions {
+  enum class SensorCovariance { Data, Residual };
+  enum class SwitchPrior { Literal, PeakNormalised };
+  enum class PoseEstimate { Latent, Readout, ReadoutMixture, ReadoutBayes };
+  enum class ActivityModel { Particles, Hmm };
+  enum class Mode { Online, Offline };
+  enum class MissingValues { Impute, Fallback };
+
+  // n, the number of particles over all activities (docs/method.md: 400 for 10 activities; scale it
+  // linearly with the number of activities). At start they are split evenly across manifolds.
+  int particles = 400;
+  // Exponent of the sensor term N(s; f_{x→s}(x), Σ_s). Lower it (<1) to temper a sharp
+  // likelihood that collapses the particle set.
+  double sensor_weight = 1.0;
+  // Which Σ_s: "data" = diagonal covariance of the training sensors S^α (docs/method.md "Covariances");
+  // "residual" = covariance of S^α - f_{x→s}(X^α), i.e. what the map fails to explain, which
+  // is the quantity a likelihood needs. default.ini: residual.
+  SensorCovariance sensor_covariance = SensorCovariance::Data;
+  // Multiplies Σ_s. Raise it when test sensors are noisier than training sensors.
+  double sensor_covariance_scale = 1.0;
+  // Lower bound on every sensor standard deviation (observation units, degrees for pitch/roll),
+  // applied after the scale: keeps a near-perfect training fit from making the likelihood a
+  // needle. 0 = none (paper). default.ini: about the sensor noise.
+  double sensor_std_floor = 0.0;
+  // Exponent of the smoothness term N(y_{t-1}; f_{x→y}(x), Σ_y). 1 = paper. With ~60 pose
+  // dimensions against 12 sensor values it dominates and locks the filter onto its current
+  // activity (docs/method.md "Tracking"); 0 switches it off. default.ini: 0.
+  double smoothness_weight = 1.0;
+  // Multiplies Σ_y in the smoothness term (tempering: >1 flattens it).
+  double smoothness_covariance_scale = 1.0;
+  // Exponent of p_pose(x) in the weight. 1 = paper; 0 leaves the prior to the initialisation and
+  // switching only.
+  double prior_weight = 1.0;
+  // "literal" = N(f(x); y0, Σ_y) as a density, clamped so p_switch ≤ 1 (docs/method.md "The standing pose y0 and the switching prior");
+  // "peak_normalised" = the same Gaussian scaled to peak 1 before adding p_k. default.ini:
+  // peak_normalised.
+  SwitchPrior switch_prior = SwitchPrior::Literal;
+  // Multiplies Σ_y in the switching prior; >1 widens the region around y0 where particles switch.
+  double switch_covariance_scale = 1.0;
+  // p_k, the constant minimum switching probability per particle and frame. Higher finds a new
+  // activity sooner but spends more particles away from the current one.
+  double switch_floor = 0.01;
+  // Fraction of the n particles, highest weight first, that decide the estimate (at least 1).
+  double top_fraction = 0.1;
+  // How the switching prior's Mahalanobis distance (f_{x→y}(x) - y0)ᵀ Σ⁻¹ (f_{x→y}(x) - y0) is
+  // evaluated per particle. 0 = exactly, from f_{x→y} of every particle every frame (paper).
+  // G > 0 = for 2-D manifolds, tabulated once on a G x G grid over the training embedding's
+  // bounding box (plus 10 % margin; clamped outside) and interpolated bilinearly, which saves
+  // the d_y-output pose regression of every particle when the smoothness term is off (the
+  // tracker's largest cost). default.ini: 64.
+  int switch_grid = 0;
+  // What the pose estimate is read from. "latent" = f_{x→y}(x̂), the method's estimate (paper).
+  // "readout" = the model's pose_readout regression f_{(x,s)→y}(x̂, s_t) of the chosen activity:
+  // the tracker supplies activity and latent position (temporal context, disambiguation) and the
+  // current observation supplies the detail a 2-D manifold cannot hold. Needs a model trained with
+  // a [pose_readout] component; a frame with a missing sensor value falls back to "latent".
+  // "readout_mixture" = the posterior mean over activities: Σ_α m_α f^α_{(x,s)→y}(x̂_α, s_t) / Σ m_α
+  // with m_α the share of the particle weight on activity α and x̂_α the weighted mean of its
+  // particles (the chosen activity keeps x̂); near-identical activities (wave / raise one hand)
+  // then blend instead of committing to one.
+  // "readout_bayes" = Σ_α w_α q_α(s_t) f^α_{s→y}(s_t) / Σ_α w_α q_α(s_t), q_α(s) the pooled
+  // activity density (activity α's share of the kernel mass at s) and w_α the tracker's activity
+  // weight (1 - readout_prior_blend) m_α + readout_prior_blend / M. Computed in one pass as
+  // Σ_i w_α(i) K(s_t - s_i) y_i / Σ_i w_α(i) K(s_t - s_i) over every activity's frames by the
+  // model's grouped pooled readout (CompoundModel::pooled_readout; [train] readout_bandwidth =
+  // pooled): readout_prior_blend = 1 is exactly the pooled direct regression and 0 trusts the
+  // filter's activity posterior alone.
+  PoseEstimate pose_estimate = PoseEstimate::Latent;
+  // readout_mixture: activities whose share of the weight is below this are left out (each
+  // one costs a readout evaluation per frame; readout_bayes sums over all in one pass).
+  double readout_min_mass = 0.01;
+  // readout_bayes: blend of the particle mass with a uniform activity weight, in [0, 1].
+  double readout_prior_blend = 0;
+  // Causal exponential smoothing of the output pose: ŷ_t ← b ŷ_{t-1} + (1 - b) ŷ_t, b in [0, 1).
+  // Trades white sensor noise for lag. 0 = none (paper).
+  double pose_smoothing = 0;
+  // A frame with missing sensor values (pose_estimate != latent): "impute" gives the readouts
+  // each missing value as the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p);
+  // "fallback" reports f_{x→y}(x̂) for the frame (the behaviour before 0.4).
+  MissingValues missing_values = MissingValues::Impute;
+  // impute: a value missing for at most this many consecutive frames keeps its last observed
+  // value instead (0 = always the predictive mean).
+  int missing_hold_frames = 0;
+  // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
+  // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
+  // probability hmm_stay per frame, and its evidence at frame t is
+  //   log e_α = hmm_evidence_weight · log(K_α(z_t) / N_α) + hmm_filter_weight · log(m_α + 1e-3),
+  // K_α(z_t) the kernel mass of activity α's N_α training frames in the pooled readout at the
+  // observation feature z_t (a kernel density of the activity, with the pooled bandwidth) and m_α
+  // the filter's particle mass. Evidence below the frame's best by more than 30 (log units) is
+  // raised to that floor, so no activity is excluded for good by one frame. The pose is then
+  // readout_bayes with the HMM posterior in place of the particle mass. Needs pose_estimate =
+  // readout_bayes. default.ini: hmm.
+  ActivityModel activity_model = ActivityModel::Particles;
+  double hmm_stay = 0.999;
+  double hmm_evidence_weight = 1.0;
+  double hmm_filter_weight = 0.0;
+  // "online" (causal, frame by frame; the only mode for streams) or "offline": a recorded
+  // sequence at once (CompoundEstimator::estimate_sequence), with forward-backward smoothing of
+  // the activity HMM (activity_model = hmm) and the pose smoothing run forward and backward
+  // (zero lag). The filter itself is the same causal filter in both modes.
+  Mode mode = Mode::Online;
+
+  static const OptionTable<TrackerOptions>& table();
+  static std::vector<ParameterSpec> parameters() { return table().specs(); }
+  // The config text of a choice ("readout_bayes"), for messages.
+  static std::string name(PoseEstimate v);
+  // From resolved [tracker] values (every key present; see resolve_parameters).
+  static TrackerOptions from(const ParameterValues& values);
+  ParameterValues to_values() const;
+  // Throws manitrack::Error naming the [tracker] key and the accepted range.
+  void validate() const;
+};
+SectionSpec tracker_section();
+
+// ------------------------------------------------------------------------------- all four at once
+// Every engine section, in the order resolved_ini() prints them: [model], [data], [train], [tracker].
+std::vector<SectionSpec> engine_sections();
+
+// The four sections of a config, parsed (defaults filled in, every value checked; errors name
+// file:line). What the code that trains reads, once.
+struct EngineOptions {
+  ModelOptions model;
+  DataOptions data;
+  TrainOptions train;
+  TrackerOptions tracker;
+  static EngineOptions from(const Config& config);
+};
+
+// The sections to validate `config` against: engine_sections(), plus those a method of the method
+// table declares for itself when the config has them (MethodEntry::sections; e.g. the baseline's
+// [direct_regression], baselines.hpp, whose keys depend on the regressor plugin it names).
+std::vector<SectionSpec> config_sections(const Config& config, const PluginRegistry& registry);
+
+// A config to check before any data are read, and how messages name it ("" for the one
+// config of manitrack-train, "--methods item 'rbf'" for an evaluation column).
+struct LabelledConfig {
+  std::string label;
+  const Config* config = nullptr;
+  std::string method;  // the method it trains; "" = its [model] method
+};
+
+// Up-front validation, the same in every app that trains: for each config, validate()
+// against config_sections() (with the five compound roles required when [model] method is
+// compound or global_manifold), the method name, the checks of the engine sections that involve
+// more than one key (EngineOptions::from), and then a trial construction of every chosen plugin
+// with its parameters (role and per-activity sections), so that the range checks plugins make in
+// their constructors fail now, not after minutes of loading and training. Throws one
+// manitrack::Error listing every problem of every config, one per line, each starting with the
+// label (when given) and file:line; identical lines are listed once.
+void validate_configs(const std::vector<LabelledConfig>& configs, const PluginRegistry& registry);
+
+}  // namespace manitrack::engine
