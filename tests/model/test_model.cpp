@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -700,6 +701,22 @@ TEST_CASE("integer parameters are range-checked as the int they are stored in", 
   // Seeds are unsigned: a negative one is refused, not wrapped.
   CHECK_THROWS_WITH(fold_options(resolve_parameters(data_section().parameters, {{"noise_seed", "-1"}}, "[data]")),
                     Catch::Contains("'noise_seed'") && Catch::Contains("found -1"));
+  // Reals are printed exactly and shortest: the default fps is "30" (was "3e+01" from %.1g).
+  CHECK(format_real(30) == "30");
+  CHECK(format_real(10000) == "10000");
+  CHECK(format_real(1e6) == "1e+06");
+  CHECK(format_real(0.1) == "0.1");
+  CHECK(format_real(1e-6) == "1e-06");
+  CHECK(format_real(-250) == "-250");
+  CHECK(std::strtod(format_real(0.1 + 0.2).c_str(), nullptr) == 0.1 + 0.2);
+  bool fps_found = false;
+  for (const auto& spec : data_section().parameters) {
+    if (spec.name == "fps") {
+      fps_found = true;
+      CHECK(spec.default_value == "30");
+    }
+  }
+  CHECK(fps_found);
 }
 
 TEST_CASE("a checksum-valid model file with a non-finite number is refused", "[model][hardening]") {

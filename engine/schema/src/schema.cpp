@@ -59,19 +59,15 @@ const OptionTable<DataOptions>& DataOptions::table() {
                   "sensor observation: pitch-roll (2 per sensor, the paper's) or gravity (3 per sensor)")
           .flag("noise", &D::noise, "noisy virtual sensors (per-frame angle noise + mounting offset)")
           .integer("noise_seed", &D::noise_seed, "seed of the sensor noise")
-          .real("noise_angle_sd", &D::noise_angle_sd, "per-frame Gaussian noise on every angle, degrees")
-          .real("noise_mounting_sd", &D::noise_mounting_sd, "per-recording mounting offset, degrees per axis")
-          .real("fps", &D::fps, "frame rate every recording is brought to")
-          .integer("frame_step", &D::frame_step, "keep every k-th frame of every recording (quick runs)")
+          .real("noise_angle_sd", &D::noise_angle_sd, "per-frame Gaussian noise on every angle, degrees", "[0, )")
+          .real("noise_mounting_sd", &D::noise_mounting_sd, "per-recording mounting offset, degrees per axis", "[0, )")
+          .real("fps", &D::fps, "frame rate every recording is brought to (0 = each file's own)", "[0, )")
+          .integer("frame_step", &D::frame_step, "keep every k-th frame of every recording (quick runs)", "[1, )")
           .integer("order_seed", &D::order_seed, "seed of the activity order in test sequences");
   return t;
 }
 
-DataOptions DataOptions::from(const ParameterValues& values) {
-  DataOptions o = table().parse(values);
-  if (o.frame_step < 1) throw Error("[data] frame_step: expected at least 1, found " + std::to_string(o.frame_step));
-  return o;
-}
+DataOptions DataOptions::from(const ParameterValues& values) { return table().parse(values); }
 
 data::FoldOptions DataOptions::fold_options() const {
   data::FoldOptions o;
@@ -102,8 +98,9 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
       OptionTable<T>("[train]")
           .text("standing_activities", &T::standing_activities_text,
                 "activities whose clips start standing, for y0 (comma separated; empty = automatic)")
-          .integer("standing_lead_frames", &T::standing_lead_frames, "frames at the start of a clip averaged into y0")
-          .integer("frame_step", &T::frame_step, "keep every k-th training frame for every component (1 = all)")
+          .integer("standing_lead_frames", &T::standing_lead_frames, "frames at the start of a clip averaged into y0",
+                   "[1, )")
+          .integer("frame_step", &T::frame_step, "keep every k-th training frame for every component (1 = all)", "[1, )")
           .choice("readout_inputs", &T::readout_inputs,
                   {{"latent+sensors", ReadoutInputs::LatentAndSensors}, {"sensors", ReadoutInputs::Sensors}},
                   "inputs of the optional [pose_readout]: latent+sensors = [x s], sensors = s only")
@@ -115,7 +112,8 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
                   "nadaraya_watson)")
           .integer("readout_frame_step", &T::readout_frame_step,
                    "readout_bandwidth = pooled: the readouts and the pooled readout keep every k-th training frame "
-                   "(their cost per tracked frame falls by k; the bandwidth is tuned on every frame)")
+                   "(their cost per tracked frame falls by k; the bandwidth is tuned on every frame)",
+                   "[1, )")
           .text("readout_history", &T::readout_history_text,
                 "readout_bandwidth = pooled: frame offsets of the pooled readout's input, e.g. '0,-4,-8' = "
                 "[s_t, s_t-4, s_t-8] (causal offsets <= 0; '0' = the current frame alone)");
@@ -125,7 +123,6 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
 TrainOptions TrainOptions::from(const ParameterValues& values) {
   TrainOptions o = table().parse(values);
   o.standing_activities = split_list(o.standing_activities_text);
-  if (o.readout_frame_step < 1) throw Error("[train] readout_frame_step: expected at least 1");
   o.readout_history = data::ObservationHistory::parse(o.readout_history_text, "[train] readout_history");
   if (!o.readout_history.causal())
     throw Error("[train] readout_history = " + o.readout_history.to_string() +
@@ -138,8 +135,6 @@ TrainOptions TrainOptions::from(const ParameterValues& values) {
     throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
                 "between activities, so one bandwidth cannot serve them all)");
   }
-  if (o.standing_lead_frames < 1) throw Error("[train] standing_lead_frames: expected at least 1");
-  if (o.frame_step < 1) throw Error("[train] frame_step: expected at least 1");
   return o;
 }
 
