@@ -19,21 +19,24 @@ function(manitrack_add_test name)
     "MANITRACK_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
 
-# One test folder per engine part or plugin kind (tests/<part> tests engine/<part>).
+# tests/ mirrors the source tree: tests/<part> tests engine/<part>, tests/plugins/<plugin> tests
+# plugins/<plugin>, tests/apps the apps (apps/), tests/sdk the SDK (sdk/); tests/install the
+# installed package and tests/oracles the Python oracles (support, no source folder of their own).
+# The engine's parts:
+add_subdirectory(app)
 add_subdirectory(baselines)
 add_subdirectory(config)
 add_subdirectory(data)
 add_subdirectory(estimator)
 add_subdirectory(evaluation)
-add_subdirectory(install)
+add_subdirectory(io)
 add_subdirectory(model)
-add_subdirectory(plugin_check)
-add_subdirectory(plugins_density)
-add_subdirectory(plugins_embedding)
-add_subdirectory(plugins_registry)
-add_subdirectory(plugins_regression)
 add_subdirectory(registry)
 add_subdirectory(report)
-add_subdirectory(sdk_example)
-add_subdirectory(track_latency)
+add_subdirectory(schema)
 add_subdirectory(tracking)
+# The plugins, the apps, the SDK, the package:
+add_subdirectory(plugins)
+add_subdirectory(apps)
+add_subdirectory(sdk)
+add_subdirectory(install)

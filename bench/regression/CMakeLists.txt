@@ -1,6 +1,6 @@
 # Regression plugins: batch prediction speed (Google Benchmark) and an accuracy/cost
 # study of the LOO approximations and the evaluation modes (a plain timing app).
-set(_regression_test_dir ${PROJECT_SOURCE_DIR}/tests/plugins_regression)
+set(_regression_test_dir ${PROJECT_SOURCE_DIR}/tests/plugins/common)
 
 add_executable(bench_regression bench_regression.cpp)
 target_include_directories(bench_regression PRIVATE ${_regression_test_dir})

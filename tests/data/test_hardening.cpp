@@ -13,7 +13,6 @@
 #include "manitrack/data/dataset.hpp"
 #include "manitrack/data/kinematics.hpp"
 #include "manitrack/data/sensor_csv.hpp"
-#include "manitrack/engine/io.hpp"
 #include "manitrack/sdk/error.hpp"
 
 using namespace manitrack::data;
@@ -169,47 +168,6 @@ TEST_CASE("Manifest: frame ranges are parsed in their type and must not be empty
              Contains("m.csv:2:5: expected a frame index"));
   CHECK_THAT(error_of([&] { parse_manifest(head + "a.bvh,s,walk,1, 3,\n", "m.csv"); }), Contains("m.csv:2:5:"));
   CHECK_THAT(error_of([&] { parse_manifest(head + "a.bvh,s,walk,1,9,2\n", "m.csv"); }), Contains("is empty"));
-}
-
-TEST_CASE("AtomicOutput: checked writes, nothing left behind on failure", "[data][hardening]") {
-  TempDir t;
-  const std::string target = (t.dir / "out.csv").string();
-  manitrack::io::write_file_atomically(target, "good\n");
-  {
-    manitrack::io::AtomicOutput out(target);
-    out.write("partial");
-    CHECK(fs::exists(out.temporary_path()));
-  }  // destroyed without commit: the temporary goes, the good file stays
-  CHECK(manitrack::io::read_file(target, "CSV") == "good\n");
-  for (const auto& e : fs::directory_iterator(t.dir)) CHECK(e.path().filename() == "out.csv");
-  CHECK_THAT(error_of([&] { manitrack::io::write_file_atomically((t.dir / "no" / "x").string(), "x"); }),
-             Contains("No such file or directory"));
-}
-
-TEST_CASE("AtomicDirectory: a folder appears whole or not at all", "[data][hardening]") {
-  TempDir t;
-  const fs::path target = t.dir / "out";
-  {
-    manitrack::io::AtomicDirectory folder(target.string());
-    const fs::path tmp = folder.temporary_path();
-    CHECK(tmp.parent_path() == t.dir);
-    fs::create_directories(tmp / "a" / "b");
-    manitrack::io::write_file_atomically((tmp / "a" / "b" / "x.csv").string(), "x\n");
-    CHECK_FALSE(fs::exists(target));
-  }  // not committed: the temporary folder goes with its contents
-  CHECK(fs::is_empty(t.dir));
-  fs::create_directories(target);
-  manitrack::io::write_file_atomically((target / "old.csv").string(), "old\n");
-  {
-    manitrack::io::AtomicDirectory folder(target.string());
-    manitrack::io::write_file_atomically((fs::path(folder.temporary_path()) / "new.csv").string(), "new\n");
-    folder.commit();
-  }
-  CHECK(manitrack::io::read_file((target / "new.csv").string(), "CSV") == "new\n");
-  CHECK_FALSE(fs::exists(target / "old.csv"));  // replaced as a whole
-  int entries = 0;
-  for (const auto& e : fs::directory_iterator(t.dir)) entries += e.path() != target;
-  CHECK(entries == 0);
 }
 
 #include "manitrack/data/pose.hpp"

@@ -6,7 +6,7 @@
 
 #include "laplacian_eigenmaps/laplacian_eigenmaps.hpp"
 #include "manitrack/sdk/error.hpp"
-#include "test_support.hpp"
+#include "embedding_support.hpp"
 
 using manitrack::Error;
 using manitrack::plugins::LaplacianEigenmaps;

@@ -7,7 +7,7 @@
 #include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/parameters.hpp"
 #include "rbf_regression/rbf_regression.hpp"
-#include "test_support.hpp"
+#include "regression_support.hpp"
 
 using manitrack::Error;
 using manitrack::StateArchive;

@@ -1,40 +1,15 @@
-// share/configs/*.ini must validate against the real plugins of this build tree. Until a
-// plugin a config names is built, that config is skipped with a WARN (to be made strict).
+// share/configs/*.ini must validate against the engine's sections (engine/schema) and the real
+// plugins of this build tree. Until a plugin a config names is built, that config is skipped
+// with a WARN (to be made strict).
 #include <algorithm>
 #include <filesystem>
 
 #include <catch2/catch.hpp>
 
 #include "manitrack/engine/config.hpp"
-#ifdef MANITRACK_HAVE_TRACKING
-#  include "manitrack/engine/compound_estimator.hpp"
-#endif
+#include "manitrack/engine/schema.hpp"
 
 using namespace manitrack::engine;
-
-namespace {
-
-// The engine's own sections: the real ones when the tracking library is built; otherwise
-// every key found is accepted as a string, so only the plugin part is checked.
-std::vector<SectionSpec> engine_sections_for(const Config& config) {
-#ifdef MANITRACK_HAVE_TRACKING
-  (void)config;
-  return engine_sections();
-#else
-  WARN("engine/tracking is not built: [model]/[data]/[train]/[tracker] keys are not checked");
-  std::vector<SectionSpec> out;
-  for (const std::string name : {"model", "data", "train", "tracker"}) {
-    SectionSpec spec{name, {}, ""};
-    for (const auto& [key, entry] : config.section(name)) {
-      spec.parameters.push_back({key, manitrack::ParameterType::String, entry.value, "unchecked", {}});
-    }
-    out.push_back(spec);
-  }
-  return out;
-#endif
-}
-
-}  // namespace
 
 TEST_CASE("share/configs validate against the built plugins") {
   PluginRegistry::Options o;
@@ -60,8 +35,9 @@ TEST_CASE("share/configs validate against the built plugins") {
       WARN(file << ": skipped, plugins not built in this tree:" << missing);
       continue;
     }
-    const auto sections = engine_sections_for(config);
+    const auto sections = engine_sections();
     CHECK_NOTHROW(validate(config, registry, sections, {}, compound_roles()));  // shipped configs are full trackers
+    CHECK_NOTHROW(EngineOptions::from(config));  // and their engine sections' keys go together
     // The resolved form of a shipped config must itself be valid and stable.
     const std::string resolved = resolved_ini(config, registry, sections);
     const Config again = Config::from_string(resolved, file + " (resolved)");

@@ -288,7 +288,7 @@ TEST_CASE("train and evaluate report every config problem at once, before readin
   const std::string config = std::string(MANITRACK_SOURCE_DIR) + "/share/configs/default.ini";
   // A fold that does not exist: reaching the data would fail differently.
   Result t = run(kBin + "manitrack-train --config '" + config + "' --split no-such/fold --set embedder.k=0 " +
-                     "--set tracker.partciles=3 --set pose_regressor.bandwidth_scale=-1 --out '" +
+                     "--set tracker.partciles=3 --set pose_regressor.bandwidth_scale=-1 --set train.frame_step=0 --out '" +
                      (ws.dir / "m.mtm").string() + "'",
                  ws.dir);
   CHECK(t.status == 1);
@@ -297,8 +297,20 @@ TEST_CASE("train and evaluate report every config problem at once, before readin
   CHECK_THAT(t.err, Catch::Contains("--set embedder.k=0: bad value for 'k' in [embedder]: expected a value in [1, 100000], found 0"));
   CHECK_THAT(t.err, Catch::Contains("--set pose_regressor.bandwidth_scale=-1: bad value for 'bandwidth_scale' in "
                                     "[pose_regressor]: expected a value in (0, ), found -1"));
+  // The engine sections' ranges are declared as the plugins' are (engine/schema).
+  CHECK_THAT(t.err, Catch::Contains("--set train.frame_step=0: bad value for 'frame_step' in [train]: expected a value "
+                                    "in [1, ), found 0"));
   CHECK_THAT(t.err, !Catch::Contains("loading"));
   CHECK_FALSE(fs::exists(ws.dir / "m.mtm"));
+  // Keys of an engine section that must go together are checked up front too, at the key named.
+  Result h = run(kBin + "manitrack-train --config '" + config + "' --split no-such/fold " +
+                     "--set train.readout_bandwidth=own --set train.readout_history=0,-4 --out '" +
+                     (ws.dir / "m.mtm").string() + "'",
+                 ws.dir);
+  CHECK(h.status == 1);
+  CHECK_THAT(h.err, Catch::Contains("--set train.readout_history=0,-4: [train] readout_history = 0,-4: needs "
+                                    "readout_bandwidth = pooled"));
+  CHECK_THAT(h.err, !Catch::Contains("loading"));
   // Once every key is known and in range, each plugin checks what a range cannot say (by a trial
   // construction), naming the line (here the --set) that set the value.
   Result r = run(kBin + "manitrack-train --config '" + config + "' --split no-such/fold " +

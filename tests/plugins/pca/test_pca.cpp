@@ -3,7 +3,7 @@
 
 #include "manitrack/sdk/error.hpp"
 #include "pca/pca.hpp"
-#include "test_support.hpp"
+#include "embedding_support.hpp"
 
 using manitrack::Error;
 using manitrack::plugins::Pca;

@@ -9,7 +9,7 @@
 
 #include <Eigen/Core>
 
-#include "../plugins_embedding/test_support.hpp"
+#include "embedding_support.hpp"
 
 namespace density_data {
 

@@ -8,7 +8,7 @@
 #include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/parameters.hpp"
 #include "nadaraya_watson/nadaraya_watson.hpp"
-#include "test_support.hpp"
+#include "regression_support.hpp"
 
 using manitrack::Error;
 using manitrack::ParameterValues;
