@@ -209,6 +209,27 @@ void BM_TrackActivityModel(benchmark::State& state) {
 }
 BENCHMARK(BM_TrackActivityModel)->DenseRange(0, 1)->Unit(benchmark::kMicrosecond);
 
+// activity_model = bank (a particle filter per activity, 400 particles = 40 per activity for
+// bandai-10, its predictive likelihoods as the HMM's evidence; readout_bayes pose with the HMM
+// posterior). BM_TrackBank/0: the bank's evidence alone (hmm_evidence_weight = 0: one grouped
+// kernel sum per frame, as the particles' vote), /1: plus the density evidence (the per-activity
+// kernel sums of activity_model = hmm), /2: /0 with bank_mixing = imm. Compare with
+// BM_TrackActivityModel in the same run.
+void BM_TrackBank(benchmark::State& state) {
+  if (!have_model(state)) return;
+  TrackerOptions o = stock().estimator->options();
+  o.particles = 400;
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Bank;
+  o.bank_evidence_weight = 0.1;
+  o.hmm_evidence_weight = state.range(0) == 1 ? 0.2 : 0.0;
+  o.bank_mixing = state.range(0) == 2 ? TrackerOptions::BankMixing::Imm : TrackerOptions::BankMixing::Fixed;
+  static const char* const labels[] = {"bank", "bank+density", "bank imm"};
+  state.SetLabel(labels[state.range(0)]);
+  run_with(state, stock(), o);
+}
+BENCHMARK(BM_TrackBank)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond);
+
 // [tracker] mode = offline on a recorded sequence of <arg> frames (the filter, then the
 // forward-backward activity HMM and the two-way pose smoothing); time per frame.
 void BM_TrackOffline(benchmark::State& state) {

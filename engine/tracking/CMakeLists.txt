@@ -3,6 +3,7 @@
 find_package(nanoflann REQUIRED)
 add_library(manitrack_tracking STATIC
   src/particle_filter.cpp
+  src/filter_bank.cpp
   src/compound_estimator.cpp
   src/estimate_csv.cpp)
 add_library(manitrack::tracking ALIAS manitrack_tracking)

@@ -1,5 +1,5 @@
 manitrack_add_test(test_tracking
-  SOURCES test_particle_filter.cpp
+  SOURCES test_particle_filter.cpp test_filter_bank.cpp
   LIBRARIES manitrack::tracking)
 # The apps end to end (train, track, evaluate's up-front validation), as subprocesses.
 manitrack_add_test(test_apps

@@ -216,6 +216,11 @@ void CompoundEstimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd
       if (f.complete) {
         filter_->combine_groups(posterior.row(t).transpose(), f, pose);
         raw.row(t) = pose.transpose();
+      } else if (filter_->options().pose_estimate == TrackerOptions::PoseEstimate::Latent) {
+        // activity_model = bank with the method's pose: f_{x→y} of the smoothed activity's latent.
+        Eigen::Map<Eigen::MatrixXd> yq(pose.data(), 1, dy);
+        model_->manifolds[static_cast<std::size_t>(best)].pose_regressor->predict(e.latent.transpose(), yq);
+        raw.row(t) = pose.transpose();
       }
     }
   }

@@ -79,10 +79,11 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                 "readout_mixture: activities holding less of the particle weight are left out (bounds the cost)",
                 "[0, 1)")
           .choice("activity_model", &O::activity_model,
-                  {{"particles", ActivityModel::Particles}, {"hmm", ActivityModel::Hmm}},
+                  {{"particles", ActivityModel::Particles}, {"hmm", ActivityModel::Hmm}, {"bank", ActivityModel::Bank}},
                   "the reported activity: particles = the top particles' vote (paper); hmm = an HMM over activities "
                   "whose evidence is each activity's kernel density of the pooled readout's input (needs "
-                  "readout_bayes)")
+                  "readout_bayes); bank = one particle filter per activity, each filter's predictive likelihood as "
+                  "the HMM's evidence (readout_bayes or latent)")
           .real("hmm_stay", &O::hmm_stay, "activity_model = hmm: probability that the activity stays from frame to frame",
                 "(0, 1)")
           .real("hmm_evidence_weight", &O::hmm_evidence_weight,
@@ -91,6 +92,20 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                 "activity_model = hmm: exponent of the filter's particle mass per activity in the evidence (0 = not "
                 "used)",
                 "[0, )")
+          .real("bank_evidence_weight", &O::bank_evidence_weight,
+                "activity_model = bank: exponent of each filter's predictive likelihood p(s_t | s_1..t-1, a) in the "
+                "HMM evidence",
+                "[0, )")
+          .real("bank_refresh", &O::bank_refresh,
+                "activity_model = bank: fraction of each filter's particles drawn from its prior every frame", "[0, 1]")
+          .choice("bank_mixing", &O::bank_mixing, {{"fixed", BankMixing::Fixed}, {"imm", BankMixing::Imm}},
+                  "activity_model = bank: fixed = bank_refresh for every filter; imm = each filter redraws the share "
+                  "of its mass that switched into it under the HMM posterior and the switching prior (at least "
+                  "bank_refresh)")
+          .choice("bank_likelihood", &O::bank_likelihood,
+                  {{"sensor", BankLikelihood::Sensor}, {"update", BankLikelihood::Update}},
+                  "activity_model = bank: each filter's predictive likelihood of the sensor term alone, or of the "
+                  "whole particle weight (the normaliser of its update, with the pose prior)")
           .choice("mode", &O::mode, {{"online", Mode::Online}, {"offline", Mode::Offline}},
                   "online = causal, frame by frame (streams); offline = a recorded sequence at once: activity_model = "
                   "hmm runs forward-backward and the pose smoothing runs both ways (zero lag)");
@@ -117,6 +132,10 @@ void TrackerOptions::validate() const {
   if (activity_model == ActivityModel::Hmm && pose_estimate != PoseEstimate::ReadoutBayes)
     throw Error("[tracker] activity_model = hmm: needs pose_estimate = readout_bayes (the HMM's evidence comes from "
                 "the pooled readout's per-activity kernel sums), found pose_estimate = " + name(pose_estimate));
+  if (activity_model == ActivityModel::Bank && pose_estimate != PoseEstimate::ReadoutBayes &&
+      pose_estimate != PoseEstimate::Latent)
+    throw Error("[tracker] activity_model = bank: needs pose_estimate = readout_bayes (the pooled readout weighted "
+                "by the HMM posterior) or latent, found pose_estimate = " + name(pose_estimate));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -158,14 +177,32 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     history_ = data::HistoryBuffer(model_->readout_history, ds_);
     feature_.resize(history_.feature_dim());
   }
-  use_hmm_ = options_.activity_model == TrackerOptions::ActivityModel::Hmm;
+  use_bank_ = options_.activity_model == TrackerOptions::ActivityModel::Bank;
+  use_hmm_ = options_.activity_model == TrackerOptions::ActivityModel::Hmm || use_bank_;
+  // The bank needs the per-activity kernel sums only for the density evidence and for the
+  // offline pass (which reads the pose out again with the smoothed posterior); online without
+  // the density its pose is one grouped kernel sum (bank_pose).
+  need_group_sums_ = !use_bank_ || (options_.pose_estimate == PoseEstimate::ReadoutBayes &&
+                                    (options_.hmm_evidence_weight > 0 || options_.mode == TrackerOptions::Mode::Offline));
+  if (use_bank_) {
+    if (n_ < 2 * m_)
+      throw Error("[tracker] particles: activity_model = bank keeps its own particles on each of the " +
+                  std::to_string(m_) + " manifolds; use at least 2 per activity, found " + std::to_string(n_));
+    log_sensor_.setZero(n_);
+    bank_w_.setZero(n_);
+    bank_loglik_.setZero(m_);
+    bank_fresh_.setZero(m_);
+    bank_switch_.setZero(m_);
+  }
   if (use_hmm_) {
-    if (model_->pooled_group_rows.size() != m_ || !(model_->pooled_group_rows.array() > 0).all())
+    if (options_.pose_estimate == PoseEstimate::ReadoutBayes &&
+        (model_->pooled_group_rows.size() != m_ || !(model_->pooled_group_rows.array() > 0).all()))
       throw Error("[tracker] activity_model = hmm needs the pooled readout's rows per activity, which this model "
                   "file does not hold (written before manitrack 0.3, or an activity without readout frames); "
                   "retrain it");
     hmm_ = ActivityHmm(m_, options_.hmm_stay);
-    log_group_rows_ = model_->pooled_group_rows.array().log().matrix();
+    if (options_.pose_estimate == PoseEstimate::ReadoutBayes)
+      log_group_rows_ = model_->pooled_group_rows.array().log().matrix();
     frame_.evidence.resize(m_);
     frame_.log_mass.resize(m_);
     frame_.means.resize(m_, dy_);
@@ -324,6 +361,10 @@ void ParticleFilter::initialise() {
 }
 
 void ParticleFilter::propagate() {
+  if (use_bank_) {
+    propagate_bank();
+    return;
+  }
   // 1. Systematic resampling: one uniform offset, n evenly spaced pointers into the CDF.
   std::uniform_real_distribution<double> unif(0.0, 1.0);
   const double step = 1.0 / static_cast<double>(n_);
@@ -427,6 +468,7 @@ void ParticleFilter::weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use
     }
     auto lw = logw_.segment(off, cnt).array();
     lw = options_.sensor_weight * sens;
+    if (use_bank_) log_sensor_.segment(off, cnt) = sens.matrix();  // the bank's predictive likelihood
 
     // Smoothness term against the previous estimate, and the switching prior's Mahalanobis
     // distance to y0, sharing one pass over the predicted poses.
@@ -612,8 +654,10 @@ void ParticleFilter::finish_pose(int best, FrameEstimate& out) {
   Eigen::Map<Eigen::MatrixXd> yq(out.pose.data(), 1, dy_);
   // The readout needs the whole observation; a frame with a missing sensor value falls back to
   // f_{x→y}(x̂) (obs_mask_ is all 1 for a complete frame).
-  if (use_hmm_ && frame_.complete) {
+  if (use_hmm_ && frame_.complete && have_group_sums_) {
     combine_groups(hmm_.belief(), frame_, out.pose);
+  } else if (use_bank_ && frame_.complete) {
+    bank_pose(yq);
   } else if (options_.pose_estimate != PoseEstimate::Latent && completed_.allFinite() && !use_hmm_) {
     read_out_pose(best, yq);
   } else {
@@ -663,8 +707,23 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
 // x̂ = the weighted mean of that activity's particles.
 void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
   for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
-  frame_.complete = feature_.allFinite();
-  if (frame_.complete) {
+  // The pooled readout's feature (empty with pose_estimate = latent, which only the bank allows).
+  frame_.complete = options_.pose_estimate == PoseEstimate::ReadoutBayes && feature_.allFinite();
+  have_group_sums_ = frame_.complete && need_group_sums_;
+  if (use_bank_) {
+    // log e_α = bank_evidence_weight · log p(s_t | s_1..t-1, α) [+ the density] [+ the mass].
+    bank_evidence();
+    if (have_group_sums_) {
+      readout_obs_ = feature_.transpose();
+      model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
+      frame_.log_mass = group_log_mass_.row(0).transpose();
+    } else {
+      frame_.log_mass.setConstant(kNegInf);
+    }
+    frame_.evidence = options_.bank_evidence_weight * bank_loglik_;
+    if (have_group_sums_ && options_.hmm_evidence_weight > 0)
+      frame_.evidence.array() += options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_).array();
+  } else if (frame_.complete) {
     readout_obs_ = feature_.transpose();
     model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
     frame_.log_mass = group_log_mass_.row(0).transpose();

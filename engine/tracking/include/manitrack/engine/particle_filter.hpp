@@ -54,7 +54,9 @@ struct TrackerOptions {
   enum class SensorCovariance { Data, Residual };
   enum class SwitchPrior { Literal, PeakNormalised };
   enum class PoseEstimate { Latent, Readout, ReadoutMixture, ReadoutBayes };
-  enum class ActivityModel { Particles, Hmm };
+  enum class ActivityModel { Particles, Hmm, Bank };
+  enum class BankMixing { Fixed, Imm };
+  enum class BankLikelihood { Sensor, Update };
   enum class Mode { Online, Offline };
   enum class MissingValues { Impute, Fallback };
 
@@ -143,10 +145,36 @@ struct TrackerOptions {
   // raised to that floor, so no activity is excluded for good by one frame. The pose is then
   // readout_bayes with the HMM posterior in place of the particle mass. Needs pose_estimate =
   // readout_bayes. default.ini: hmm.
+  // "bank" = a bank of per-activity particle filters (filter_bank.cpp, docs/method.md "A bank of
+  // per-activity filters"): every manifold keeps its n/M particles every frame (resampled within
+  // its own block, never across activities), and each filter's predictive likelihood
+  //   p(s_t | s_1..t-1, α) = Σ_p w^α_p N(s_t; f^α_{x→s}(x^α_p), Σ^α_s)
+  // (the normaliser of its weight update, sensor term only) is the HMM's evidence:
+  //   log e_α = bank_evidence_weight · log p(s_t | s_1..t-1, α) + the hmm terms above
+  // (hmm_evidence_weight = 0 leaves the density out). Needs pose_estimate = readout_bayes (the
+  // pose is the pooled readout weighted by the HMM posterior) or latent (f_{x→y}(x̂)).
   ActivityModel activity_model = ActivityModel::Particles;
   double hmm_stay = 0.999;
   double hmm_evidence_weight = 1.0;
   double hmm_filter_weight = 0.0;
+  // activity_model = bank: exponent of each filter's predictive likelihood in the HMM evidence.
+  double bank_evidence_weight = 1.0;
+  // activity_model = bank: fraction of each filter's particles drawn afresh from its manifold's
+  // prior p_pose every frame (so a filter that lost the motion finds it again).
+  double bank_refresh = 0.05;
+  // activity_model = bank: "fixed" = bank_refresh for every filter; "imm" = the interaction of
+  // an IMM filter for this jump model: filter α redraws from its prior the share of its mass
+  // that, under the HMM posterior μ of the last frame and each filter's mean switching
+  // probability p̄ (the switching prior of eq. 3), switched into α:
+  //   q_α = Σ_{β≠α} μ_β p̄_β / (M-1) / (μ_α (1 - p̄_α) + Σ_{β≠α} μ_β p̄_β / (M-1)),
+  // at least bank_refresh.
+  BankMixing bank_mixing = BankMixing::Fixed;
+  // activity_model = bank: what each filter's predictive likelihood integrates. "sensor" =
+  // N(s_t; f_{x→s}(x_p), Σ_s), the observation model alone; "update" = the whole log weight of
+  // eq. 4 (the sensor term tempered by sensor_weight, times p_pose(x_p)^prior_weight, and the
+  // smoothness term if on), i.e. the normaliser of the filter's actual update, which also says
+  // whether the filter explains s_t from where its manifold has training poses.
+  BankLikelihood bank_likelihood = BankLikelihood::Sensor;
   // "online" (causal, frame by frame; the only mode for streams) or "offline": a recorded
   // sequence at once (CompoundEstimator::estimate_sequence), with forward-backward smoothing of
   // the activity HMM (activity_model = hmm) and the pose smoothing run forward and backward
@@ -200,6 +228,13 @@ class ParticleFilter {
     bool complete = false;               // the observation feature had no missing value
   };
   bool uses_hmm() const { return use_hmm_; }
+  bool uses_bank() const { return use_bank_; }
+  // activity_model = bank, after a step: log p(s_t | s_1..t-1, α) per manifold (M entries; the
+  // observed entries of s_t only, 0 for every filter on a frame without observation).
+  const Eigen::VectorXd& bank_log_likelihood() const { return bank_loglik_; }
+  // activity_model = bank, after a step: the share of each filter's particles drawn from its
+  // prior at this frame's propagation (bank_refresh, or the IMM share).
+  const Eigen::VectorXd& bank_fresh_share() const { return bank_fresh_; }
   // The last frame's pose before pose_smoothing.
   const Eigen::VectorXd& raw_pose() const { return raw_pose_; }
   const HmmFrame& hmm_frame() const { return frame_; }
@@ -222,6 +257,12 @@ class ParticleFilter {
   void weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use_smoothness);
   void estimate(FrameEstimate& out);
   void decide_by_hmm(FrameEstimate& out);
+  // activity_model = bank (filter_bank.cpp): resampling and propagation within each filter's
+  // block; the per-filter predictive likelihoods of the frame just weighted; the bank's pose
+  // from the pooled readout weighted by the HMM posterior (one grouped kernel sum).
+  void propagate_bank();
+  void bank_evidence();
+  void bank_pose(Eigen::Ref<Eigen::MatrixXd> pose);
   void finish_pose(int best, FrameEstimate& out);
   double max_log_weight() const;
 
@@ -293,6 +334,13 @@ class ParticleFilter {
   Eigen::MatrixXd group_log_mass_;  // 1 x M
   HmmFrame frame_;
   Eigen::VectorXd raw_pose_;
+  // activity_model = bank.
+  bool use_bank_ = false;
+  bool need_group_sums_ = true;   // the frame's per-activity kernel sums are computed (HmmFrame)
+  bool have_group_sums_ = false;  // ... and were, this frame
+  Eigen::VectorXd log_sensor_;    // n: the untempered sensor term of each particle
+  Eigen::VectorXd bank_loglik_, bank_fresh_, bank_switch_;  // M
+  Eigen::VectorXd bank_w_;        // n: weights normalised within each block
 };
 
 }  // namespace manitrack::engine
