@@ -213,7 +213,8 @@ BENCHMARK(BM_TrackActivityModel)->DenseRange(0, 1)->Unit(benchmark::kMicrosecond
 // bandai-10, its predictive likelihoods as the HMM's evidence; readout_bayes pose with the HMM
 // posterior). BM_TrackBank/0: the bank's evidence alone (hmm_evidence_weight = 0: one grouped
 // kernel sum per frame, as the particles' vote), /1: plus the density evidence (the per-activity
-// kernel sums of activity_model = hmm), /2: /0 with bank_mixing = imm. Compare with
+// kernel sums of activity_model = hmm), /2: the variant of docs/results.md section 13
+// (bank_likelihood = update, bank_mixing = imm, bank_evidence_weight = 0.3). Compare with
 // BM_TrackActivityModel in the same run.
 void BM_TrackBank(benchmark::State& state) {
   if (!have_model(state)) return;
@@ -221,10 +222,11 @@ void BM_TrackBank(benchmark::State& state) {
   o.particles = 400;
   o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
   o.activity_model = TrackerOptions::ActivityModel::Bank;
-  o.bank_evidence_weight = 0.1;
+  o.bank_evidence_weight = state.range(0) == 2 ? 0.3 : 1.0;
   o.hmm_evidence_weight = state.range(0) == 1 ? 0.2 : 0.0;
   o.bank_mixing = state.range(0) == 2 ? TrackerOptions::BankMixing::Imm : TrackerOptions::BankMixing::Fixed;
-  static const char* const labels[] = {"bank", "bank+density", "bank imm"};
+  o.bank_likelihood = state.range(0) == 2 ? TrackerOptions::BankLikelihood::Update : TrackerOptions::BankLikelihood::Sensor;
+  static const char* const labels[] = {"bank", "bank+density", "bank update imm w0.3"};
   state.SetLabel(labels[state.range(0)]);
   run_with(state, stock(), o);
 }
