@@ -213,9 +213,9 @@ BENCHMARK(BM_TrackActivityModel)->DenseRange(0, 1)->Unit(benchmark::kMicrosecond
 // bandai-10, its predictive likelihoods as the HMM's evidence; readout_bayes pose with the HMM
 // posterior). BM_TrackBank/0: the bank's evidence alone (hmm_evidence_weight = 0: one grouped
 // kernel sum per frame, as the particles' vote), /1: plus the density evidence (the per-activity
-// kernel sums of activity_model = hmm), /2: the variant of docs/results.md section 13
-// (bank_likelihood = update, bank_mixing = imm, bank_evidence_weight = 0.3). Compare with
-// BM_TrackActivityModel in the same run.
+// kernel sums of activity_model = hmm), /2: default.ini's bank (docs/results.md section 13:
+// bank_likelihood = update, bank_mixing = imm, bank_evidence_weight = 0.3, sensor_std_floor = 6).
+// Compare with BM_TrackActivityModel in the same run.
 void BM_TrackBank(benchmark::State& state) {
   if (!have_model(state)) return;
   TrackerOptions o = stock().estimator->options();
@@ -226,7 +226,8 @@ void BM_TrackBank(benchmark::State& state) {
   o.hmm_evidence_weight = state.range(0) == 1 ? 0.2 : 0.0;
   o.bank_mixing = state.range(0) == 2 ? TrackerOptions::BankMixing::Imm : TrackerOptions::BankMixing::Fixed;
   o.bank_likelihood = state.range(0) == 2 ? TrackerOptions::BankLikelihood::Update : TrackerOptions::BankLikelihood::Sensor;
-  static const char* const labels[] = {"bank", "bank+density", "bank update imm w0.3"};
+  if (state.range(0) == 2) o.sensor_std_floor = 6;
+  static const char* const labels[] = {"bank", "bank+density", "default.ini bank"};
   state.SetLabel(labels[state.range(0)]);
   run_with(state, stock(), o);
 }
