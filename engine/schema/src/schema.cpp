@@ -202,10 +202,11 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                 "readout_mixture: activities holding less of the particle weight are left out (bounds the cost)",
                 "[0, 1)")
           .choice("activity_model", &O::activity_model,
-                  {{"particles", ActivityModel::Particles}, {"hmm", ActivityModel::Hmm}},
+                  {{"particles", ActivityModel::Particles}, {"hmm", ActivityModel::Hmm}, {"bank", ActivityModel::Bank}},
                   "the reported activity: particles = the top particles' vote (paper); hmm = an HMM over activities "
                   "whose evidence is each activity's kernel density of the pooled readout's input (needs "
-                  "readout_bayes)")
+                  "readout_bayes); bank = one particle filter per activity, each filter's predictive likelihood as "
+                  "the HMM's evidence (readout_bayes or latent)")
           .real("hmm_stay", &O::hmm_stay, "activity_model = hmm: probability that the activity stays from frame to frame",
                 "(0, 1)")
           .real("hmm_evidence_weight", &O::hmm_evidence_weight,
@@ -214,6 +215,20 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                 "activity_model = hmm: exponent of the filter's particle mass per activity in the evidence (0 = not "
                 "used)",
                 "[0, )")
+          .real("bank_evidence_weight", &O::bank_evidence_weight,
+                "activity_model = bank: exponent of each filter's predictive likelihood p(s_t | s_1..t-1, a) in the "
+                "HMM evidence",
+                "[0, )")
+          .real("bank_refresh", &O::bank_refresh,
+                "activity_model = bank: fraction of each filter's particles drawn from its prior every frame", "[0, 1]")
+          .choice("bank_mixing", &O::bank_mixing, {{"fixed", BankMixing::Fixed}, {"imm", BankMixing::Imm}},
+                  "activity_model = bank: fixed = bank_refresh for every filter; imm = each filter redraws the share "
+                  "of its mass that switched into it under the HMM posterior and the switching prior (at least "
+                  "bank_refresh)")
+          .choice("bank_likelihood", &O::bank_likelihood,
+                  {{"sensor", BankLikelihood::Sensor}, {"update", BankLikelihood::Update}},
+                  "activity_model = bank: each filter's predictive likelihood of the sensor term alone, or of the "
+                  "whole particle weight (the normaliser of its update, with the pose prior)")
           .choice("mode", &O::mode, {{"online", Mode::Online}, {"offline", Mode::Offline}},
                   "online = causal, frame by frame (streams); offline = a recorded sequence at once: activity_model = "
                   "hmm runs forward-backward and the pose smoothing runs both ways (zero lag)");
@@ -240,6 +255,10 @@ void TrackerOptions::validate() const {
   if (activity_model == ActivityModel::Hmm && pose_estimate != PoseEstimate::ReadoutBayes)
     throw Error("[tracker] activity_model = hmm: needs pose_estimate = readout_bayes (the HMM's evidence comes from "
                 "the pooled readout's per-activity kernel sums), found pose_estimate = " + name(pose_estimate));
+  if (activity_model == ActivityModel::Bank && pose_estimate != PoseEstimate::ReadoutBayes &&
+      pose_estimate != PoseEstimate::Latent)
+    throw Error("[tracker] activity_model = bank: needs pose_estimate = readout_bayes (the pooled readout weighted "
+                "by the HMM posterior) or latent, found pose_estimate = " + name(pose_estimate));
 }
 
 SectionSpec tracker_section() {

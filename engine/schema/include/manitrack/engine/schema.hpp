@@ -119,7 +119,9 @@ struct TrackerOptions {
   enum class SensorCovariance { Data, Residual };
   enum class SwitchPrior { Literal, PeakNormalised };
   enum class PoseEstimate { Latent, Readout, ReadoutMixture, ReadoutBayes };
-  enum class ActivityModel { Particles, Hmm };
+  enum class ActivityModel { Particles, Hmm, Bank };
+  enum class BankMixing { Fixed, Imm };
+  enum class BankLikelihood { Sensor, Update };
   enum class Mode { Online, Offline };
   enum class MissingValues { Impute, Fallback };
 
@@ -212,10 +214,36 @@ struct TrackerOptions {
   // raised to that floor, so no activity is excluded for good by one frame. The pose is then
   // readout_bayes with the HMM posterior in place of the particle mass. Needs pose_estimate =
   // readout_bayes. default.ini: hmm.
+  // "bank" = a bank of per-activity particle filters (filter_bank.cpp, docs/method.md "A bank of
+  // per-activity filters"): every manifold keeps its n/M particles every frame (resampled within
+  // its own block, never across activities), and each filter's predictive likelihood
+  //   p(s_t | s_1..t-1, α) = Σ_p w^α_p N(s_t; f^α_{x→s}(x^α_p), Σ^α_s)
+  // (the normaliser of its weight update, sensor term only) is the HMM's evidence:
+  //   log e_α = bank_evidence_weight · log p(s_t | s_1..t-1, α) + the hmm terms above
+  // (hmm_evidence_weight = 0 leaves the density out). Needs pose_estimate = readout_bayes (the
+  // pose is the pooled readout weighted by the HMM posterior) or latent (f_{x→y}(x̂)).
   ActivityModel activity_model = ActivityModel::Particles;
   double hmm_stay = 0.999;
   double hmm_evidence_weight = 1.0;
   double hmm_filter_weight = 0.0;
+  // activity_model = bank: exponent of each filter's predictive likelihood in the HMM evidence.
+  double bank_evidence_weight = 1.0;
+  // activity_model = bank: fraction of each filter's particles drawn afresh from its manifold's
+  // prior p_pose every frame (so a filter that lost the motion finds it again).
+  double bank_refresh = 0.05;
+  // activity_model = bank: "fixed" = bank_refresh for every filter; "imm" = the interaction of
+  // an IMM filter for this jump model: filter α redraws from its prior the share of its mass
+  // that, under the HMM posterior μ of the last frame and each filter's mean switching
+  // probability p̄ (the switching prior of eq. 3), switched into α:
+  //   q_α = Σ_{β≠α} μ_β p̄_β / (M-1) / (μ_α (1 - p̄_α) + Σ_{β≠α} μ_β p̄_β / (M-1)),
+  // at least bank_refresh.
+  BankMixing bank_mixing = BankMixing::Fixed;
+  // activity_model = bank: what each filter's predictive likelihood integrates. "sensor" =
+  // N(s_t; f_{x→s}(x_p), Σ_s), the observation model alone; "update" = the whole log weight of
+  // eq. 4 (the sensor term tempered by sensor_weight, times p_pose(x_p)^prior_weight, and the
+  // smoothness term if on), i.e. the normaliser of the filter's actual update, which also says
+  // whether the filter explains s_t from where its manifold has training poses.
+  BankLikelihood bank_likelihood = BankLikelihood::Sensor;
   // "online" (causal, frame by frame; the only mode for streams) or "offline": a recorded
   // sequence at once (CompoundEstimator::estimate_sequence), with forward-backward smoothing of
   // the activity HMM (activity_model = hmm) and the pose smoothing run forward and backward

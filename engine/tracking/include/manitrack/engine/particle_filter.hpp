@@ -83,6 +83,13 @@ class ParticleFilter {
     bool complete = false;               // the observation feature had no missing value
   };
   bool uses_hmm() const { return use_hmm_; }
+  bool uses_bank() const { return use_bank_; }
+  // activity_model = bank, after a step: log p(s_t | s_1..t-1, α) per manifold (M entries; the
+  // observed entries of s_t only, 0 for every filter on a frame without observation).
+  const Eigen::VectorXd& bank_log_likelihood() const { return bank_loglik_; }
+  // activity_model = bank, after a step: the share of each filter's particles drawn from its
+  // prior at this frame's propagation (bank_refresh, or the IMM share).
+  const Eigen::VectorXd& bank_fresh_share() const { return bank_fresh_; }
   // The last frame's pose before pose_smoothing.
   const Eigen::VectorXd& raw_pose() const { return raw_pose_; }
   const HmmFrame& hmm_frame() const { return frame_; }
@@ -111,6 +118,12 @@ class ParticleFilter {
   void weight(const Eigen::Ref<const Eigen::VectorXd>& s, bool use_smoothness);
   void estimate(FrameEstimate& out);
   void decide_by_hmm(FrameEstimate& out);
+  // activity_model = bank (filter_bank.cpp): resampling and propagation within each filter's
+  // block; the per-filter predictive likelihoods of the frame just weighted; the bank's pose
+  // from the pooled readout weighted by the HMM posterior (one grouped kernel sum).
+  void propagate_bank();
+  void bank_evidence();
+  void bank_pose(Eigen::Ref<Eigen::MatrixXd> pose);
   void finish_pose(int best, FrameEstimate& out);
   double max_log_weight() const;
 
@@ -198,6 +211,13 @@ class ParticleFilter {
   Eigen::MatrixXd group_log_mass_;  // 1 x M
   HmmFrame frame_;
   Eigen::VectorXd raw_pose_;
+  // activity_model = bank.
+  bool use_bank_ = false;
+  bool need_group_sums_ = true;   // the frame's per-activity kernel sums are computed (HmmFrame)
+  bool have_group_sums_ = false;  // ... and were, this frame
+  Eigen::VectorXd log_sensor_;    // n: the untempered sensor term of each particle
+  Eigen::VectorXd bank_loglik_, bank_fresh_, bank_switch_;  // M
+  Eigen::VectorXd bank_w_;        // n: weights normalised within each block
 };
 
 }  // namespace manitrack::engine
