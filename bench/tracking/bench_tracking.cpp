@@ -259,7 +259,7 @@ BENCHMARK(BM_TrackActivityModel)->DenseRange(0, 1)->Unit(benchmark::kMicrosecond
 // bandai-10, its predictive likelihoods as the HMM's evidence; readout_bayes pose with the HMM
 // posterior). BM_TrackBank/0: the bank's evidence alone (hmm_evidence_weight = 0: one grouped
 // kernel sum per frame, as the particles' vote), /1: plus the density evidence (the per-activity
-// kernel sums of activity_model = hmm), /2: default.ini's bank (docs/results.md section 14:
+// kernel sums of activity_model = hmm), /2: bank.ini's bank (docs/results.md section 14:
 // bank_likelihood = update, bank_mixing = imm, bank_evidence_weight = 0.3, sensor_std_floor = 6).
 // Compare with BM_TrackActivityModel in the same run.
 void BM_TrackBank(benchmark::State& state) {
@@ -273,7 +273,7 @@ void BM_TrackBank(benchmark::State& state) {
   o.bank_mixing = state.range(0) == 2 ? TrackerOptions::BankMixing::Imm : TrackerOptions::BankMixing::Fixed;
   o.bank_likelihood = state.range(0) == 2 ? TrackerOptions::BankLikelihood::Update : TrackerOptions::BankLikelihood::Sensor;
   if (state.range(0) == 2) o.sensor_std_floor = 6;
-  static const char* const labels[] = {"bank", "bank+density", "default.ini bank"};
+  static const char* const labels[] = {"bank", "bank+density", "bank.ini bank"};
   state.SetLabel(labels[state.range(0)]);
   run_with(state, stock(), o);
 }
