@@ -168,20 +168,11 @@ void GaussianKde::fit(const MatrixRef& X) {
     factor = std::pow(nn * (dd + 2.0) / 4.0, -1.0 / (dd + 4.0));
   } else if (options_.rule == Rule::Loo) {
     // Exact duplicates make the leave-one-out likelihood unbounded as the bandwidth -> 0.
-    std::vector<Eigen::Index> order(static_cast<std::size_t>(n));
-    std::iota(order.begin(), order.end(), Eigen::Index{0});
-    auto less = [&](Eigen::Index a, Eigen::Index b) {
-      for (Eigen::Index c = 0; c < d; ++c)
-        if (X(a, c) != X(b, c)) return X(a, c) < X(b, c);
-      return false;
-    };
-    std::sort(order.begin(), order.end(), less);
-    for (std::size_t i = 1; i < order.size(); ++i)
-      if (!less(order[i - 1], order[i]))
-        throw Error(where() + ": rows " + std::to_string(std::min(order[i - 1], order[i])) + " and " +
-                    std::to_string(std::max(order[i - 1], order[i])) +
-                    " are identical; the leave-one-out likelihood is unbounded with duplicate points; remove "
-                    "duplicates or use rule = scott|silverman");
+    const auto [first, second] = first_identical_rows(X);
+    if (first >= 0)
+      throw Error(where() + ": rows " + std::to_string(first) + " and " + std::to_string(second) +
+                  " are identical; the leave-one-out likelihood is unbounded with duplicate points; remove "
+                  "duplicates or use rule = scott|silverman");
     const Eigen::MatrixXd U =
         llt.matrixL().solve(X.transpose()).transpose();  // rows whitened by the data covariance
     LooProblem problem{&U, {}, llt.matrixL().toDenseMatrix().diagonal().array().log().sum()};

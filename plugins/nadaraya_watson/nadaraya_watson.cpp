@@ -531,20 +531,11 @@ void NadarayaWatson::fit_impl(const MatrixRef& X, const MatrixRef& Z, const std:
          std::to_string(X.rows()) + " LOO sums; need 2 w + 2 <= rows");
   if (options_.bandwidth_rule == BandwidthRule::Loo) {
     // Identical inputs make leave-one-out see the twin and pull h towards 0.
-    std::vector<Eigen::Index> order(static_cast<std::size_t>(X.rows()));
-    std::iota(order.begin(), order.end(), Eigen::Index{0});
-    auto less = [&](Eigen::Index a, Eigen::Index b) {
-      for (Eigen::Index k = 0; k < X.cols(); ++k)
-        if (X(a, k) != X(b, k)) return X(a, k) < X(b, k);
-      return false;
-    };
-    std::sort(order.begin(), order.end(), less);
-    for (std::size_t i = 1; i < order.size(); ++i)
-      if (!less(order[i - 1], order[i]))
-        fail("fit: input rows " + std::to_string(std::min(order[i - 1], order[i])) + " and " +
-             std::to_string(std::max(order[i - 1], order[i])) +
-             " are identical; leave-one-out bandwidth selection would collapse towards 0 "
-             "(remove or merge duplicate rows, or use bandwidth_rule = scott|silverman|fixed)");
+    const auto [a, b] = first_identical_rows(X);
+    if (a >= 0)
+      fail("fit: input rows " + std::to_string(a) + " and " + std::to_string(b) +
+           " are identical; leave-one-out bandwidth selection would collapse towards 0 "
+           "(remove or merge duplicate rows, or use bandwidth_rule = scott|silverman|fixed)");
   }
 
   summary_ = FitSummary{};

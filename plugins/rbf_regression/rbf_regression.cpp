@@ -12,6 +12,7 @@
 #include <nlopt.hpp>
 
 #include "manitrack/plugins/common/regular_grid.hpp"
+#include "manitrack/sdk/checks.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::plugins {
@@ -260,20 +261,11 @@ void RbfRegression::fit(const MatrixRef& X, const MatrixRef& Z) {
   const RowMatrix U = (X.rowwise() - mean).array().rowwise() / sd.array();
   if (o.centres != Centres::KMeans) {
     // Twin rows give twin centres: a singular Gram matrix that only the ridge holds up.
-    std::vector<Eigen::Index> order(static_cast<std::size_t>(n));
-    std::iota(order.begin(), order.end(), Eigen::Index{0});
-    auto less = [&](Eigen::Index a, Eigen::Index b) {
-      for (Eigen::Index k = 0; k < d; ++k)
-        if (X(a, k) != X(b, k)) return X(a, k) < X(b, k);
-      return false;
-    };
-    std::sort(order.begin(), order.end(), less);
-    for (std::size_t i = 1; i < order.size(); ++i)
-      if (!less(order[i - 1], order[i]))
-        fail("fit: input rows " + std::to_string(std::min(order[i - 1], order[i])) + " and " +
-             std::to_string(std::max(order[i - 1], order[i])) +
-             " are identical; with centres = all|random they would be twin centres (merge duplicates or "
-             "use centres = kmeans)");
+    const auto [a, b] = first_identical_rows(X);
+    if (a >= 0)
+      fail("fit: input rows " + std::to_string(a) + " and " + std::to_string(b) +
+           " are identical; with centres = all|random they would be twin centres (merge duplicates or "
+           "use centres = kmeans)");
   }
 
   summary_ = FitSummary{};

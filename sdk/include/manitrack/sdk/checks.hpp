@@ -1,9 +1,12 @@
 // Input checks every plugin makes, worded once (header-only; nothing crosses the ABI).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -40,6 +43,24 @@ inline void require_sequence_starts(const std::vector<Eigen::Index>& starts, Eig
 // One past the last row of recording `s` (the next start, or `rows`).
 inline Eigen::Index sequence_end(const std::vector<Eigen::Index>& starts, std::size_t s, Eigen::Index rows) {
   return s + 1 < starts.size() ? starts[s + 1] : rows;
+}
+
+// The first pair (lower index first) of rows of `X` that are identical in every column, found by
+// sorting the rows lexicographically (O(n log n) comparisons); {-1, -1} when all rows differ.
+// Kernel methods refuse twins where they break them: leave-one-out bandwidths collapse towards 0,
+// twin RBF centres make the Gram matrix singular.
+inline std::pair<Eigen::Index, Eigen::Index> first_identical_rows(const Eigen::Ref<const Eigen::MatrixXd>& X) {
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(X.rows()));
+  std::iota(order.begin(), order.end(), Eigen::Index{0});
+  auto less = [&](Eigen::Index a, Eigen::Index b) {
+    for (Eigen::Index k = 0; k < X.cols(); ++k)
+      if (X(a, k) != X(b, k)) return X(a, k) < X(b, k);
+    return false;
+  };
+  std::sort(order.begin(), order.end(), less);
+  for (std::size_t i = 1; i < order.size(); ++i)
+    if (!less(order[i - 1], order[i])) return {std::min(order[i - 1], order[i]), std::max(order[i - 1], order[i])};
+  return {-1, -1};
 }
 
 }  // namespace manitrack
