@@ -102,16 +102,44 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
+namespace {
+// The edit distance of a and b if it is at most k, else k + 1 (Ukkonen's band): a cell (i, j)
+// with |i - j| > k cannot hold a value <= k, and once a whole row exceeds k so does the end.
+// O(k min(|a|, |b|)) instead of O(|a| |b|); nearest_names asks only whether a candidate is
+// within its bound, so the answer is the same as with edit_distance.
+std::size_t edit_distance_within(const std::string& a, const std::string& b, std::size_t k) {
+  const std::size_t n = a.size(), m = b.size();
+  const std::size_t over = k + 1;
+  if ((n > m ? n - m : m - n) > k) return over;
+  std::vector<std::size_t> prev(m + 1, over), cur(m + 1, over);
+  for (std::size_t j = 0; j <= std::min(m, k); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= n; ++i) {
+    const std::size_t lo = i > k ? i - k : 1;
+    const std::size_t hi = std::min(m, i + k);
+    cur[lo - 1] = lo == 1 ? std::min(i, over) : over;
+    std::size_t row_min = cur[lo - 1];
+    for (std::size_t j = lo; j <= hi; ++j) {
+      std::size_t v = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      v = std::min(v, prev[j] + 1);
+      v = std::min(v, cur[j - 1] + 1);
+      v = std::min(v, over);
+      cur[j] = v;
+      row_min = std::min(row_min, v);
+    }
+    if (hi < m) cur[hi + 1] = over;  // the next row reads it; it may hold a value of row i - 2
+    if (row_min > k) return over;
+    std::swap(prev, cur);
+  }
+  return prev[m];
+}
+}  // namespace
+
 std::vector<std::string> nearest_names(const std::string& name, const std::vector<std::string>& candidates,
                                        std::size_t max_count) {
   const std::size_t limit = std::max<std::size_t>(2, name.size() / 2);
   std::vector<std::pair<std::size_t, std::size_t>> scored;  // (distance, index in candidates)
   for (std::size_t i = 0; i < candidates.size(); ++i) {
-    const std::string& c = candidates[i];
-    // The length difference is a lower bound of the edit distance.
-    const std::size_t gap = c.size() > name.size() ? c.size() - name.size() : name.size() - c.size();
-    if (gap > limit) continue;
-    const std::size_t d = edit_distance(name, c);
+    const std::size_t d = edit_distance_within(name, candidates[i], limit);
     if (d <= limit) scored.emplace_back(d, i);
   }
   std::stable_sort(scored.begin(), scored.end(),

@@ -322,7 +322,7 @@ TEST_CASE("nearest names ignore far-off candidates") {
   CHECK(nearest_names(std::string(60000, 'k'), {"k", "kk", "particles"}).empty());
 }
 
-TEST_CASE("nearest names: the length bound never changes the answer") {
+TEST_CASE("nearest names: the bounded distance never changes the answer") {
   // Against every candidate scored by the full edit distance, on deterministic random names.
   std::mt19937 rng(7);
   auto random_name = [&](std::size_t max_len) {
@@ -330,10 +330,28 @@ TEST_CASE("nearest names: the length bound never changes the answer") {
     for (char& c : s) c = static_cast<char>('a' + std::uniform_int_distribution<int>(0, 3)(rng));
     return s;
   };
-  for (int trial = 0; trial < 300; ++trial) {
-    const std::string name = random_name(14);
+  // Short names over a small alphabet (many near ties) and long ones (wide bands, rows that
+  // exceed the bound part-way).
+  for (int trial = 0; trial < 600; ++trial) {
+    const std::size_t max_len = trial < 300 ? 14 : 48;
+    const std::string name = random_name(max_len);
     std::vector<std::string> candidates;
-    for (int i = 0; i < 8; ++i) candidates.push_back(random_name(14));
+    for (int i = 0; i < 8; ++i) candidates.push_back(random_name(max_len));
+    // Near copies of the name too: distances at and around the bound.
+    for (int i = 0; i < 4; ++i) {
+      std::string c = name;
+      const int edits = std::uniform_int_distribution<int>(0, 1 + static_cast<int>(name.size() / 2))(rng);
+      for (int e = 0; e < edits; ++e) {
+        const std::size_t at = c.empty() ? 0 : std::uniform_int_distribution<std::size_t>(0, c.size() - 1)(rng);
+        const char ch = static_cast<char>('a' + std::uniform_int_distribution<int>(0, 3)(rng));
+        switch (std::uniform_int_distribution<int>(0, 2)(rng)) {
+          case 0: c.insert(c.begin() + static_cast<std::ptrdiff_t>(std::min(at, c.size())), ch); break;
+          case 1: if (!c.empty()) c.erase(at, 1); break;
+          default: if (!c.empty()) c[at] = ch; break;
+        }
+      }
+      candidates.push_back(c);
+    }
     const std::size_t limit = std::max<std::size_t>(2, name.size() / 2);
     std::vector<std::pair<std::size_t, std::string>> brute;
     for (const auto& c : candidates) {

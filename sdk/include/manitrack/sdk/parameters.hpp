@@ -95,9 +95,9 @@ MANITRACK_SDK_API std::size_t edit_distance(const std::string& a, const std::str
 // Up to `max_count` entries of `candidates` nearest to `name` by edit distance, nearest
 // first (ties in candidate order), leaving out those farther than max(2, name.size() / 2)
 // edits: a suggestion that far off misleads more than it helps. Every "did you mean ...?" of
-// the engine and of resolve_parameters comes from here. A candidate whose length alone puts
-// it beyond that bound is skipped without computing its distance, so a long mistyped name
-// (a pasted line, a fuzzer's input) costs nothing against short names.
+// the engine and of resolve_parameters comes from here. Distances are computed only up to that
+// bound (a band of the edit-distance table, abandoned once a row exceeds it), so a long
+// mistyped name (a pasted line, a fuzzer's input) costs little against short names.
 MANITRACK_SDK_API std::vector<std::string> nearest_names(const std::string& name,
                                                          const std::vector<std::string>& candidates,
                                                          std::size_t max_count = 3);
