@@ -179,3 +179,111 @@ TEST_CASE("Default sensors on Bandai: standing reads near pitch 0 / roll 90", "[
     CHECK(std::abs(s(0, 2 * i + 1) - 90.0) < 35.0);
   }
 }
+
+namespace {
+// A limb that moves: the upper segment swings through many orientations (so every axis of a
+// mounting offset shows in the gravity direction), as a recorded motion does.
+void swing(Limb& limb) {
+  const Eigen::Index N = limb.m.rotations.rows();
+  for (Eigen::Index f = 0; f < N; ++f) {
+    const double t = static_cast<double>(f) / static_cast<double>(N);
+    const Eigen::Quaterniond q = Eigen::AngleAxisd(1.2 * std::sin(6.0 * t), Eigen::Vector3d::UnitX()) *
+                                 Eigen::AngleAxisd(0.9 * std::sin(11.0 * t + 1.0), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(2.0 * std::sin(3.0 * t), Eigen::Vector3d::UnitY());
+    set_quat(limb.m.rotations, f, 3, q);
+  }
+}
+
+// Readings of the sensors mounted with the given offsets (S x 3 rotation vectors), no noise.
+Eigen::MatrixXd read_with_offsets(const SensorModel& sm, const GlobalPose& g, const Eigen::MatrixXd& offsets) {
+  const Eigen::MatrixXd q = sm.orientations(g, &offsets);
+  Eigen::MatrixXd out(q.rows(), 2 * sm.size());
+  for (Eigen::Index f = 0; f < q.rows(); ++f)
+    for (int i = 0; i < sm.size(); ++i) out.block<1, 2>(f, 2 * i) = pitch_roll_from_orientation(quat_at(q, f, i)).transpose();
+  return out;
+}
+
+double max_angle_difference(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  double m = 0;
+  for (Eigen::Index k = 0; k < a.size(); ++k) {
+    double d = std::fmod(std::abs(a(k) - b(k)), 360.0);
+    m = std::max(m, std::min(d, 360.0 - d));
+  }
+  return m;
+}
+}  // namespace
+
+TEST_CASE("Mounting calibration recovers known offsets and removes them", "[data][sensors]") {
+  Limb limb(600);
+  swing(limb);
+  const SensorModel sm(*limb.body, {{"a", "upper", "lower", "right"}, {"b", "upper", "lower", "left"}}, "lhip", "rhip");
+  const GlobalPose g = forward_kinematics(limb.m);
+  Eigen::MatrixXd truth(2, 3);
+  truth << 4, -6, 3, -5, 2, 7;
+  truth *= kDeg;
+  const Eigen::MatrixXd clean = read_with_offsets(sm, g, Eigen::MatrixXd::Zero(2, 3));
+  const Eigen::MatrixXd mounted = read_with_offsets(sm, g, truth);
+  REQUIRE(max_angle_difference(mounted, clean) > 3.0);  // the offsets matter
+
+  SECTION("pitch/roll") {
+    const Eigen::MatrixXd est = sm.estimate_mounting_offsets(g, mounted, Observation::PitchRoll);
+    CHECK((est - truth).cwiseAbs().maxCoeff() < 1e-6);
+    CHECK(max_angle_difference(sm.remove_mounting_offsets(mounted, Observation::PitchRoll, est), clean) < 1e-4);
+  }
+  SECTION("gravity") {
+    const Eigen::MatrixXd grav = convert_observation(mounted, Observation::PitchRoll, Observation::Gravity);
+    const Eigen::MatrixXd est = sm.estimate_mounting_offsets(g, grav, Observation::Gravity);
+    CHECK((est - truth).cwiseAbs().maxCoeff() < 1e-6);
+    const Eigen::MatrixXd fixed = sm.remove_mounting_offsets(grav, Observation::Gravity, est);
+    CHECK((fixed - convert_observation(clean, Observation::PitchRoll, Observation::Gravity)).cwiseAbs().maxCoeff() < 1e-6);
+  }
+  SECTION("missing values are left out and stay missing") {
+    Eigen::MatrixXd holes = mounted;
+    for (Eigen::Index f = 0; f < holes.rows(); f += 3) holes(f, 1) = std::numeric_limits<double>::quiet_NaN();
+    const Eigen::MatrixXd est = sm.estimate_mounting_offsets(g, holes, Observation::PitchRoll);
+    CHECK((est - truth).cwiseAbs().maxCoeff() < 1e-6);
+    const Eigen::MatrixXd fixed = sm.remove_mounting_offsets(holes, Observation::PitchRoll, est);
+    // A reading with one angle missing has no gravity direction to rotate: left as read.
+    CHECK(fixed(0, 0) == holes(0, 0));
+    CHECK(std::isnan(fixed(0, 1)));
+    CHECK(std::isfinite(fixed(1, 0)));
+  }
+  SECTION("a sensor without enough readings gets no offset") {
+    Eigen::MatrixXd holes = mounted;
+    holes.leftCols(2).setConstant(std::numeric_limits<double>::quiet_NaN());
+    const Eigen::MatrixXd est = sm.estimate_mounting_offsets(g, holes, Observation::PitchRoll);
+    CHECK(est.row(0).isZero());
+    CHECK((est.row(1) - truth.row(1)).cwiseAbs().maxCoeff() < 1e-6);
+  }
+  SECTION("wrong sizes are refused") {
+    CHECK_THROWS_WITH(sm.estimate_mounting_offsets(g, mounted.topRows(10), Observation::PitchRoll),
+                      Catch::Contains("expected 600 x 4"));
+    CHECK_THROWS_WITH(sm.remove_mounting_offsets(mounted, Observation::PitchRoll, truth.topRows(1)),
+                      Catch::Contains("expected 2 x 3"));
+  }
+}
+
+TEST_CASE("Mounting calibration of noisy readings leaves the per-frame noise only", "[data][sensors]") {
+  Limb limb(3000);
+  swing(limb);
+  const SensorModel sm(*limb.body, {{"a", "upper", "lower", "right"}, {"b", "upper", "lower", "left"}}, "lhip", "rhip");
+  const GlobalPose g = forward_kinematics(limb.m);
+  NoiseOptions n;
+  n.enabled = true;
+  n.seed = 5;
+  const Eigen::MatrixXd clean = sm.observe(g, 100, Observation::PitchRoll, {}, "rec");
+  const Eigen::MatrixXd noisy = sm.observe(g, 100, Observation::PitchRoll, n, "rec");
+  const Eigen::MatrixXd fixed = sm.remove_mounting_offsets(
+      noisy, Observation::PitchRoll, sm.estimate_mounting_offsets(g, noisy, Observation::PitchRoll));
+  // The mounting offset shows as a per-column bias of about a degree or more; after the
+  // calibration what is left is the 2 deg per-frame noise around the clean reading.
+  double raw_bias = 0, fixed_bias = 0;
+  for (int c = 0; c < 4; ++c) {
+    raw_bias = std::max(raw_bias, std::abs((noisy.col(c) - clean.col(c)).mean()));
+    fixed_bias = std::max(fixed_bias, std::abs((fixed.col(c) - clean.col(c)).mean()));
+    const Eigen::ArrayXd d = (fixed.col(c) - clean.col(c)).array();
+    CHECK(std::sqrt(d.square().mean()) < 2.3);
+  }
+  CHECK(raw_bias > 1.0);
+  CHECK(fixed_bias < 0.2);
+}

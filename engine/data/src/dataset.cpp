@@ -296,11 +296,11 @@ std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, con
   std::vector<const Motion*> ptrs;
   for (const auto& m : fit_motions) ptrs.push_back(&m);
   auto body = std::make_shared<const BodyModel>(BodyModel::fit(files[0].motion.skeleton, joint_set, ptrs));
-  return make_recordings(files, options, body);
+  return make_recordings(files, options, body, options.calibrate_training ? idx : std::vector<std::size_t>{});
 }
 
 std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, const FoldOptions& options,
-                                       std::shared_ptr<const BodyModel> body) {
+                                       std::shared_ptr<const BodyModel> body, const std::vector<std::size_t>& calibrate) {
   if (files.empty()) return {};
   std::vector<SensorSpec> specs = options.sensors;
   if (specs.empty()) {
@@ -313,6 +313,8 @@ std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, con
     rhip = skeleton_profile(files[0].source).right_hip;
   }
   const SensorModel sensors(*body, specs, lhip, rhip);
+  std::vector<char> calibrated(files.size(), 0);
+  for (std::size_t i : calibrate) calibrated.at(i) = 1;
   std::vector<Recording> out(files.size());
   parallel_for(files.size(), [&](std::size_t i) {
     const MotionFile& f = files[i];
@@ -326,7 +328,12 @@ std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, con
     r.fps = m.fps;
     r.poses = body->encode(m);
     r.joint_positions = body->joint_positions(m);
-    r.sensors = sensors.observe(forward_kinematics(m), m.fps, options.observation, options.noise, f.name);
+    const GlobalPose global = forward_kinematics(m);
+    r.sensors = sensors.observe(global, m.fps, options.observation, options.noise, f.name);
+    if (calibrated[i]) {
+      r.sensors = sensors.remove_mounting_offsets(
+          r.sensors, options.observation, sensors.estimate_mounting_offsets(global, r.sensors, options.observation));
+    }
     r.body = body;
   });
   return out;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/SVD>
+
 #include "manitrack/data/rotation.hpp"
 #include "manitrack/sdk/error.hpp"
 #include "fnv1a.hpp"
@@ -183,6 +185,74 @@ Eigen::MatrixXd SensorModel::observe(const GlobalPose& pose, double fps, Observa
     }
   }
   return kind == Observation::PitchRoll ? pr : convert_observation(pr, Observation::PitchRoll, kind);
+}
+
+namespace {
+// Gravity direction in sensor coordinates of column block i of an observation row (either kind).
+Eigen::Vector3d gravity_of(const Eigen::MatrixXd& obs, Eigen::Index f, int i, Observation kind) {
+  if (kind == Observation::PitchRoll) return gravity_from_pitch_roll(obs(f, 2 * i), obs(f, 2 * i + 1));
+  return obs.block<1, 3>(f, 3 * i).transpose().normalized();
+}
+bool finite_block(const Eigen::MatrixXd& obs, Eigen::Index f, int i, Observation kind) {
+  const int w = observation_width(kind);
+  return obs.block(f, w * i, 1, w).allFinite();
+}
+}  // namespace
+
+Eigen::MatrixXd SensorModel::estimate_mounting_offsets(const GlobalPose& pose, const Eigen::MatrixXd& observation,
+                                                       Observation kind) const {
+  const Eigen::Index N = pose.rotations.rows();
+  const int S = size();
+  if (observation.rows() != N || observation.cols() != observation_width(kind) * S) {
+    throw Error("estimate_mounting_offsets: observation is " + std::to_string(observation.rows()) + " x " +
+                std::to_string(observation.cols()) + ", expected " + std::to_string(N) + " x " +
+                std::to_string(observation_width(kind) * S) + " (frames x sensor columns)");
+  }
+  Eigen::MatrixXd offsets = Eigen::MatrixXd::Zero(S, 3);
+  for (int i = 0; i < S; ++i) {
+    // B = sum_f b_f a_f^T with a = observed gravity, b = nominal gravity (both -up):
+    // R = argmin sum |R a - b|^2.
+    Eigen::Matrix3d B = Eigen::Matrix3d::Zero();
+    Eigen::Index used = 0;
+    for (Eigen::Index f = 0; f < N; ++f) {
+      if (!finite_block(observation, f, i, kind)) continue;
+      const Eigen::Quaterniond q = (quat_at(pose.rotations, f, segment_[i]) * mounting_[i]).normalized();
+      const Eigen::Vector2d pr = pitch_roll_from_orientation(q);
+      B += gravity_from_pitch_roll(pr[0], pr[1]) * gravity_of(observation, f, i, kind).transpose();
+      ++used;
+    }
+    if (used < 3) continue;
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(B, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+    d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+    const Eigen::Matrix3d R = svd.matrixU() * d * svd.matrixV().transpose();
+    offsets.row(i) = rotvec_log(Eigen::Quaterniond(R).normalized()).transpose();
+  }
+  return offsets;
+}
+
+Eigen::MatrixXd SensorModel::remove_mounting_offsets(const Eigen::MatrixXd& observation, Observation kind,
+                                                     const Eigen::MatrixXd& offsets) const {
+  const int S = size();
+  if (offsets.rows() != S || offsets.cols() != 3 || observation.cols() != observation_width(kind) * S) {
+    throw Error("remove_mounting_offsets: " + std::to_string(offsets.rows()) + " x " + std::to_string(offsets.cols()) +
+                " offsets for an observation of " + std::to_string(observation.cols()) + " columns; expected " +
+                std::to_string(S) + " x 3 and " + std::to_string(observation_width(kind) * S));
+  }
+  Eigen::MatrixXd out = observation;
+  for (int i = 0; i < S; ++i) {
+    const Eigen::Matrix3d R = rotvec_exp(offsets.row(i).transpose()).toRotationMatrix();
+    for (Eigen::Index f = 0; f < observation.rows(); ++f) {
+      if (!finite_block(observation, f, i, kind)) continue;
+      const Eigen::Vector3d u = R * gravity_of(observation, f, i, kind);
+      if (kind == Observation::PitchRoll) {
+        out.block<1, 2>(f, 2 * i) = pitch_roll_from_gravity(u).transpose();
+      } else {
+        out.block<1, 3>(f, 3 * i) = u.transpose();
+      }
+    }
+  }
+  return out;
 }
 
 Eigen::MatrixXd convert_observation(const Eigen::Ref<const Eigen::MatrixXd>& obs, Observation from, Observation to) {

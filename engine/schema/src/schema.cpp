@@ -63,7 +63,10 @@ const OptionTable<DataOptions>& DataOptions::table() {
           .real("noise_mounting_sd", &D::noise_mounting_sd, "per-recording mounting offset, degrees per axis", "[0, )")
           .real("fps", &D::fps, "frame rate every recording is brought to (0 = each file's own)", "[0, )")
           .integer("frame_step", &D::frame_step, "keep every k-th frame of every recording (quick runs)", "[1, )")
-          .integer("order_seed", &D::order_seed, "seed of the activity order in test sequences");
+          .integer("order_seed", &D::order_seed, "seed of the activity order in test sequences")
+          .flag("calibrate_training", &D::calibrate_training,
+                "remove each training recording's sensor mounting offsets, estimated from its motion capture "
+                "(test data stay as read; docs/data.md)");
   return t;
 }
 
@@ -78,6 +81,7 @@ data::FoldOptions DataOptions::fold_options() const {
   o.noise.mounting_sd_deg = noise_mounting_sd;
   o.fps = fps;
   o.frame_step = frame_step;
+  o.calibrate_training = calibrate_training;
   o.order_seed = order_seed;
   return o;
 }

@@ -80,15 +80,22 @@ struct FoldOptions {
   std::uint64_t order_seed = 1;                    // order of the activities in test sequences
   std::vector<std::string> joint_set;              // empty = the source's default
   std::string root;                                // data root; empty = data_root()
+  // Training recordings only: estimate each recording's sensor mounting offsets from its
+  // motion capture and remove them (SensorModel::estimate_mounting_offsets), as one would
+  // calibrate real sensors recorded together with motion capture. Test data stay as read.
+  bool calibrate_training = false;
 };
 
 // Turns motion files into recordings: fits a BodyModel on `fit_on` (indices into files;
-// empty = all), builds the sensor model, encodes poses, positions and sensors.
+// empty = all: the training recordings), builds the sensor model, encodes poses, positions and
+// sensors; with options.calibrate_training the sensors of the `fit_on` recordings are calibrated.
 std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, const FoldOptions& options,
                                        const std::vector<std::size_t>& fit_on = {});
-// Recordings with an existing body model (e.g. the model's), same skeleton layout.
+// Recordings with an existing body model (e.g. the model's), same skeleton layout; the
+// recordings listed in `calibrate` (indices into files) get their mounting offsets removed.
 std::vector<Recording> make_recordings(const std::vector<MotionFile>& files, const FoldOptions& options,
-                                       std::shared_ptr<const BodyModel> body);
+                                       std::shared_ptr<const BodyModel> body,
+                                       const std::vector<std::size_t>& calibrate = {});
 
 // Concatenates recordings in the given order into a test sequence; activity ids index
 // `activities` (an unknown activity throws).

@@ -93,6 +93,23 @@ class SensorModel {
   Eigen::MatrixXd observe(const GlobalPose& pose, double fps, Observation kind, const NoiseOptions& noise,
                           const std::string& recording_key) const;
 
+  // Calibration of a recording whose true motion is known (training data: motion capture and
+  // sensors recorded together). A sensor mounted with an unknown offset rotation O (in the
+  // sensor frame, as observe's noise draws it) reads the gravity direction g = O^-1 g_nominal,
+  // whatever the pose, so O is the rotation that best maps the observed directions onto
+  // the ones the nominal mounting gives for the true motion: Wahba's problem, solved in closed
+  // form (SVD, Kabsch). S x 3 rotation vectors (radians), one row per sensor. Frames with a
+  // missing (non-finite) value are left out; a sensor with fewer than 3 usable frames gets
+  // no offset (zero). A rotation about a gravity direction that never changes is not observable
+  // and is not needed: it leaves that direction's readings as they are.
+  Eigen::MatrixXd estimate_mounting_offsets(const GlobalPose& pose, const Eigen::MatrixXd& observation,
+                                            Observation kind) const;
+  // The observation as the nominal mounting would have read it: g' = O g per sensor and
+  // frame (`offsets` from estimate_mounting_offsets); a reading with a missing value has no
+  // direction to rotate and is left as read (missing values stay missing).
+  Eigen::MatrixXd remove_mounting_offsets(const Eigen::MatrixXd& observation, Observation kind,
+                                          const Eigen::MatrixXd& offsets) const;
+
  private:
   std::vector<SensorSpec> specs_;
   std::vector<int> segment_;

@@ -54,6 +54,7 @@ struct DataOptions {
   std::uint64_t noise_seed = 1;
   double noise_angle_sd = 2;        // degrees, per frame
   double noise_mounting_sd = 5;     // degrees per axis, per recording
+  bool calibrate_training = false;  // remove training recordings' mounting offsets (from their mocap)
   double fps = 30;
   int frame_step = 1;
   std::uint64_t order_seed = 1;
