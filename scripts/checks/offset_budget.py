@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+# What the noisy condition's pose error is made of (docs/results.md section 15): a kNN lookup
+# (k = 10, distance-weighted, on [s_t, s_t-4, s_t-8]) trained on takes 1-4 and tested on take 5 of
+# bandai-10 (the inner fold inner-6.5), with the mounting offsets present or absent in training and
+# test data, and an offline self-calibration of the test clips (oracle clip boundaries).
+# Independent of the engine's models: numpy + scikit-learn (Debian: /usr/bin/python3).
+#
+#   B=build/bin; D=/tmp/offsets
+#   for k in 1 2 3 4 5; do
+#     $B/manitrack-synth --fold bandai-10/take-$k --noise --seed $k --out $D/take$k --force
+#     $B/manitrack-synth --fold bandai-10/take-$k --out $D/take${k}clean --force
+#   done
+#   /usr/bin/python3 scripts/checks/offset_budget.py $D
+import glob
+import sys
+
+import numpy as np
+from sklearn.neighbors import NearestNeighbors
+
+root = sys.argv[1] if len(sys.argv) > 1 else "/tmp/offsets"
+offsets = [0, -4, -8]
+
+
+def seqs(d):
+    out = []
+    for s_dir in sorted(glob.glob(d + "/take-*")):
+        s = np.loadtxt(s_dir + "/sensors.csv", delimiter=",", skiprows=1)[:, 1:]
+        p = np.loadtxt(s_dir + "/positions.csv", delimiter=",", skiprows=1)[:, 1:]
+        a = np.genfromtxt(s_dir + "/activity.csv", delimiter=",", skip_header=1, dtype=str)[:, 1]
+        out.append((s, p, np.r_[0, np.nonzero(a[1:] != a[:-1])[0] + 1, len(a)]))
+    return out
+
+
+def feat(s):
+    T = len(s)
+    return np.hstack([s[np.clip(np.arange(T) + o, 0, T - 1)] for o in offsets])
+
+
+def edist(P, Y):
+    J = P.shape[1] // 3
+    return np.linalg.norm((P - Y).reshape(len(P), J, 3), axis=2).mean()
+
+
+class Knn:
+    def __init__(self, train):
+        self.Y = np.vstack([p for _, p, _ in train])
+        self.S = np.vstack([s for s, _, _ in train])
+        self.nn = NearestNeighbors(n_neighbors=10).fit(np.vstack([feat(s) for s, _, _ in train]))
+
+    def __call__(self, s):
+        d, i = self.nn.kneighbors(feat(s))
+        w = 1 / np.maximum(d, 1e-9)
+        w /= w.sum(1, keepdims=True)
+        return (self.Y[i] * w[:, :, None]).sum(1), (self.S[i] * w[:, :, None]).sum(1)
+
+
+def score(model, test):
+    P = np.vstack([model(s)[0] for s, _, _ in test])
+    return edist(P, np.vstack([p for _, p, _ in test]))
+
+
+def grav(pr):
+    p, r = np.radians(pr[..., 0]), np.radians(pr[..., 1])
+    return np.stack([np.sin(p), -np.sin(r) * np.cos(p), -np.cos(r) * np.cos(p)], -1)
+
+
+def pitch_roll(g):
+    return np.stack([np.degrees(np.arcsin(np.clip(g[..., 0], -1, 1))), np.degrees(np.arctan2(-g[..., 1], -g[..., 2]))], -1)
+
+
+def kabsch(a, b):  # R = argmin sum |R a - b|^2
+    U, _, Vt = np.linalg.svd((b[:, :, None] * a[:, None, :]).sum(0))
+    return U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+
+
+rng = np.random.default_rng(0)
+train_noisy = sum([seqs(f"{root}/take{k}") for k in (1, 2, 3, 4)], [])
+train_clean = sum([seqs(f"{root}/take{k}clean") for k in (1, 2, 3, 4)], [])
+train_frame_noise = [(s + rng.normal(0, 2, s.shape), p, b) for s, p, b in train_clean]
+test_noisy, test_clean = seqs(f"{root}/take5"), seqs(f"{root}/take5clean")
+test_frame_noise = [(s + rng.normal(0, 2, s.shape), p, b) for s, p, b in test_clean]
+
+print("training sensors | test sensors | e_dist mm")
+knn_noisy, knn_fn, knn_clean = Knn(train_noisy), Knn(train_frame_noise), Knn(train_clean)
+print("noisy | noisy |", round(score(knn_noisy, test_noisy), 2))
+print("clean + 2 deg per frame | noisy |", round(score(knn_fn, test_noisy), 2))
+print("clean + 2 deg per frame | clean + 2 deg per frame |", round(score(knn_fn, test_frame_noise), 2))
+print("clean | clean |", round(score(knn_clean, test_clean), 2))
+
+# Offline self-calibration of each test clip (oracle boundaries): Kabsch between the observed gravity
+# directions and those of the neighbours' training readings, then look up again.
+for passes in (1, 2):
+    total, n = 0.0, 0
+    for s, p, bounds in test_noisy:
+        sc = s.copy()
+        for _ in range(passes):
+            _, s_hat = knn_fn(sc)
+            for c0, c1 in zip(bounds[:-1], bounds[1:]):
+                for k in range(s.shape[1] // 2):
+                    a = grav(s[c0:c1, 2 * k:2 * k + 2])
+                    sc[c0:c1, 2 * k:2 * k + 2] = pitch_roll(a @ kabsch(a, grav(s_hat[c0:c1, 2 * k:2 * k + 2])).T)
+        total += edist(knn_fn(sc)[0], p) * len(p)
+        n += len(p)
+    print(f"clean + 2 deg per frame | noisy, self-calibrated per clip ({passes} pass) |", round(total / n, 2))
