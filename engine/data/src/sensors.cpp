@@ -208,6 +208,7 @@ Eigen::MatrixXd SensorModel::estimate_mounting_offsets(const GlobalPose& pose, c
                 std::to_string(observation.cols()) + ", expected " + std::to_string(N) + " x " +
                 std::to_string(observation_width(kind) * S) + " (frames x sensor columns)");
   }
+  const Eigen::MatrixXd nominal = orientations(pose);  // sensor -> world, nominal mountings
   Eigen::MatrixXd offsets = Eigen::MatrixXd::Zero(S, 3);
   for (int i = 0; i < S; ++i) {
     // B = sum_f b_f a_f^T with a = observed gravity, b = nominal gravity (both -up):
@@ -216,9 +217,8 @@ Eigen::MatrixXd SensorModel::estimate_mounting_offsets(const GlobalPose& pose, c
     Eigen::Index used = 0;
     for (Eigen::Index f = 0; f < N; ++f) {
       if (!finite_block(observation, f, i, kind)) continue;
-      const Eigen::Quaterniond q = (quat_at(pose.rotations, f, segment_[i]) * mounting_[i]).normalized();
-      const Eigen::Vector2d pr = pitch_roll_from_orientation(q);
-      B += gravity_from_pitch_roll(pr[0], pr[1]) * gravity_of(observation, f, i, kind).transpose();
+      const Eigen::Vector3d b = -(quat_at(nominal, f, i).conjugate() * Eigen::Vector3d::UnitY());
+      B += b * gravity_of(observation, f, i, kind).transpose();
       ++used;
     }
     if (used < 3) continue;
