@@ -10,14 +10,16 @@
 #     $B/manitrack-synth --fold bandai-10/take-$k --noise --seed $k --out $D/take$k --force
 #     $B/manitrack-synth --fold bandai-10/take-$k --out $D/take${k}clean --force
 #   done
-#   /usr/bin/python3 scripts/checks/offset_budget.py $D
+#   /usr/bin/python3 scripts/checks/offset_budget.py $D            # the budget (a few minutes)
+#   /usr/bin/python3 scripts/checks/offset_budget.py $D --online   # + causal self-calibration (~10 min)
 import glob
 import sys
 
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
 
-root = sys.argv[1] if len(sys.argv) > 1 else "/tmp/offsets"
+args = [a for a in sys.argv[1:] if not a.startswith("--")]
+root = args[0] if args else "/tmp/offsets"
 offsets = [0, -4, -8]
 
 
@@ -102,3 +104,61 @@ for passes in (1, 2):
         total += edist(knn_fn(sc)[0], p) * len(p)
         n += len(p)
     print(f"clean + 2 deg per frame | noisy, self-calibrated per clip ({passes} pass) |", round(total / n, 2))
+
+
+if "--online" not in sys.argv:
+    sys.exit(0)
+
+# Causal self-calibration, no clip boundaries (docs/results.md section 16): frame by frame, the
+# residual between the raw observation and the neighbours' (calibrated) readings enters a forgetting
+# mean, which is removed from the next frame before the lookup. "bias": per column, additive, as
+# [tracker] self_calibration does; "rotation": Kabsch on the gravity directions per sensor, with the
+# same pseudo-frames of identity as a prior.
+from scipy.spatial import cKDTree
+
+tree = cKDTree(np.vstack([feat(s) for s, _, _ in train_frame_noise]))
+
+
+def lookup(f):
+    d, i = tree.query(f, k=10)
+    w = 1 / np.maximum(d, 1e-9)
+    w /= w.sum()
+    return (knn_fn.Y[i] * w[:, None]).sum(0), (knn_fn.S[i] * w[:, None]).sum(0)
+
+
+def online(s, kind, lam, prior):
+    T, C = s.shape
+    K = C // 2
+    sc, P = np.zeros_like(s), np.zeros((T, knn_fn.Y.shape[1]))
+    B, bias, wsum = np.zeros((K, 3, 3)), np.zeros(C), 0.0
+    A = grav(s.reshape(T, K, 2))
+    for t in range(T):
+        if kind == "rotation":
+            for k in range(K):
+                sc[t, 2 * k:2 * k + 2] = pitch_roll(kabsch_from(B[k] + prior * np.eye(3)) @ A[t, k])
+        else:
+            sc[t] = s[t] - bias * wsum / (wsum + prior)
+        P[t], s_hat = lookup(np.hstack([sc[max(t + o, 0)] for o in offsets]))
+        if kind == "rotation":
+            B = lam * B + grav(s_hat.reshape(K, 2))[:, :, None] * A[t][:, None, :]
+        else:
+            r = s[t] - s_hat
+            bias = (lam * wsum * bias + r) / (lam * wsum + 1)
+            wsum = lam * wsum + 1
+    return P
+
+
+def kabsch_from(M):
+    U, _, Vt = np.linalg.svd(M)
+    return U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+
+
+for kind in ("bias", "rotation"):
+    for half_life in (17, 34):
+        lam = 0.5 ** (1 / half_life)
+        total, n = 0.0, 0
+        for s, p, _ in test_noisy:
+            total += edist(online(s, kind, lam, 20.0), p) * len(p)
+            n += len(p)
+        print(f"clean + 2 deg per frame | noisy, self-calibrated online ({kind}, half-life {half_life}, prior 20) |",
+              round(total / n, 2), flush=True)

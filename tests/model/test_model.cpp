@@ -704,6 +704,110 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
   }
 }
 
+// Online self-calibration ([tracker] self_calibration, issue 10): a constant offset on every
+// sensor column of the test stream, as a remounted sensor would carry, is estimated as the stream
+// goes and removed; the sensor readout is the kernel regression of s_t it claims to be.
+TEST_CASE("self_calibration = readout estimates a constant sensor offset and removes it", "[model][calibration]") {
+  const Trained& t = trained("compound", pooled_readout({"train.sensor_readout=true", "train.readout_history=0,-2"}));
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const CompoundModel& model = compound.model();
+  REQUIRE(model.sensor_readout);
+  CHECK(model.sensor_readout->input_dim() == model.pooled_readout->input_dim());
+  CHECK(model.sensor_readout->output_dim() == model.sensor_dim);
+  CHECK(model.sensor_readout_record.parameters.at("bandwidth") == model.pooled_readout_record.parameters.at("bandwidth"));
+  // The sensor readout of a training feature is the kernel-weighted mean of the training s_t
+  // (exact kernel sums): close to that frame's own reading, which it holds with the largest weight.
+  {
+    const TrainingSet set = synthetic_set::training_set();
+    const Eigen::MatrixXd f = model.readout_history.features(set.recordings[0].sensors);
+    const Eigen::MatrixXd back = model.sensor_readout->predict(f.bottomRows(50));
+    CHECK((back - set.recordings[0].sensors.bottomRows(50)).cwiseAbs().maxCoeff() < 2.0);  // sensors span +-40
+  }
+
+  const int frames = 200;
+  const Eigen::MatrixXd clean = synthetic_set::test_stream(frames);
+  const Eigen::MatrixXd y = synthetic_set::test_poses(frames);
+  const Eigen::RowVector4d offset(6.0, -5.0, 4.0, -6.0);
+  const Eigen::MatrixXd shifted = clean.rowwise() + offset;
+  TrackerOptions o = compound.options();  // (the cached estimator keeps what a section set)
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Hmm;
+  o.mode = TrackerOptions::Mode::Online;
+  o.self_calibration = TrackerOptions::SelfCalibration::None;
+  // A long memory and no shrinkage: the estimate should approach the offset itself.
+  o.self_calibration_halflife = 100;
+  o.self_calibration_prior = 0;
+  const auto pose_error = [&](const std::vector<FrameEstimate>& est, Eigen::Index from) {
+    double e = 0;
+    for (Eigen::Index f = from; f < y.rows(); ++f) e += (est[static_cast<std::size_t>(f)].pose.transpose() - y.row(f)).norm();
+    return e / static_cast<double>(y.rows() - from);
+  };
+  compound.set_options(o);
+  const double raw = pose_error(run(compound, shifted, 4), frames / 2);
+  CHECK(compound.filter().sensor_offsets().isZero(0));  // none: nothing is estimated
+  const double clean_error = pose_error(run(compound, clean, 4), frames / 2);
+
+  o.self_calibration = TrackerOptions::SelfCalibration::Readout;
+  compound.set_options(o);
+  const auto calibrated = run(compound, shifted, 4);
+  const Eigen::VectorXd b = compound.filter().sensor_offsets();
+  const double fixed = pose_error(calibrated, frames / 2);
+  INFO("offset " << offset << ", estimated " << b.transpose() << "; pose error (second half) raw " << raw
+                 << ", self-calibrated " << fixed << ", clean " << clean_error);
+  for (int j = 0; j < 4; ++j) CHECK(std::abs(b[j] - offset[j]) < 0.3 * std::abs(offset[j]));
+  CHECK(fixed < raw);
+  // The filter's own predictive mean as the reference: coarser, but the same sign on every column.
+  {
+    TrackerOptions f = o;
+    f.self_calibration = TrackerOptions::SelfCalibration::Filter;
+    compound.set_options(f);
+    run(compound, shifted, 4);
+    const Eigen::VectorXd bf = compound.filter().sensor_offsets();
+    INFO("filter reference: estimated " << bf.transpose());
+    for (int j = 0; j < 4; ++j) CHECK(bf[j] * offset[j] > 0);
+    compound.set_options(o);
+  }
+  // Deterministic for a seed, and a reset forgets the offsets.
+  CHECK(run(compound, shifted, 4).back().pose == calibrated.back().pose);
+  compound.reset(4);
+  CHECK(compound.filter().sensor_offsets().isZero(0));
+
+  SECTION("offline, the forward pass calibrates the same way") {
+    o.mode = TrackerOptions::Mode::Offline;
+    compound.set_options(o);
+    std::vector<FrameEstimate> offline;
+    compound.estimate_sequence(shifted, 4, offline);
+    CHECK(pose_error(offline, frames / 2) < raw);
+  }
+  SECTION("a model without a sensor readout, or a pose estimate without the feature, is refused") {
+    const Trained& plain = trained("compound", pooled_readout());
+    REQUIRE_FALSE(dynamic_cast<const CompoundEstimator&>(*plain.estimator).model().sensor_readout);
+    CHECK_THROWS_WITH(ParticleFilter(std::make_shared<CompoundModel>(
+                                         dynamic_cast<const CompoundEstimator&>(*plain.estimator).model()),
+                                     o),
+                      Catch::Contains("sensor_readout = true"));
+    TrackerOptions latent = o;
+    latent.pose_estimate = TrackerOptions::PoseEstimate::Latent;
+    latent.activity_model = TrackerOptions::ActivityModel::Particles;
+    latent.mode = TrackerOptions::Mode::Online;
+    CHECK_THROWS_WITH(ParticleFilter(std::make_shared<CompoundModel>(model), latent),
+                      Catch::Contains("self_calibration = readout: needs pose_estimate = readout_bayes"));
+    Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    config.set_override("train.sensor_readout=true");
+    CHECK_THROWS_WITH(TrainOptions::from(section_values(config, train_section())),
+                      Catch::Contains("sensor_readout = true: needs readout_bandwidth = pooled"));
+  }
+  SECTION("the sensor readout survives the model file") {
+    const ModelFile back = parse_model(serialize_model(t.file), "memory.mtm");
+    std::unique_ptr<Estimator> reloaded = load_estimator(back, registry());
+    auto& again = dynamic_cast<CompoundEstimator&>(*reloaded);
+    REQUIRE(again.model().sensor_readout);
+    again.set_options(o);
+    const auto b2 = run(again, shifted, 4);
+    require_identical(calibrated, b2);
+  }
+}
+
 // Issue 13 reproducers: integers are range-checked in the type they are stored in, and a
 // checksum-valid model file with a NaN in a stored matrix is refused.
 #include "manitrack/engine/particle_filter.hpp"

@@ -145,6 +145,12 @@ void CompoundModel::save(StateArchive& ar) const {
     ar.put("pooled_readout:history", readout_history.to_string());
     ar.put("pooled_readout:group_rows", as_column(pooled_group_rows));
   }
+  if (sensor_readout) {
+    StateArchive inner;
+    sensor_readout->save(inner);
+    put_nested(ar, "sensor_readout", inner, sensor_readout_record.version);
+    for (const auto& [k, v] : sensor_readout_record.parameters) ar.put("sensor_readout:param." + k, v);
+  }
   const std::vector<SwitchingTables::Table> tables =
       switching_tables ? switching_tables->tables() : std::vector<SwitchingTables::Table>();
   ar.put("switching_tables", static_cast<std::int64_t>(tables.size()));
@@ -220,6 +226,19 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
         throw Error("model state: pooled_readout:group_rows disagrees with the pooled readout's groups; the model "
                     "file is corrupt.");
     }
+  }
+  if (ar.has("sensor_readout:plugin")) {
+    if (!model.pooled_readout)
+      throw Error("model state: a sensor_readout without a pooled_readout (whose input it shares); the model file "
+                  "is corrupt.");
+    model.sensor_readout = restore<Regressor>(ar, "sensor_readout", "(all)", "sensor_readout", registry,
+                                              model.sensor_readout_record, overrides);
+    if (model.sensor_readout->input_dim() != model.pooled_readout->input_dim() ||
+        model.sensor_readout->output_dim() != model.sensor_dim)
+      throw Error("model state: the sensor readout maps " + std::to_string(model.sensor_readout->input_dim()) +
+                  " -> " + std::to_string(model.sensor_readout->output_dim()) + " values, expected " +
+                  std::to_string(model.pooled_readout->input_dim()) + " -> " + std::to_string(model.sensor_dim) +
+                  "; the model file is corrupt.");
   }
   const std::int64_t count = ar.get_int("manifolds");
   if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));

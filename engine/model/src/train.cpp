@@ -257,6 +257,7 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   const auto t0 = Clock::now();
   if (ctx.log) *ctx.log << "training the pooled readout and its bandwidth\n" << std::flush;
   Rows rows = gather(set, -1, options.frame_step);
+  const Eigen::MatrixXd current = rows.s;  // s_t of every gathered row (the sensor readout's target)
   if (!options.readout_history.is_current_only()) {
     // The history feature of every gathered row, built per recording at the full frame rate
     // (offsets count frames of the stream) and thinned like gather().
@@ -272,9 +273,11 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   model.readout_history = options.readout_history;
   const std::vector<Eigen::Index> complete = complete_rows(rows.s);
   Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
+  Eigen::MatrixXd cs(complete.size(), current.cols());
   for (std::size_t k = 0; k < complete.size(); ++k) {
     ss.row(k) = rows.s.row(complete[k]);
     ys.row(k) = rows.y.row(complete[k]);
+    cs.row(k) = current.row(complete[k]);
   }
   ComponentRecord tuning;
   std::shared_ptr<Regressor> pooled = make_component<Regressor>(ctx, Role::PoseReadout, "", tuning);
@@ -309,6 +312,17 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   } catch (const std::exception& e) {
     throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
                 "' failed to fit the grouped pooled readout: " + e.what());
+  }
+  if (options.sensor_readout) {
+    // The same frames, input and bandwidth, ungrouped, to s_t (the calibrated training readings).
+    model.sensor_readout = make_component<Regressor>(ctx, Role::PoseReadout, "", model.sensor_readout_record, forced);
+    model.sensor_readout_record.role = "sensor_readout";
+    try {
+      fit_distinct(*model.sensor_readout, every_kth(ss, k), every_kth(cs, k));
+    } catch (const std::exception& e) {
+      throw Error("[train] sensor_readout = true: the [pose_readout] plugin '" + tuning.plugin +
+                  "' failed to fit the sensor readout: " + e.what());
+    }
   }
   rep.readout_bandwidth = *h;
   rep.seconds_pooled_readout = seconds_since(t0);

@@ -120,7 +120,10 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
                    "[1, )")
           .text("readout_history", &T::readout_history_text,
                 "readout_bandwidth = pooled: frame offsets of the pooled readout's input, e.g. '0,-4,-8' = "
-                "[s_t, s_t-4, s_t-8] (causal offsets <= 0; '0' = the current frame alone)");
+                "[s_t, s_t-4, s_t-8] (causal offsets <= 0; '0' = the current frame alone)")
+          .flag("sensor_readout", &T::sensor_readout,
+                "readout_bandwidth = pooled: also fit the sensor readout (pooled readout's input -> s_t), the "
+                "reference of [tracker] self_calibration = readout");
   return t;
 }
 
@@ -135,6 +138,9 @@ TrainOptions TrainOptions::from(const ParameterValues& values) {
   if (!o.readout_history.is_current_only() && !o.readout_pooled())
     throw Error("[train] readout_history = " + o.readout_history.to_string() +
                 ": needs readout_bandwidth = pooled (the history is the pooled readout's input).");
+  if (o.sensor_readout && !o.readout_pooled())
+    throw Error("[train] sensor_readout = true: needs readout_bandwidth = pooled (it shares the pooled readout's "
+                "input and bandwidth).");
   if (o.readout_pooled() && o.readout_latent()) {
     throw Error("[train] readout_bandwidth = pooled: expected readout_inputs = sensors (latent coordinates differ "
                 "between activities, so one bandwidth cannot serve them all)");
@@ -198,6 +204,18 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                    "missing_values = impute: a value missing for at most this many frames keeps its last observed "
                    "value (0 = always the filter's predictive mean)",
                    "[0, )")
+          .choice("self_calibration", &O::self_calibration,
+                  {{"none", SelfCalibration::None}, {"filter", SelfCalibration::Filter},
+                   {"readout", SelfCalibration::Readout}},
+                  "online self-calibration of the sensors: none = raw values (paper); readout / filter = each "
+                  "column's mounting offset estimated from the residual to the model's sensor readout / the "
+                  "filter's predictive mean, forgetting, and subtracted")
+          .real("self_calibration_halflife", &O::self_calibration_halflife,
+                "self_calibration: half-life of the forgetting mean of the residuals, frames", "(0, )")
+          .real("self_calibration_prior", &O::self_calibration_prior,
+                "self_calibration: pseudo-frames of zero offset in the mean (shrinks early estimates)", "[0, )")
+          .real("self_calibration_clip", &O::self_calibration_clip,
+                "self_calibration: a frame's residual is clipped to +-this (observation units)", "(0, )")
           .real("readout_prior_blend", &O::readout_prior_blend,
                 "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled "
                 "regression)",

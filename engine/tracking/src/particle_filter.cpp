@@ -55,6 +55,14 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     history_ = data::HistoryBuffer(model_->readout_history, ds_);
     feature_.resize(history_.feature_dim());
   }
+  if (options_.self_calibration == TrackerOptions::SelfCalibration::Readout) {
+    if (options_.pose_estimate != PoseEstimate::ReadoutBayes)
+      throw Error("[tracker] self_calibration = readout: needs pose_estimate = readout_bayes (the sensor readout reads "
+                  "the pooled readout's observation feature), or use self_calibration = filter");
+    if (!model_->sensor_readout)
+      throw Error("[tracker] self_calibration = readout: the model has no sensor readout; train it with [train] "
+                  "sensor_readout = true (and readout_bandwidth = pooled), or use self_calibration = filter");
+  }
   use_bank_ = options_.activity_model == TrackerOptions::ActivityModel::Bank;
   use_hmm_ = options_.activity_model == TrackerOptions::ActivityModel::Hmm || use_bank_;
   // The bank needs the per-activity kernel sums only for the density evidence and for the
@@ -168,6 +176,9 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   mixture_y_.setZero(1, dy_);
   readout_obs_.setZero(1, ds_);
   group_weight_.setZero(m_);
+  calibrated_obs_.setZero(ds_);
+  sensor_reference_.setZero(1, ds_);
+  offset_decay_ = std::exp2(-1.0 / options_.self_calibration_halflife);
   for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
 }
@@ -369,7 +380,38 @@ void ParticleFilter::reset(std::uint64_t seed) {
   history_.reset();
   last_seen_.setZero(ds_);
   missing_for_.setConstant(ds_, std::numeric_limits<int>::max() / 2);
+  offset_sum_.setZero(ds_);
+  offset_weight_.setZero(ds_);
   if (use_hmm_) hmm_.reset();
+}
+
+Eigen::VectorXd ParticleFilter::sensor_offsets() const {
+  // Nothing seen yet and no prior (self_calibration_prior = 0): no offset, not 0/0.
+  const Eigen::ArrayXd w = offset_weight_.array() + options_.self_calibration_prior;
+  return (w > 0).select(offset_sum_.array() / w, 0.0).matrix();
+}
+
+// self_calibration = bias (TrackerOptions): after the frame's estimate, each observed column's
+// residual to the filter's posterior predictive mean enters the forgetting mean. A frame that
+// lost every particle (re-initialised) says nothing about the sensors and is left out.
+void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) {
+  if (diag_.reinitialised) return;
+  const bool readout = options_.self_calibration == TrackerOptions::SelfCalibration::Readout;
+  if (readout) {
+    // The sensor readout needs a complete feature (a missing value the imputation could not fill
+    // leaves this frame out).
+    if (!feature_.allFinite()) return;
+    readout_obs_ = feature_.transpose();
+    model_->sensor_readout->predict(readout_obs_, sensor_reference_);
+  }
+  const double clip = options_.self_calibration_clip;
+  for (Eigen::Index j = 0; j < ds_; ++j) {
+    if (!std::isfinite(s[j])) continue;
+    const double reference = readout ? sensor_reference_(0, j) : pred_s_.col(j).dot(weights_);
+    const double r = std::clamp(s[j] - reference, -clip, clip);
+    offset_sum_[j] = offset_decay_ * offset_sum_[j] + r;
+    offset_weight_[j] = offset_decay_ * offset_weight_[j] + 1;
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -720,18 +762,22 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   } else {
     propagate();
   }
-  weight(s, have_previous_);
+  const bool calibrate = options_.self_calibration != TrackerOptions::SelfCalibration::None;
+  if (calibrate) calibrated_obs_ = s - sensor_offsets();  // NaN (missing) stays NaN
+  const Eigen::Ref<const Eigen::VectorXd> obs = calibrate ? Eigen::Ref<const Eigen::VectorXd>(calibrated_obs_) : s;
+  weight(obs, have_previous_);
   if (!std::isfinite(max_log_weight())) {
     // Every particle lost its weight: start again from the priors without the smoothness
     // term (its reference, the previous estimate, is what was lost). If even that leaves
     // nothing, fall back to uniform weights so the frame still gets an estimate.
     initialise();
-    weight(s, false);
+    weight(obs, false);
     if (!std::isfinite(max_log_weight())) logw_.setZero();
     diag_.reinitialised = true;
   }
   out.reinitialised = diag_.reinitialised;
   estimate(out);
+  if (calibrate) update_offsets(s);
 }
 
 // activity_model = hmm: the activity from the HMM over activities (evidence: the pooled readout's

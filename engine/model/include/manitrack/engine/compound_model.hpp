@@ -121,6 +121,12 @@ struct CompoundModel {
   ComponentRecord pooled_readout_record;
   // The pooled readout's input: the observation history ([train] readout_history; "0" = s_t).
   data::ObservationHistory readout_history;
+  // Optional ([train] sensor_readout = true): the same kernel regression (input, bandwidth and
+  // training frames of the pooled readout, ungrouped) to the current observation s_t: what a
+  // calibrated sensor reads where the observation feature is, the reference of [tracker]
+  // self_calibration = readout.
+  std::shared_ptr<Regressor> sensor_readout;
+  ComponentRecord sensor_readout_record;
   // Training rows of each group of the pooled readout (its kernel mass / rows is the group's
   // kernel density, the activity evidence of [tracker] activity_model = hmm).
   Eigen::VectorXd pooled_group_rows;

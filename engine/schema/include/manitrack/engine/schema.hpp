@@ -94,6 +94,11 @@ struct TrainOptions {
   // Causal offsets only: the tracker builds the same feature online from the frames it has seen.
   // from() parses it into readout_history.
   std::string readout_history_text = "0";
+  // readout_bandwidth = pooled: also fit the sensor readout (CompoundModel::sensor_readout), the
+  // same kernel regression from the pooled readout's input to the current observation s_t over
+  // the training frames: what a calibrated sensor would read here, the reference of [tracker]
+  // self_calibration = readout.
+  bool sensor_readout = false;
 
   // Filled by from():
   std::vector<std::string> standing_activities;
@@ -125,6 +130,7 @@ struct TrackerOptions {
   enum class BankLikelihood { Sensor, Update };
   enum class Mode { Online, Offline };
   enum class MissingValues { Impute, Fallback };
+  enum class SelfCalibration { None, Filter, Readout };
 
   // n, the number of particles over all activities (docs/method.md: 400 for 10 activities; scale it
   // linearly with the number of activities). At start they are split evenly across manifolds.
@@ -205,6 +211,27 @@ struct TrackerOptions {
   // impute: a value missing for at most this many consecutive frames keeps its last observed
   // value instead (0 = always the predictive mean).
   int missing_hold_frames = 0;
+  // Online self-calibration of the test recording's sensors. A sensor strapped to a limb sits a
+  // few degrees off the segment it was calibrated on (a mounting offset, new at every remount);
+  // training data are calibrated against their motion capture ([data] calibrate_training), a
+  // live stream has no motion capture. "readout" and "filter" estimate each column's offset as
+  // the stream goes: after every frame the residual r_j = s_j - ŝ_j between the raw observation
+  // and a reference ŝ (clipped to ±self_calibration_clip) enters an exponentially forgetting
+  // mean, b_j = Σ_k λ^(t-k) r_j,k / (Σ_k λ^(t-k) + P), λ = 2^(-1/self_calibration_halflife),
+  // P = self_calibration_prior pseudo-frames of zero offset (shrinks the estimate while little
+  // has been seen); the next frame's observation is s - b before anything else sees it (the
+  // sensor term, the readouts' history, the activity evidence). The reference: "readout" = the
+  // model's sensor readout at this frame's (calibrated) feature, the kernel-weighted mean of the
+  // calibrated training readings that look like it (needs a model trained with [train]
+  // sensor_readout = true); "filter" = the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p).
+  // Either reference is pulled towards the observation it explains, so the estimate converges
+  // at the rate the model disagrees with the offset, not in one frame; the forgetting follows a
+  // remount. Causal: no future frame is used. "none" (paper) = raw values. docs/method.md
+  // "Online self-calibration".
+  SelfCalibration self_calibration = SelfCalibration::None;
+  double self_calibration_halflife = 34;  // frames
+  double self_calibration_prior = 20;     // frames of zero offset
+  double self_calibration_clip = 20;      // observation units (degrees for pitch/roll)
   // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
   // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
   // probability hmm_stay per frame, and its evidence at frame t is

@@ -70,6 +70,10 @@ class ParticleFilter {
   const TrackerOptions& options() const { return options_; }
   const CompoundModel& model() const { return *model_; }
   const FilterDiagnostics& diagnostics() const { return diag_; }
+  // self_calibration != none: the offset each sensor column is believed to carry, as subtracted
+  // from the next frame's observation (zeros before the first frame and with self_calibration =
+  // none).
+  Eigen::VectorXd sensor_offsets() const;
 
   // activity_model = hmm, per frame: the HMM's log evidence, the pooled readout's log kernel mass
   // and mean pose per activity, each manifold's weighted mean latent (rows; manifold m uses its
@@ -193,6 +197,13 @@ class ParticleFilter {
   Eigen::VectorXd last_seen_;      // per column: the last observed value
   Eigen::VectorXi missing_for_;    // per column: frames since it was last observed
   void impute_missing();
+  // self_calibration: the forgetting sums of each column's residual and of its weights, the
+  // observation with the current offsets removed, the sensor readout's reference (1 x d_s) and λ
+  // (TrackerOptions::self_calibration).
+  Eigen::VectorXd offset_sum_, offset_weight_, calibrated_obs_;
+  Eigen::MatrixXd sensor_reference_;
+  double offset_decay_ = 1;
+  void update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s);
   Eigen::VectorXd latent_est_;
   // The pose from the readouts (pose_estimate != latent) of a complete observation obs_.
   void read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> pose);
