@@ -763,7 +763,12 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
     propagate();
   }
   const bool calibrate = options_.self_calibration != TrackerOptions::SelfCalibration::None;
-  if (calibrate) calibrated_obs_ = s - sensor_offsets();  // NaN (missing) stays NaN
+  if (calibrate) {  // s - sensor_offsets(), without a temporary; NaN (missing) stays NaN
+    for (Eigen::Index j = 0; j < ds_; ++j) {
+      const double w = offset_weight_[j] + options_.self_calibration_prior;
+      calibrated_obs_[j] = w > 0 ? s[j] - offset_sum_[j] / w : s[j];
+    }
+  }
   const Eigen::Ref<const Eigen::VectorXd> obs = calibrate ? Eigen::Ref<const Eigen::VectorXd>(calibrated_obs_) : s;
   weight(obs, have_previous_);
   if (!std::isfinite(max_log_weight())) {
