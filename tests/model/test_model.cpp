@@ -711,17 +711,24 @@ TEST_CASE("self_calibration = readout estimates a constant sensor offset and rem
   const Trained& t = trained("compound", pooled_readout({"train.sensor_readout=true", "train.readout_history=0,-2"}));
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
   const CompoundModel& model = compound.model();
-  REQUIRE(model.sensor_readout);
-  CHECK(model.sensor_readout->input_dim() == model.pooled_readout->input_dim());
-  CHECK(model.sensor_readout->output_dim() == model.sensor_dim);
-  CHECK(model.sensor_readout_record.parameters.at("bandwidth") == model.pooled_readout_record.parameters.at("bandwidth"));
-  // The sensor readout of a training feature is the kernel-weighted mean of the training s_t
-  // (exact kernel sums): close to that frame's own reading, which it holds with the largest weight.
+  REQUIRE(model.pooled_sensor_outputs);
+  REQUIRE(model.pooled_readout->output_dim() == model.pose_dim + model.sensor_dim);  // [y, s_t]
+  CHECK(model.pooled_output_dim() == 10);
+  // With uniform activity weights the sensor columns are the kernel-weighted mean of the training
+  // s_t (the bandwidth is tuned on the pose alone, as without them): close to the frame's own
+  // reading, which it holds with the largest weight; the pose columns are unchanged.
   {
+    const Trained& plain = trained("compound", pooled_readout({"train.readout_history=0,-2"}));
+    const CompoundModel& without = dynamic_cast<const CompoundEstimator&>(*plain.estimator).model();
+    CHECK(without.pooled_readout_record.parameters.at("bandwidth") == model.pooled_readout_record.parameters.at("bandwidth"));
     const TrainingSet set = synthetic_set::training_set();
-    const Eigen::MatrixXd f = model.readout_history.features(set.recordings[0].sensors);
-    const Eigen::MatrixXd back = model.sensor_readout->predict(f.bottomRows(50));
-    CHECK((back - set.recordings[0].sensors.bottomRows(50)).cwiseAbs().maxCoeff() < 2.0);  // sensors span +-40
+    const Eigen::MatrixXd f = model.readout_history.features(set.recordings[0].sensors).bottomRows(50);
+    const Eigen::VectorXd uniform = Eigen::VectorXd::Ones(2);
+    Eigen::MatrixXd both(50, 10), pose_only(50, 6);
+    model.pooled_readout->predict_grouped(f, uniform, both);
+    without.pooled_readout->predict_grouped(f, uniform, pose_only);
+    CHECK((both.leftCols(6) - pose_only).cwiseAbs().maxCoeff() < 1e-9);
+    CHECK((both.rightCols(4) - set.recordings[0].sensors.bottomRows(50)).cwiseAbs().maxCoeff() < 2.0);  // sensors span +-40
   }
 
   const int frames = 200;
@@ -767,6 +774,17 @@ TEST_CASE("self_calibration = readout estimates a constant sensor offset and rem
     for (int j = 0; j < 4; ++j) CHECK(bf[j] * offset[j] > 0);
     compound.set_options(o);
   }
+  // The vote (activity_model = particles) reads the same reference from the pose's group sums.
+  {
+    TrackerOptions v = o;
+    v.activity_model = TrackerOptions::ActivityModel::Particles;
+    compound.set_options(v);
+    run(compound, shifted, 4);
+    const Eigen::VectorXd bv = compound.filter().sensor_offsets();
+    INFO("vote: estimated " << bv.transpose());
+    for (int j = 0; j < 4; ++j) CHECK(std::abs(bv[j] - offset[j]) < 0.3 * std::abs(offset[j]));
+    compound.set_options(o);
+  }
   // Deterministic for a seed, and a reset forgets the offsets.
   CHECK(run(compound, shifted, 4).back().pose == calibrated.back().pose);
   compound.reset(4);
@@ -781,7 +799,7 @@ TEST_CASE("self_calibration = readout estimates a constant sensor offset and rem
   }
   SECTION("a model without a sensor readout, or a pose estimate without the feature, is refused") {
     const Trained& plain = trained("compound", pooled_readout());
-    REQUIRE_FALSE(dynamic_cast<const CompoundEstimator&>(*plain.estimator).model().sensor_readout);
+    REQUIRE_FALSE(dynamic_cast<const CompoundEstimator&>(*plain.estimator).model().pooled_sensor_outputs);
     CHECK_THROWS_WITH(ParticleFilter(std::make_shared<CompoundModel>(
                                          dynamic_cast<const CompoundEstimator&>(*plain.estimator).model()),
                                      o),
@@ -797,11 +815,11 @@ TEST_CASE("self_calibration = readout estimates a constant sensor offset and rem
     CHECK_THROWS_WITH(TrainOptions::from(section_values(config, train_section())),
                       Catch::Contains("sensor_readout = true: needs readout_bandwidth = pooled"));
   }
-  SECTION("the sensor readout survives the model file") {
+  SECTION("the sensor columns survive the model file") {
     const ModelFile back = parse_model(serialize_model(t.file), "memory.mtm");
     std::unique_ptr<Estimator> reloaded = load_estimator(back, registry());
     auto& again = dynamic_cast<CompoundEstimator&>(*reloaded);
-    REQUIRE(again.model().sensor_readout);
+    REQUIRE(again.model().pooled_sensor_outputs);
     again.set_options(o);
     const auto b2 = run(again, shifted, 4);
     require_identical(calibrated, b2);

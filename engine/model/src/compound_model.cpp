@@ -145,12 +145,7 @@ void CompoundModel::save(StateArchive& ar) const {
     ar.put("pooled_readout:history", readout_history.to_string());
     ar.put("pooled_readout:group_rows", as_column(pooled_group_rows));
   }
-  if (sensor_readout) {
-    StateArchive inner;
-    sensor_readout->save(inner);
-    put_nested(ar, "sensor_readout", inner, sensor_readout_record.version);
-    for (const auto& [k, v] : sensor_readout_record.parameters) ar.put("sensor_readout:param." + k, v);
-  }
+  if (pooled_readout && pooled_sensor_outputs) ar.put("pooled_readout:sensor_outputs", static_cast<std::int64_t>(1));
   const std::vector<SwitchingTables::Table> tables =
       switching_tables ? switching_tables->tables() : std::vector<SwitchingTables::Table>();
   ar.put("switching_tables", static_cast<std::int64_t>(tables.size()));
@@ -214,6 +209,17 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
           data::ObservationHistory::parse(ar.get_string("pooled_readout:history"), "model state: pooled_readout:history");
     if (!model.readout_history.causal())
       throw Error("model state: the pooled readout's history reads future frames; the model file is corrupt.");
+    if (ar.has("pooled_readout:sensor_outputs")) {
+      const std::int64_t v = ar.get_int("pooled_readout:sensor_outputs");
+      if (v != 0 && v != 1)
+        throw Error("model state: pooled_readout:sensor_outputs is " + std::to_string(v) + ", expected 0 or 1; the "
+                    "model file is corrupt.");
+      model.pooled_sensor_outputs = v == 1;
+    }
+    if (model.pooled_readout->output_dim() != model.pooled_output_dim())
+      throw Error("model state: the pooled readout gives " + std::to_string(model.pooled_readout->output_dim()) +
+                  " outputs, expected " + std::to_string(model.pooled_output_dim()) + " (the pose" +
+                  (model.pooled_sensor_outputs ? " and the sensor readings" : "") + "); the model file is corrupt.");
     if (model.pooled_readout->input_dim() != model.sensor_dim * static_cast<Eigen::Index>(model.readout_history.size()))
       throw Error("model state: the pooled readout takes " + std::to_string(model.pooled_readout->input_dim()) +
                   " inputs, its history of " + std::to_string(model.readout_history.size()) + " frames of " +
@@ -226,19 +232,6 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
         throw Error("model state: pooled_readout:group_rows disagrees with the pooled readout's groups; the model "
                     "file is corrupt.");
     }
-  }
-  if (ar.has("sensor_readout:plugin")) {
-    if (!model.pooled_readout)
-      throw Error("model state: a sensor_readout without a pooled_readout (whose input it shares); the model file "
-                  "is corrupt.");
-    model.sensor_readout = restore<Regressor>(ar, "sensor_readout", "(all)", "sensor_readout", registry,
-                                              model.sensor_readout_record, overrides);
-    if (model.sensor_readout->input_dim() != model.pooled_readout->input_dim() ||
-        model.sensor_readout->output_dim() != model.sensor_dim)
-      throw Error("model state: the sensor readout maps " + std::to_string(model.sensor_readout->input_dim()) +
-                  " -> " + std::to_string(model.sensor_readout->output_dim()) + " values, expected " +
-                  std::to_string(model.pooled_readout->input_dim()) + " -> " + std::to_string(model.sensor_dim) +
-                  "; the model file is corrupt.");
   }
   const std::int64_t count = ar.get_int("manifolds");
   if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));

@@ -307,22 +307,19 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   }
   model.pooled_group_rows = Eigen::VectorXd::Zero(global ? 1 : static_cast<Eigen::Index>(set.activities.size()));
   for (int g : groups) model.pooled_group_rows[g] += 1;
+  // [train] sensor_readout: the grouped fit's outputs are [y, s_t] (the bandwidth above was tuned
+  // on the pose alone).
+  model.pooled_sensor_outputs = options.sensor_readout;
+  Eigen::MatrixXd outputs;
+  if (options.sensor_readout) {
+    outputs.resize(ys.rows(), ys.cols() + cs.cols());
+    outputs << ys, cs;
+  }
   try {
-    fit_distinct(*model.pooled_readout, every_kth(ss, k), every_kth(ys, k), &groups);
+    fit_distinct(*model.pooled_readout, every_kth(ss, k), every_kth(options.sensor_readout ? outputs : ys, k), &groups);
   } catch (const std::exception& e) {
     throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
                 "' failed to fit the grouped pooled readout: " + e.what());
-  }
-  if (options.sensor_readout) {
-    // The same frames, input and bandwidth, ungrouped, to s_t (the calibrated training readings).
-    model.sensor_readout = make_component<Regressor>(ctx, Role::PoseReadout, "", model.sensor_readout_record, forced);
-    model.sensor_readout_record.role = "sensor_readout";
-    try {
-      fit_distinct(*model.sensor_readout, every_kth(ss, k), every_kth(cs, k));
-    } catch (const std::exception& e) {
-      throw Error("[train] sensor_readout = true: the [pose_readout] plugin '" + tuning.plugin +
-                  "' failed to fit the sensor readout: " + e.what());
-    }
   }
   rep.readout_bandwidth = *h;
   rep.seconds_pooled_readout = seconds_since(t0);

@@ -122,7 +122,7 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
                 "readout_bandwidth = pooled: frame offsets of the pooled readout's input, e.g. '0,-4,-8' = "
                 "[s_t, s_t-4, s_t-8] (causal offsets <= 0; '0' = the current frame alone)")
           .flag("sensor_readout", &T::sensor_readout,
-                "readout_bandwidth = pooled: also fit the sensor readout (pooled readout's input -> s_t), the "
+                "readout_bandwidth = pooled: the pooled readout also gives the current reading s_t (outputs [y, s_t]), the "
                 "reference of [tracker] self_calibration = readout");
   return t;
 }

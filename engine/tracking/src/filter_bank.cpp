@@ -122,7 +122,12 @@ void ParticleFilter::bank_pose(Eigen::Ref<Eigen::MatrixXd> pose) {
   group_weight_ = (1 - b) * hmm_.belief().array() + b / m_;
   group_weight_ = group_weight_.cwiseMax(1e-12 * group_weight_.maxCoeff());
   readout_obs_ = feature_.transpose();
-  model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, pose);
+  if (model_->pooled_sensor_outputs) {  // [y, s_t]: the pose is the head
+    model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, pooled_out_);
+    pose = pooled_out_.leftCols(dy_);
+  } else {
+    model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, pose);
+  }
 }
 
 }  // namespace manitrack::engine

@@ -44,7 +44,8 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   if (options_.pose_estimate == PoseEstimate::ReadoutBayes) {
     const Regressor* pooled = model_->pooled_readout.get();
     const Eigen::Index dz = ds_ * static_cast<Eigen::Index>(model_->readout_history.size());
-    if (!pooled || pooled->group_count() != m_ || pooled->input_dim() != dz || pooled->output_dim() != dy_) {
+    if (!pooled || pooled->group_count() != m_ || pooled->input_dim() != dz ||
+        pooled->output_dim() != model_->pooled_output_dim()) {
       throw Error("[tracker] pose_estimate = readout_bayes, but the model has no pooled readout (grouped by its " +
                   std::to_string(m_) + " manifolds, sensors -> pose); train it with [train] readout_bandwidth = "
                   "pooled and readout_inputs = sensors (and a [pose_readout]); model files written before "
@@ -59,17 +60,21 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     if (options_.pose_estimate != PoseEstimate::ReadoutBayes)
       throw Error("[tracker] self_calibration = readout: needs pose_estimate = readout_bayes (the sensor readout reads "
                   "the pooled readout's observation feature), or use self_calibration = filter");
-    if (!model_->sensor_readout)
-      throw Error("[tracker] self_calibration = readout: the model has no sensor readout; train it with [train] "
-                  "sensor_readout = true (and readout_bandwidth = pooled), or use self_calibration = filter");
+    if (!model_->pooled_sensor_outputs)
+      throw Error("[tracker] self_calibration = readout: the model's pooled readout does not give the sensor readings; "
+                  "train it with [train] sensor_readout = true (and readout_bandwidth = pooled), or use "
+                  "self_calibration = filter");
   }
   use_bank_ = options_.activity_model == TrackerOptions::ActivityModel::Bank;
   use_hmm_ = options_.activity_model == TrackerOptions::ActivityModel::Hmm || use_bank_;
   // The bank needs the per-activity kernel sums only for the density evidence and for the
   // offline pass (which reads the pose out again with the smoothed posterior); online without
   // the density its pose is one grouped kernel sum (bank_pose).
+  // self_calibration = readout reads its reference from the same sums.
+  reference_from_readout_ = options_.self_calibration == TrackerOptions::SelfCalibration::Readout;
   need_group_sums_ = !use_bank_ || (options_.pose_estimate == PoseEstimate::ReadoutBayes &&
-                                    (options_.hmm_evidence_weight > 0 || options_.mode == TrackerOptions::Mode::Offline));
+                                    (options_.hmm_evidence_weight > 0 || options_.mode == TrackerOptions::Mode::Offline ||
+                                     reference_from_readout_));
   if (use_bank_) {
     if (n_ < 2 * m_)
       throw Error("[tracker] particles: activity_model = bank keeps its own particles on each of the " +
@@ -91,7 +96,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
       log_group_rows_ = model_->pooled_group_rows.array().log().matrix();
     frame_.evidence.resize(m_);
     frame_.log_mass.resize(m_);
-    frame_.means.resize(m_, dy_);
+    frame_.means.resize(m_, model_->pooled_output_dim());
     frame_.latents.resize(m_, std::max<Eigen::Index>(1, model_->max_latent_dim()));
     frame_.raw_pose.resize(dy_);
     group_log_mass_.resize(1, m_);
@@ -178,6 +183,12 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   group_weight_.setZero(m_);
   calibrated_obs_.setZero(ds_);
   sensor_reference_.setZero(1, ds_);
+  pooled_out_.setZero(1, model_->pooled_output_dim());
+  if (reference_from_readout_ && !use_hmm_) {  // the vote's readout_bayes pose from the group sums
+    frame_.log_mass.resize(m_);
+    frame_.means.resize(m_, model_->pooled_output_dim());
+    group_log_mass_.resize(1, m_);
+  }
   offset_decay_ = std::exp2(-1.0 / options_.self_calibration_halflife);
   for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
@@ -396,13 +407,25 @@ Eigen::VectorXd ParticleFilter::sensor_offsets() const {
 // lost every particle (re-initialised) says nothing about the sensors and is left out.
 void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) {
   if (diag_.reinitialised) return;
-  const bool readout = options_.self_calibration == TrackerOptions::SelfCalibration::Readout;
+  const bool readout = reference_from_readout_;
   if (readout) {
-    // The sensor readout needs a complete feature (a missing value the imputation could not fill
-    // leaves this frame out).
-    if (!feature_.allFinite()) return;
-    readout_obs_ = feature_.transpose();
-    model_->sensor_readout->predict(readout_obs_, sensor_reference_);
+    // The frame's pooled kernel sums (none on a frame whose feature had a missing value the
+    // imputation could not fill): with uniform activity weights, their sensor columns are the
+    // kernel regression of the calibrated training readings, Σ_α K_α mean_α / Σ_α K_α.
+    if (!reference_ready_) return;
+    double top = kNegInf;
+    for (int m = 0; m < m_; ++m)
+      if (std::isfinite(frame_.log_mass[m])) top = std::max(top, frame_.log_mass[m]);
+    if (!std::isfinite(top)) return;
+    sensor_reference_.setZero();
+    double total = 0;
+    for (int m = 0; m < m_; ++m) {
+      if (!std::isfinite(frame_.log_mass[m])) continue;
+      const double w = std::exp(frame_.log_mass[m] - top);
+      sensor_reference_ += w * frame_.means.row(m).tail(ds_);
+      total += w;
+    }
+    sensor_reference_ /= total;
   }
   const double clip = options_.self_calibration_clip;
   for (Eigen::Index j = 0; j < ds_; ++j) {
@@ -601,10 +624,24 @@ void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
     // without particles, b = 0) as predict_grouped requires; it matters only where no other
     // activity has training frames near s.
     const double b = options_.readout_prior_blend;
+    readout_obs_ = feature_.transpose();
+    if (reference_from_readout_) {
+      // The per-activity sums serve the pose (weights as below) and the sensor reference.
+      model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
+      frame_.log_mass = group_log_mass_.row(0).transpose();
+      Eigen::Map<Eigen::VectorXd> pose(yq.data(), dy_);
+      combine_groups(mass_, frame_, pose);
+      reference_ready_ = true;
+      return;
+    }
     group_weight_ = (1 - b) * mass_.array() + b / m_;
     group_weight_ = group_weight_.cwiseMax(1e-12 * group_weight_.maxCoeff());
-    readout_obs_ = feature_.transpose();
-    model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, yq);
+    if (model_->pooled_sensor_outputs) {
+      model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, pooled_out_);
+      yq = pooled_out_.leftCols(dy_);
+    } else {
+      model_->pooled_readout->predict_grouped(readout_obs_, group_weight_, yq);
+    }
     return;
   }
   // readout_mixture: Σ_α mass_α readout_α / Σ mass_α over the activities that hold at least
@@ -756,6 +793,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   }
   diag_.switched = 0;
   diag_.reinitialised = false;
+  reference_ready_ = false;
   if (!started_) {
     initialise();
     started_ = true;
@@ -800,6 +838,7 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
       readout_obs_ = feature_.transpose();
       model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
       frame_.log_mass = group_log_mass_.row(0).transpose();
+      reference_ready_ = true;
     } else {
       frame_.log_mass.setConstant(kNegInf);
     }
@@ -810,6 +849,7 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
     readout_obs_ = feature_.transpose();
     model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
     frame_.log_mass = group_log_mass_.row(0).transpose();
+    reference_ready_ = true;
     frame_.evidence = options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_);
   } else {
     // A missing value: the pooled readout cannot be asked; only the filter speaks (if it may).
@@ -862,7 +902,7 @@ void ParticleFilter::combine_groups(const Eigen::Ref<const Eigen::VectorXd>& pos
     if (!std::isfinite(frame.log_mass[m])) continue;
     const double w = ((1 - b) * posterior[m] + b / m_) * std::exp(frame.log_mass[m] - top);
     if (!(w > 0)) continue;
-    pose += w * frame.means.row(m).transpose();
+    pose += w * frame.means.row(m).head(dy_).transpose();
     total += w;
   }
   if (total > 0) {
@@ -870,7 +910,7 @@ void ParticleFilter::combine_groups(const Eigen::Ref<const Eigen::VectorXd>& pos
   } else {  // cannot happen with a fitted pooled readout (the nearest group has mass); be safe
     for (int m = 0; m < m_; ++m)
       if (std::isfinite(frame.log_mass[m])) {
-        pose = frame.means.row(m).transpose();
+        pose = frame.means.row(m).head(dy_).transpose();
         return;
       }
   }

@@ -121,12 +121,14 @@ struct CompoundModel {
   ComponentRecord pooled_readout_record;
   // The pooled readout's input: the observation history ([train] readout_history; "0" = s_t).
   data::ObservationHistory readout_history;
-  // Optional ([train] sensor_readout = true): the same kernel regression (input, bandwidth and
-  // training frames of the pooled readout, ungrouped) to the current observation s_t: what a
-  // calibrated sensor reads where the observation feature is, the reference of [tracker]
-  // self_calibration = readout.
-  std::shared_ptr<Regressor> sensor_readout;
-  ComponentRecord sensor_readout_record;
+  // [train] sensor_readout = true: the pooled readout's outputs are [y, s_t], the pose and then
+  // the current reading (sensor_dim columns): with uniform activity weights the tail is the
+  // kernel regression of the calibrated training readings at the observation feature, what a
+  // calibrated sensor reads there, the reference of [tracker] self_calibration = readout. The
+  // same kernel sums serve both, so the reference costs the accumulation of d_s more columns.
+  bool pooled_sensor_outputs = false;
+  // Columns of the pooled readout's output: pose_dim (+ sensor_dim with pooled_sensor_outputs).
+  Eigen::Index pooled_output_dim() const { return pose_dim + (pooled_sensor_outputs ? sensor_dim : 0); }
   // Training rows of each group of the pooled readout (its kernel mass / rows is the group's
   // kernel density, the activity evidence of [tracker] activity_model = hmm).
   Eigen::VectorXd pooled_group_rows;

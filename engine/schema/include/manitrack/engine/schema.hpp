@@ -94,10 +94,10 @@ struct TrainOptions {
   // Causal offsets only: the tracker builds the same feature online from the frames it has seen.
   // from() parses it into readout_history.
   std::string readout_history_text = "0";
-  // readout_bandwidth = pooled: also fit the sensor readout (CompoundModel::sensor_readout), the
-  // same kernel regression from the pooled readout's input to the current observation s_t over
-  // the training frames: what a calibrated sensor would read here, the reference of [tracker]
-  // self_calibration = readout.
+  // readout_bandwidth = pooled: the pooled readout's outputs are [y, s_t]
+  // (CompoundModel::pooled_sensor_outputs): the same kernel regression also gives the current
+  // observation over the training frames, what a calibrated sensor would read here (the sensor
+  // readout), the reference of [tracker] self_calibration = readout. The bandwidth is tuned on y.
   bool sensor_readout = false;
 
   // Filled by from():

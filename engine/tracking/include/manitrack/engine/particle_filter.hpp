@@ -198,10 +198,13 @@ class ParticleFilter {
   Eigen::VectorXi missing_for_;    // per column: frames since it was last observed
   void impute_missing();
   // self_calibration: the forgetting sums of each column's residual and of its weights, the
-  // observation with the current offsets removed, the sensor readout's reference (1 x d_s) and λ
+  // observation with the current offsets removed, the readout's sensor reference (1 x d_s) and λ
   // (TrackerOptions::self_calibration).
   Eigen::VectorXd offset_sum_, offset_weight_, calibrated_obs_;
   Eigen::MatrixXd sensor_reference_;
+  bool reference_from_readout_ = false;  // self_calibration = readout
+  bool reference_ready_ = false;         // this frame's pooled group sums are in frame_
+  Eigen::MatrixXd pooled_out_;           // 1 x pooled_output_dim (pose, then sensors)
   double offset_decay_ = 1;
   void update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s);
   Eigen::VectorXd latent_est_;
