@@ -10,6 +10,7 @@
 #   MANITRACK_FUZZ_RUNS=10000000 bash scripts/fuzz.sh bvh         # a number of executions instead
 #   MANITRACK_FUZZ_RUNS=10000000 MANITRACK_FUZZ_TIMEOUT=10 bash scripts/fuzz.sh config   # on a busy host
 #   MANITRACK_FUZZ_MAX_LEN=16384 bash scripts/fuzz.sh sensor_csv   # shorter inputs, more executions
+#   MANITRACK_FUZZ_FORK=2 MANITRACK_FUZZ_RUNS=10000000 bash scripts/fuzz.sh config   # two worker processes
 #
 # Environment: MANITRACK_FUZZ_BUILD_DIR (default build-fuzz), MANITRACK_FUZZ_DIR (working
 # corpora and artifacts, default $MANITRACK_FUZZ_BUILD_DIR/run), MANITRACK_FUZZ_SECONDS,
@@ -17,7 +18,9 @@
 # model 5; a larger one on a busy host, where starvation alone can exceed 1 s: every input slower
 # than 1 s is still written to the artifacts as slow-unit-* to be re-timed alone),
 # MANITRACK_FUZZ_MAX_LEN (largest input in bytes, default 65536, model 262144; libFuzzer grows
-# its length limit towards it, and executions slow down as inputs grow),
+# its length limit towards it, and executions slow down as inputs grow), MANITRACK_FUZZ_FORK
+# (libFuzzer's -fork=N: N worker processes share one corpus; -runs counts all of them; the run
+# still stops at the first crash, leak or hang),
 # MANITRACK_JOBS (build parallelism, default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -70,7 +73,9 @@ for t in "${targets[@]}"; do
   if [ "$t" = model ]; then max_len=262144; timeout=5; fi
   timeout=${MANITRACK_FUZZ_TIMEOUT:-$timeout}
   max_len=${MANITRACK_FUZZ_MAX_LEN:-$max_len}
-  if ! "$build/fuzz/fuzz_$t" "${limit[@]}" -timeout=$timeout -rss_limit_mb=2048 -max_len=$max_len \
+  fork=()
+  [ -n "${MANITRACK_FUZZ_FORK:-}" ] && fork=(-fork="$MANITRACK_FUZZ_FORK")
+  if ! "$build/fuzz/fuzz_$t" "${limit[@]}" "${fork[@]}" -timeout=$timeout -rss_limit_mb=2048 -max_len=$max_len \
       -report_slow_units=1 -artifact_prefix="$artifacts/" -print_final_stats=1 "$corpus" "${seeds[@]}" 2> "$work/$t.log"; then
     echo "fuzz_$t FAILED: see $work/$t.log and $artifacts/" >&2
     tail -40 "$work/$t.log" >&2
