@@ -184,6 +184,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   calibrated_obs_.setZero(ds_);
   sensor_reference_.setZero(1, ds_);
   pooled_out_.setZero(1, model_->pooled_output_dim());
+  combined_pose_.setZero(dy_);
   if (reference_from_readout_ && !use_hmm_) {  // the vote's readout_bayes pose from the group sums
     frame_.log_mass.resize(m_);
     frame_.means.resize(m_, model_->pooled_output_dim());
@@ -402,8 +403,9 @@ Eigen::VectorXd ParticleFilter::sensor_offsets() const {
   return (w > 0).select(offset_sum_.array() / w, 0.0).matrix();
 }
 
-// self_calibration = bias (TrackerOptions): after the frame's estimate, each observed column's
-// residual to the filter's posterior predictive mean enters the forgetting mean. A frame that
+// self_calibration (TrackerOptions): after the frame's estimate, each observed column's residual to
+// the reference (the readout's sensor columns, or the filter's predictive mean) enters the
+// forgetting mean. A frame that
 // lost every particle (re-initialised) says nothing about the sensors and is left out.
 void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) {
   if (diag_.reinitialised) return;
@@ -629,8 +631,8 @@ void ParticleFilter::read_out_pose(int best, Eigen::Ref<Eigen::MatrixXd> yq) {
       // The per-activity sums serve the pose (weights as below) and the sensor reference.
       model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
       frame_.log_mass = group_log_mass_.row(0).transpose();
-      Eigen::Map<Eigen::VectorXd> pose(yq.data(), dy_);
-      combine_groups(mass_, frame_, pose);
+      combine_groups(mass_, frame_, combined_pose_);
+      yq = combined_pose_.transpose();
       reference_ready_ = true;
       return;
     }

@@ -205,6 +205,7 @@ class ParticleFilter {
   bool reference_from_readout_ = false;  // self_calibration = readout
   bool reference_ready_ = false;         // this frame's pooled group sums are in frame_
   Eigen::MatrixXd pooled_out_;           // 1 x pooled_output_dim (pose, then sensors)
+  Eigen::VectorXd combined_pose_;        // d_y: the vote's pose from the group sums
   double offset_decay_ = 1;
   void update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s);
   Eigen::VectorXd latent_est_;
