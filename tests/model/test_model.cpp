@@ -763,27 +763,26 @@ TEST_CASE("self_calibration = readout estimates a constant sensor offset and rem
                  << ", self-calibrated " << fixed << ", clean " << clean_error);
   for (int j = 0; j < 4; ++j) CHECK(std::abs(b[j] - offset[j]) < 0.3 * std::abs(offset[j]));
   CHECK(fixed < raw);
+  // The offsets a variant of o estimates on the shifted stream (o is restored afterwards).
+  const auto offsets_with = [&](TrackerOptions variant) {
+    compound.set_options(variant);
+    run(compound, shifted, 4);
+    const Eigen::VectorXd estimated = compound.filter().sensor_offsets();
+    compound.set_options(o);
+    return estimated;
+  };
   // The filter's own predictive mean as the reference: coarser, but the same sign on every column.
-  {
-    TrackerOptions f = o;
-    f.self_calibration = TrackerOptions::SelfCalibration::Filter;
-    compound.set_options(f);
-    run(compound, shifted, 4);
-    const Eigen::VectorXd bf = compound.filter().sensor_offsets();
-    INFO("filter reference: estimated " << bf.transpose());
-    for (int j = 0; j < 4; ++j) CHECK(bf[j] * offset[j] > 0);
-    compound.set_options(o);
-  }
+  TrackerOptions f = o;
+  f.self_calibration = TrackerOptions::SelfCalibration::Filter;
+  const Eigen::VectorXd bf = offsets_with(f);
   // The vote (activity_model = particles) reads the same reference from the pose's group sums.
-  {
-    TrackerOptions v = o;
-    v.activity_model = TrackerOptions::ActivityModel::Particles;
-    compound.set_options(v);
-    run(compound, shifted, 4);
-    const Eigen::VectorXd bv = compound.filter().sensor_offsets();
-    INFO("vote: estimated " << bv.transpose());
-    for (int j = 0; j < 4; ++j) CHECK(std::abs(bv[j] - offset[j]) < 0.3 * std::abs(offset[j]));
-    compound.set_options(o);
+  TrackerOptions v = o;
+  v.activity_model = TrackerOptions::ActivityModel::Particles;
+  const Eigen::VectorXd bv = offsets_with(v);
+  INFO("filter reference: estimated " << bf.transpose() << "; vote: estimated " << bv.transpose());
+  for (int j = 0; j < 4; ++j) {
+    CHECK(bf[j] * offset[j] > 0);
+    CHECK(std::abs(bv[j] - offset[j]) < 0.3 * std::abs(offset[j]));
   }
   // Deterministic for a seed, and a reset forgets the offsets.
   CHECK(run(compound, shifted, 4).back().pose == calibrated.back().pose);
