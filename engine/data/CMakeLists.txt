@@ -11,6 +11,7 @@ add_library(manitrack_data STATIC
   src/dataset.cpp
   src/ground_truth.cpp
   src/history.cpp
+  src/self_calibration.cpp
   src/dropout.cpp
   src/pose_bvh.cpp
   src/synthesis.cpp)

@@ -182,7 +182,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   readout_obs_.setZero(1, ds_);
   group_weight_.setZero(m_);
   calibrated_obs_.setZero(ds_);
-  sensor_reference_.setZero(1, ds_);
+  sensor_reference_.setZero(ds_);
   pooled_out_.setZero(1, model_->pooled_output_dim());
   combined_pose_.setZero(dy_);
   if (reference_from_readout_ && !use_hmm_) {  // the vote's readout_bayes pose from the group sums
@@ -190,7 +190,8 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     frame_.means.resize(m_, model_->pooled_output_dim());
     group_log_mass_.resize(1, m_);
   }
-  offset_decay_ = std::exp2(-1.0 / options_.self_calibration_halflife);
+  calibration_ = data::SelfCalibration(
+      ds_, {options_.self_calibration_halflife, options_.self_calibration_prior, options_.self_calibration_clip});
   for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
 }
@@ -392,16 +393,11 @@ void ParticleFilter::reset(std::uint64_t seed) {
   history_.reset();
   last_seen_.setZero(ds_);
   missing_for_.setConstant(ds_, std::numeric_limits<int>::max() / 2);
-  offset_sum_.setZero(ds_);
-  offset_weight_.setZero(ds_);
+  calibration_.reset();
   if (use_hmm_) hmm_.reset();
 }
 
-Eigen::VectorXd ParticleFilter::sensor_offsets() const {
-  // Nothing seen yet and no prior (self_calibration_prior = 0): no offset, not 0/0.
-  const Eigen::ArrayXd w = offset_weight_.array() + options_.self_calibration_prior;
-  return (w > 0).select(offset_sum_.array() / w, 0.0).matrix();
-}
+Eigen::VectorXd ParticleFilter::sensor_offsets() const { return calibration_.offsets(); }
 
 // self_calibration (TrackerOptions): after the frame's estimate, each observed column's residual to
 // the reference (the readout's sensor columns, or the filter's predictive mean) enters the
@@ -409,8 +405,7 @@ Eigen::VectorXd ParticleFilter::sensor_offsets() const {
 // lost every particle (re-initialised) says nothing about the sensors and is left out.
 void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) {
   if (diag_.reinitialised) return;
-  const bool readout = reference_from_readout_;
-  if (readout) {
+  if (reference_from_readout_) {
     // The frame's pooled kernel sums (none on a frame whose feature had a missing value the
     // imputation could not fill): with uniform activity weights, their sensor columns are the
     // kernel regression of the calibrated training readings, Σ_α K_α mean_α / Σ_α K_α.
@@ -424,19 +419,14 @@ void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) 
     for (int m = 0; m < m_; ++m) {
       if (!std::isfinite(frame_.log_mass[m])) continue;
       const double w = std::exp(frame_.log_mass[m] - top);
-      sensor_reference_ += w * frame_.means.row(m).tail(ds_);
+      sensor_reference_ += w * frame_.means.row(m).tail(ds_).transpose();
       total += w;
     }
     sensor_reference_ /= total;
+  } else {
+    for (Eigen::Index j = 0; j < ds_; ++j) sensor_reference_[j] = pred_s_.col(j).dot(weights_);
   }
-  const double clip = options_.self_calibration_clip;
-  for (Eigen::Index j = 0; j < ds_; ++j) {
-    if (!std::isfinite(s[j])) continue;
-    const double reference = readout ? sensor_reference_(0, j) : pred_s_.col(j).dot(weights_);
-    const double r = std::clamp(s[j] - reference, -clip, clip);
-    offset_sum_[j] = offset_decay_ * offset_sum_[j] + r;
-    offset_weight_[j] = offset_decay_ * offset_weight_[j] + 1;
-  }
+  calibration_.update(s, sensor_reference_);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -803,12 +793,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
     propagate();
   }
   const bool calibrate = options_.self_calibration != TrackerOptions::SelfCalibration::None;
-  if (calibrate) {  // s - sensor_offsets(), without a temporary; NaN (missing) stays NaN
-    for (Eigen::Index j = 0; j < ds_; ++j) {
-      const double w = offset_weight_[j] + options_.self_calibration_prior;
-      calibrated_obs_[j] = w > 0 ? s[j] - offset_sum_[j] / w : s[j];
-    }
-  }
+  if (calibrate) calibration_.apply(s, calibrated_obs_);  // NaN (missing) stays NaN
   const Eigen::Ref<const Eigen::VectorXd> obs = calibrate ? Eigen::Ref<const Eigen::VectorXd>(calibrated_obs_) : s;
   weight(obs, have_previous_);
   if (!std::isfinite(max_log_weight())) {

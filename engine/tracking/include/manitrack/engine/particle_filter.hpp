@@ -35,6 +35,7 @@
 #include <Eigen/Core>
 
 #include "manitrack/data/history.hpp"
+#include "manitrack/data/self_calibration.hpp"
 #include "manitrack/engine/activity_hmm.hpp"
 #include "manitrack/engine/compound_model.hpp"
 #include "manitrack/engine/estimator.hpp"
@@ -197,16 +198,14 @@ class ParticleFilter {
   Eigen::VectorXd last_seen_;      // per column: the last observed value
   Eigen::VectorXi missing_for_;    // per column: frames since it was last observed
   void impute_missing();
-  // self_calibration: the forgetting sums of each column's residual and of its weights, the
-  // observation with the current offsets removed, the readout's sensor reference (1 x d_s) and λ
-  // (TrackerOptions::self_calibration).
-  Eigen::VectorXd offset_sum_, offset_weight_, calibrated_obs_;
-  Eigen::MatrixXd sensor_reference_;
+  // self_calibration (TrackerOptions::self_calibration): the offsets' forgetting mean, the
+  // observation with the current offsets removed and this frame's reference ŝ (d_s).
+  data::SelfCalibration calibration_;
+  Eigen::VectorXd calibrated_obs_, sensor_reference_;
   bool reference_from_readout_ = false;  // self_calibration = readout
   bool reference_ready_ = false;         // this frame's pooled group sums are in frame_
   Eigen::MatrixXd pooled_out_;           // 1 x pooled_output_dim (pose, then sensors)
   Eigen::VectorXd combined_pose_;        // d_y: the vote's pose from the group sums
-  double offset_decay_ = 1;
   void update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s);
   Eigen::VectorXd latent_est_;
   // The pose from the readouts (pose_estimate != latent) of a complete observation obs_.
