@@ -127,3 +127,80 @@ TEST_CASE("temporal_lookup: options are checked with file:line, the model state 
     CHECK(x[t].pose == y[t].pose);
   }
 }
+
+// self_calibration = neighbours ([temporal_lookup], the same estimate as [tracker]
+// self_calibration): a constant offset on the test stream's columns is estimated from the residual
+// to the neighbours' training readings and removed. The training frames lie on a circle of radius
+// 10 (pose = the point itself), so an offset moves the stream off the circle in a direction that
+// turns with the phase, and a full turn identifies it.
+TEST_CASE("temporal_lookup: self_calibration = neighbours estimates a constant offset and removes it") {
+  engine::TrainingSet set;
+  set.activities = {"loop"};
+  set.sensor_columns = {"s.pitch", "s.roll"};
+  for (int take = 0; take < 2; ++take) {
+    data::Recording r;
+    r.name = "loop" + std::to_string(take);
+    const int n = 120;  // two turns, 6 degrees a frame; the takes half a frame apart
+    r.sensors.resize(n, 2);
+    for (int t = 0; t < n; ++t) {
+      const double phase = 2 * M_PI * (t + 0.5 * take) / 60.0;
+      r.sensors.row(t) << 10 * std::cos(phase), 10 * std::sin(phase);
+    }
+    r.poses = r.sensors;
+    set.recordings.push_back(r);
+    set.activity_of.push_back(0);
+  }
+  const int n = 400;
+  Eigen::MatrixXd truth(n, 2);
+  for (int t = 0; t < n; ++t) truth.row(t) << 10 * std::cos(2 * M_PI * t / 50.0), 10 * std::sin(2 * M_PI * t / 50.0);
+  const Eigen::RowVector2d offset(3.0, -2.0);
+  const Eigen::MatrixXd shifted = truth.rowwise() + offset;
+  const auto error = [&](const std::vector<engine::FrameEstimate>& est) {  // second half
+    double e = 0;
+    for (int t = n / 2; t < n; ++t) e += (est[static_cast<std::size_t>(t)].pose.transpose() - truth.row(t)).norm();
+    return e / (n / 2);
+  };
+  const std::string memory = "self_calibration_halflife = 100\nself_calibration_prior = 0\nk = 4\n";
+  auto plain = TemporalLookup::train(set, options(memory));
+  auto calibrated = TemporalLookup::train(set, options(memory + "self_calibration = neighbours\n"));
+  std::vector<engine::FrameEstimate> raw, fixed, stepped;
+  plain->estimate_sequence(shifted, 1, raw);
+  calibrated->estimate_sequence(shifted, 1, fixed);
+  const double raw_error = error(raw), fixed_error = error(fixed);
+  INFO("pose error (second half) raw " << raw_error << ", self-calibrated " << fixed_error);
+  CHECK(raw_error > 2.0);               // the offset's radial part shows in the pose
+  CHECK(fixed_error < 0.5 * raw_error);
+  // Stepping gives estimate_sequence's estimates (a causal variant), and the offsets it ends with
+  // are the offset within 20 %.
+  calibrated->reset(1);
+  engine::FrameEstimate e;
+  for (int t = 0; t < n; ++t) {
+    calibrated->step(shifted.row(t).transpose(), e);
+    CHECK(e.pose == fixed[static_cast<std::size_t>(t)].pose);
+  }
+  const Eigen::VectorXd b = calibrated->sensor_offsets();
+  INFO("estimated offset " << b.transpose());
+  for (int j = 0; j < 2; ++j) CHECK(std::abs(b[j] - offset[j]) < 0.2 * std::abs(offset[j]));
+  CHECK(plain->sensor_offsets().isZero(0));
+  // Offline (a centred feature) calibrates in the same forward order and gains as much.
+  auto centred = TemporalLookup::train(set, options(memory + "self_calibration = neighbours\noffsets = -2,0,2\n"));
+  auto centred_plain = TemporalLookup::train(set, options(memory + "offsets = -2,0,2\n"));
+  std::vector<engine::FrameEstimate> offline, offline_raw;
+  centred->estimate_sequence(shifted, 1, offline);
+  centred_plain->estimate_sequence(shifted, 1, offline_raw);
+  INFO("offline: raw " << error(offline_raw) << ", self-calibrated " << error(offline));
+  CHECK(error(offline) < 0.5 * error(offline_raw));
+  // The model state keeps the option.
+  StateArchive a;
+  calibrated->save(a);
+  auto loaded = TemporalLookup::load(a);
+  CHECK(loaded->options().self_calibration);
+  std::vector<engine::FrameEstimate> again;
+  loaded->estimate_sequence(shifted, 1, again);
+  CHECK(again.back().pose == fixed.back().pose);
+  // Refusals name the key and what to do.
+  CHECK_THROWS_WITH(options("offsets = -2\nself_calibration = neighbours\n"), Catch::Contains("must include 0"));
+  CHECK_THROWS_WITH(options("self_calibration_halflife = 0\n"),
+                    Catch::Contains("test.ini:2: [temporal_lookup] self_calibration_halflife"));
+  CHECK_THROWS_WITH(options("self_calibration = rotation\n"), Catch::Contains("rotation"));
+}

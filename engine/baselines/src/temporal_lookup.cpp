@@ -66,7 +66,17 @@ engine::SectionSpec TemporalLookupOptions::section() {
            {"hmm_bandwidth", ParameterType::Real, "5", "Gaussian kernel bandwidth of the activity densities (degrees)",
             {}},
            {"hmm_pass", ParameterType::String, "forward", "forward (causal) or forward_backward (offline)",
-            {"forward", "forward_backward"}}},
+            {"forward", "forward_backward"}},
+           {"self_calibration", ParameterType::String, "none",
+            "estimate the test stream's mounting offsets online from the residual to the neighbours' training "
+            "readings (neighbours; needs offset 0), as [tracker] self_calibration does",
+            {"none", "neighbours"}},
+           {"self_calibration_halflife", ParameterType::Real, "34",
+            "self_calibration: half-life of the forgetting mean of the residuals, frames", {}},
+           {"self_calibration_prior", ParameterType::Real, "20",
+            "self_calibration: pseudo-frames of zero offset in the mean", {}},
+           {"self_calibration_clip", ParameterType::Real, "20",
+            "self_calibration: a frame's residual is clipped to +-this (observation units)", {}}},
           "the temporal lookup baselines (kNN on a history feature; activity by vote or HMM)"};
 }
 
@@ -95,6 +105,20 @@ TemporalLookupOptions TemporalLookupOptions::from(const engine::Config& config) 
     throw Error(where(config, "hmm_bandwidth") + " = " + v.get_string("hmm_bandwidth") +
                 ": expected a positive bandwidth in the observation's units (degrees).");
   o.hmm_smooth = v.get_string("hmm_pass") == "forward_backward";
+  o.self_calibration = v.get_string("self_calibration") == "neighbours";
+  const auto real_in = [&](const std::string& key, bool zero_ok, const char* what) {
+    const double x = v.get_real(key);
+    if (!std::isfinite(x) || x < 0 || (x == 0 && !zero_ok))
+      throw Error(where(config, key) + " = " + v.get_string(key) + ": expected " + what + ".");
+    return x;
+  };
+  o.calibration.halflife = real_in("self_calibration_halflife", false, "a positive number of frames");
+  o.calibration.prior = real_in("self_calibration_prior", true, "a number of pseudo-frames >= 0");
+  o.calibration.clip = real_in("self_calibration_clip", false, "a positive bound in the observation's units");
+  const auto& offs = o.history.offsets();
+  if (o.self_calibration && std::find(offs.begin(), offs.end(), 0) == offs.end())
+    throw Error(where(config, "self_calibration") + " = neighbours: the reference is the neighbours' reading of the "
+                "current frame, so [temporal_lookup] offsets must include 0 (they are " + o.history.to_string() + ").");
   return o;
 }
 
@@ -116,6 +140,9 @@ std::string TemporalLookupOptions::describe() const {
         << (hmm_smooth ? "forward-backward" : "forward") << ")";
       break;
   }
+  if (self_calibration)
+    o << ", self-calibrated (half-life " << calibration.halflife << ", prior " << calibration.prior << ", clip "
+      << calibration.clip << ")";
   o << (causal() ? ", causal" : ", offline");
   return o.str();
 }
@@ -196,35 +223,52 @@ void TemporalLookup::build_indices() {
   const std::size_t k = static_cast<std::size_t>(std::max(options_.k, options_.hmm_neighbours));
   rows_.resize(k);
   dist_.resize(k);
+  const auto& offs = options_.history.offsets();
+  const auto zero = std::find(offs.begin(), offs.end(), 0);
+  current_block_ = zero == offs.end() ? -1 : static_cast<Eigen::Index>(zero - offs.begin());
+  calibration_ = data::SelfCalibration(sensor_dim_, options_.calibration);
+  calibrated_.resize(sensor_dim_);
+  reference_.resize(sensor_dim_);
 }
 
 // ---------------------------------------------------------------- per frame
 
-void TemporalLookup::lookup(const double* z, engine::FrameEstimate& out) const {
+std::size_t TemporalLookup::lookup(const double* z, engine::FrameEstimate& out, double* reference) const {
   out.latent.resize(0);
   out.reinitialised = false;
   const std::size_t found = index_->nearest_k(z, static_cast<std::size_t>(options_.k), rows_.data(), dist_.data());
+  Eigen::Map<Eigen::VectorXd> ref(reference, reference ? sensor_dim_ : 0);
+  // The neighbours' training reading of the current frame: its block of their features.
+  const auto reading = [&](std::size_t i) {
+    return index_->points().row(rows_[i]).segment(current_block_ * sensor_dim_, sensor_dim_).transpose();
+  };
   if (found == 0) {  // every value missing: no information, no guess
     out.activity = -1;
     out.confidence = 0;
     out.pose = Eigen::VectorXd::Constant(poses_.cols(), std::nan(""));
-    return;
+    ref.setConstant(std::nan(""));
+    return 0;
   }
   out.activity = activity_[rows_[0]];
   out.confidence = 1;
   out.pose.resize(poses_.cols());
   if (dist_[0] <= 0 || found == 1) {  // an exact match (or k = 1) alone, as scikit-learn does
     out.pose = poses_.row(rows_[0]).transpose();
-    return;
+    if (reference) ref = reading(0);
+    return found;
   }
   out.pose.setZero();
+  if (reference) ref.setZero();
   double total = 0;
   for (std::size_t i = 0; i < found; ++i) {
     const double w = 1.0 / std::sqrt(dist_[i]);
     out.pose += w * poses_.row(rows_[i]).transpose();
+    if (reference) ref += w * reading(i);
     total += w;
   }
   out.pose /= total;
+  if (reference) ref /= total;
+  return found;
 }
 
 void TemporalLookup::log_evidence(const double* z, Eigen::Ref<Eigen::VectorXd> out) const {
@@ -242,6 +286,7 @@ void TemporalLookup::log_evidence(const double* z, Eigen::Ref<Eigen::VectorXd> o
 
 void TemporalLookup::reset(std::uint64_t) {
   buffer_.reset();
+  calibration_.reset();
   hmm_.reset();
   recent_labels_.assign(static_cast<std::size_t>(options_.vote_window), -1);
   frames_ = 0;
@@ -280,9 +325,17 @@ void TemporalLookup::step(const Eigen::Ref<const Eigen::VectorXd>& s, engine::Fr
   if (s.size() != sensor_dim_)
     throw Error("temporal_lookup: a sensor frame has " + std::to_string(s.size()) + " values, the model was trained on " +
                 std::to_string(sensor_dim_) + ".");
-  buffer_.push(s, feature_);
-  lookup(feature_.data(), out);
+  if (!options_.self_calibration) {
+    buffer_.push(s, feature_);
+    lookup(feature_.data(), out);
+    decide_causal(feature_.data(), out);
+    return;
+  }
+  calibration_.apply(s, calibrated_);  // NaN (missing) stays NaN
+  buffer_.push(calibrated_, feature_);
+  lookup(feature_.data(), out, reference_.data());
   decide_causal(feature_.data(), out);
+  calibration_.update(s, reference_);
 }
 
 void TemporalLookup::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::uint64_t seed,
@@ -297,8 +350,36 @@ void TemporalLookup::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& 
   const Eigen::Index n = sensors.rows();
   out.resize(static_cast<std::size_t>(n));
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const RowMatrix z = options_.history.features(sensors);
-  for (Eigen::Index t = 0; t < n; ++t) lookup(z.row(t).data(), out[static_cast<std::size_t>(t)]);
+  RowMatrix z;
+  if (!options_.self_calibration) {
+    z = options_.history.features(sensors);
+    for (Eigen::Index t = 0; t < n; ++t) lookup(z.row(t).data(), out[static_cast<std::size_t>(t)]);
+  } else {
+    // Forward order: frame t's feature reads past frames as they were calibrated at their own
+    // time and the current and future frames with the current offsets; then frame t's residual
+    // enters the estimate. Edges clamp as ObservationHistory::features does.
+    const auto& offs = options_.history.offsets();
+    const Eigen::Index d = sensor_dim_;
+    z.resize(n, d * static_cast<Eigen::Index>(offs.size()));
+    Eigen::MatrixXd calibrated(n, d);
+    Eigen::VectorXd frame(d);
+    calibration_.reset();
+    for (Eigen::Index t = 0; t < n; ++t) {
+      calibration_.apply(sensors.row(t).transpose(), calibrated_);
+      calibrated.row(t) = calibrated_.transpose();
+      for (std::size_t i = 0; i < offs.size(); ++i) {
+        const Eigen::Index u = std::clamp<Eigen::Index>(t + offs[i], 0, n - 1);
+        if (u <= t) {
+          z.row(t).segment(static_cast<Eigen::Index>(i) * d, d) = calibrated.row(u);
+        } else {
+          calibration_.apply(sensors.row(u).transpose(), frame);
+          z.row(t).segment(static_cast<Eigen::Index>(i) * d, d) = frame.transpose();
+        }
+      }
+      lookup(z.row(t).data(), out[static_cast<std::size_t>(t)], reference_.data());
+      calibration_.update(sensors.row(t).transpose(), reference_);
+    }
+  }
   switch (options_.activity) {
     case TemporalLookupOptions::Activity::Nearest:
       break;
@@ -349,6 +430,10 @@ void TemporalLookup::save(StateArchive& archive) const {
       options_.hmm_stay, options_.hmm_neighbours, options_.hmm_bandwidth;
   archive.put("options", numbers);
   archive.put("hmm_smooth", static_cast<std::int64_t>(options_.hmm_smooth ? 1 : 0));
+  Eigen::MatrixXd calibration(1, 4);
+  calibration << (options_.self_calibration ? 1 : 0), options_.calibration.halflife, options_.calibration.prior,
+      options_.calibration.clip;
+  archive.put("self_calibration", calibration);
   archive.put("features", Eigen::MatrixXd(index_->points()));
   archive.put("poses", poses_);
   archive.put("activity_of_row", Eigen::MatrixXd(activity_.cast<double>()));
@@ -373,6 +458,16 @@ std::unique_ptr<TemporalLookup> TemporalLookup::load(const StateArchive& archive
   out->options_.hmm_neighbours = static_cast<int>(n(5));
   out->options_.hmm_bandwidth = n(6);
   out->options_.hmm_smooth = archive.get_int("hmm_smooth") != 0;
+  if (archive.has("self_calibration")) {  // absent in files written before self-calibration: off
+    const Eigen::MatrixXd& c = archive.get_matrix("self_calibration");
+    const auto& offs = out->options_.history.offsets();
+    if (c.size() != 4 || !c.allFinite() || (c(0) != 0 && c(0) != 1) || c(1) <= 0 || c(2) < 0 || c(3) <= 0 ||
+        (c(0) == 1 && std::find(offs.begin(), offs.end(), 0) == offs.end()))
+      throw Error("state of 'temporal_lookup': the stored self-calibration options are out of range; the model file "
+                  "is corrupt.");
+    out->options_.self_calibration = c(0) == 1;
+    out->options_.calibration = {c(1), c(2), c(3)};
+  }
   const Eigen::MatrixXd& z = archive.get_matrix("features");
   out->poses_ = archive.get_matrix("poses");
   const Eigen::MatrixXd& labels = archive.get_matrix("activity_of_row");

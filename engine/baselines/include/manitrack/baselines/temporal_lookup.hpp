@@ -14,6 +14,12 @@
 //                      density of activity a's training features (h = hmm_bandwidth) summed over
 //                      its hmm_neighbours nearest frames; forward pass (causal) or forward-backward
 //                      (hmm_pass = forward_backward, offline).
+//   self_calibration = neighbours: the test stream's mounting offsets estimated online as the
+//             compound tracker does (data/self_calibration.hpp): after each frame, each column's
+//             residual to the neighbours' training reading (the offset-0 block of their features,
+//             weighted as the pose) enters a forgetting mean that is removed from the next frame
+//             before its feature is built. Offline variants calibrate in the same forward order;
+//             future frames in a feature carry the current offsets.
 // Offline variants (a positive offset, vote_centred, forward_backward) are not causal(): they run
 // on whole recorded sequences through estimate_sequence(). Missing sensor values (NaN) are left
 // out of every distance (SensorIndex). Config section [temporal_lookup] (keys below, all optional).
@@ -25,6 +31,7 @@
 
 #include "manitrack/baselines/sensor_index.hpp"
 #include "manitrack/data/history.hpp"
+#include "manitrack/data/self_calibration.hpp"
 #include "manitrack/engine/activity_hmm.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/estimator.hpp"
@@ -41,6 +48,8 @@ struct TemporalLookupOptions {
   int hmm_neighbours = 30;
   double hmm_bandwidth = 5.0;         // observation units (degrees for pitch/roll)
   bool hmm_smooth = false;            // hmm_pass = forward_backward
+  bool self_calibration = false;      // self_calibration = neighbours (needs offset 0)
+  data::SelfCalibrationOptions calibration;
 
   static engine::SectionSpec section();
   // From [temporal_lookup] (absent keys take the defaults above); errors name file:line.
@@ -71,12 +80,16 @@ class TemporalLookup final : public engine::Estimator {
   void save(StateArchive& archive) const override;
 
   const TemporalLookupOptions& options() const { return options_; }
+  // self_calibration = neighbours: the offsets removed from the next frame (zeros otherwise).
+  Eigen::VectorXd sensor_offsets() const { return calibration_.offsets(); }
 
  private:
   TemporalLookup() = default;
   void build_indices();
-  // Pose and nearest label of one feature (pose NaN, label -1 when every value is missing).
-  void lookup(const double* z, engine::FrameEstimate& out) const;
+  // Pose and nearest label of one feature (pose NaN, label -1 when every value is missing); with
+  // `reference`, also the neighbours' training reading of the current frame (sensor_dim values,
+  // weighted as the pose; NaN when nothing was found). Returns the number of neighbours found.
+  std::size_t lookup(const double* z, engine::FrameEstimate& out, double* reference = nullptr) const;
   // log p_a(z) for every activity (-inf where no information).
   void log_evidence(const double* z, Eigen::Ref<Eigen::VectorXd> out) const;
   // The activity decision of the causal variants for the newest frame.
@@ -94,6 +107,9 @@ class TemporalLookup final : public engine::Estimator {
   // Causal state.
   data::HistoryBuffer buffer_;
   Eigen::VectorXd feature_, evidence_;
+  Eigen::Index current_block_ = -1;  // position of offset 0 in the feature (-1: none)
+  data::SelfCalibration calibration_;
+  Eigen::VectorXd calibrated_, reference_;
   engine::ActivityHmm hmm_;
   std::vector<int> recent_labels_;  // ring of the last vote_window labels
   long long frames_ = 0;
