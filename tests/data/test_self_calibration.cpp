@@ -13,10 +13,9 @@ using manitrack::data::SelfCalibrationOptions;
 
 // The forgetting mean, written out term by term over the frames where the column has a residual
 // (a missing frame neither adds nor ages): with i(k) the count of such frames before k,
-// b_t = Σ_k λ^(i(t)-1-i(k)) r_k / (Σ_k λ^(i(t)-1-i(k)) + P) over k < t (causal: what apply()
-// removes from frame t), or λ^|i(t)-i(k)| over every k (smoothed; t itself observed).
-static double brute(const Eigen::MatrixXd& r, Eigen::Index t, Eigen::Index j, const SelfCalibrationOptions& o,
-                    bool two_sided) {
+// b_t = Σ_k λ^(i(t)-1-i(k)) r_k / (Σ_k λ^(i(t)-1-i(k)) + P) over k < t: what apply() removes
+// from frame t.
+static double brute(const Eigen::MatrixXd& r, Eigen::Index t, Eigen::Index j, const SelfCalibrationOptions& o) {
   const double lambda = std::exp2(-1.0 / o.halflife);
   std::vector<Eigen::Index> seen;  // i(k) = its position here
   for (Eigen::Index k = 0; k < r.rows(); ++k)
@@ -26,15 +25,15 @@ static double brute(const Eigen::MatrixXd& r, Eigen::Index t, Eigen::Index j, co
   };
   double s = 0, w = 0;
   for (const Eigen::Index k : seen) {
-    if (!two_sided && k >= t) continue;
-    const double f = std::pow(lambda, two_sided ? std::abs(i(t) - i(k)) : i(t) - 1 - i(k));
+    if (k >= t) continue;
+    const double f = std::pow(lambda, i(t) - 1 - i(k));
     s += f * std::clamp(r(k, j), -o.clip, o.clip);
     w += f;
   }
   return w + o.prior > 0 ? s / (w + o.prior) : 0.0;
 }
 
-TEST_CASE("SelfCalibration: the causal and the smoothed forgetting means are the formula's") {
+TEST_CASE("SelfCalibration: the forgetting mean is the formula's, term by term") {
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0, 8);
   Eigen::MatrixXd raw(60, 3), reference(60, 3);
@@ -52,22 +51,12 @@ TEST_CASE("SelfCalibration: the causal and the smoothed forgetting means are the
   for (Eigen::Index t = 0; t < 60; ++t) {
     c.apply(raw.row(t).transpose(), applied);
     for (Eigen::Index j = 0; j < 3; ++j) {
-      CHECK(c.offsets()[j] == Approx(brute(residual, t, j, o, false)).margin(1e-12));
+      CHECK(c.offsets()[j] == Approx(brute(residual, t, j, o)).margin(1e-12));
       if (std::isfinite(raw(t, j))) CHECK(applied[j] == Approx(raw(t, j) - c.offsets()[j]).margin(1e-12));
     }
     CHECK(std::isnan(t == 10 ? applied[1] : std::nan("")));  // missing stays missing
     c.update(raw.row(t).transpose(), reference.row(t).transpose());
   }
-  const Eigen::MatrixXd smooth = SelfCalibration::smoothed_offsets(residual, o);
-  for (Eigen::Index t = 0; t < 60; ++t)
-    for (Eigen::Index j = 0; j < 3; ++j)
-      if (std::isfinite(residual(t, j))) CHECK(smooth(t, j) == Approx(brute(residual, t, j, o, true)).margin(1e-12));
-  // A constant offset: the smoothed estimate is as good at the start as at the end, the causal
-  // one only catches up.
-  const Eigen::MatrixXd constant = Eigen::MatrixXd::Constant(60, 1, 4.0);
-  const Eigen::MatrixXd b = SelfCalibration::smoothed_offsets(constant, {7.0, 3.0, 20.0});
-  CHECK(b(0, 0) > 3.0);
-  CHECK(b(0, 0) == Approx(b(59, 0)));
   c.reset();
   CHECK(c.offsets().isZero(0));
   // No prior and nothing seen: zero, not 0/0.

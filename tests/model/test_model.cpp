@@ -789,33 +789,12 @@ TEST_CASE("self_calibration = readout estimates a constant sensor offset and rem
   compound.reset(4);
   CHECK(compound.filter().sensor_offsets().isZero(0));
 
-  SECTION("offline, the forward pass calibrates the same way, and so does the smoothed second pass") {
+  SECTION("offline, the forward pass calibrates the same way") {
     o.mode = TrackerOptions::Mode::Offline;
     compound.set_options(o);
-    std::vector<FrameEstimate> offline, smoothed, again;
+    std::vector<FrameEstimate> offline;
     compound.estimate_sequence(shifted, 4, offline);
     CHECK(pose_error(offline, frames / 2) < raw);
-    o.self_calibration_offline = TrackerOptions::OfflineCalibration::Smoothed;
-    compound.set_options(o);
-    compound.estimate_sequence(shifted, 4, smoothed);
-    compound.estimate_sequence(shifted, 4, again);
-    CHECK(again.back().pose == smoothed.back().pose);  // deterministic for a seed
-    // The first half, where the forward estimate is still on its way to the offset.
-    const auto first_half = [&](const std::vector<FrameEstimate>& est) {
-      double e = 0;
-      for (Eigen::Index f = 0; f < frames / 2; ++f) e += (est[static_cast<std::size_t>(f)].pose.transpose() - y.row(f)).norm();
-      return e / (frames / 2);
-    };
-    INFO("offline pose error, first half: forward " << first_half(offline) << ", smoothed " << first_half(smoothed)
-                                                     << "; second half " << pose_error(offline, frames / 2) << ", "
-                                                     << pose_error(smoothed, frames / 2));
-    CHECK(first_half(smoothed) < first_half(offline) * 1.05);  // measured: 0.361 against 0.357 (no gain here)
-    CHECK(pose_error(smoothed, frames / 2) < raw);
-    // The filter's own calibration is released after the pass: online tracking estimates again.
-    o.mode = TrackerOptions::Mode::Online;
-    compound.set_options(o);
-    run(compound, shifted, 4);
-    CHECK_FALSE(compound.filter().sensor_offsets().isZero(0));
   }
   SECTION("a model without a sensor readout, or a pose estimate without the feature, is refused") {
     const Trained& plain = trained("compound", pooled_readout());

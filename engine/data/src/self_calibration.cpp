@@ -48,39 +48,4 @@ Eigen::VectorXd SelfCalibration::offsets() const {
   return (w > 0).select(sum_.array() / w, 0.0).matrix();
 }
 
-Eigen::MatrixXd SelfCalibration::smoothed_offsets(const Eigen::Ref<const Eigen::MatrixXd>& residuals,
-                                                  const SelfCalibrationOptions& options) {
-  const SelfCalibration check(residuals.cols(), options);  // validates the options
-  const double decay = check.decay_, clip = options.clip;
-  const Eigen::Index n = residuals.rows();
-  Eigen::MatrixXd out(n, residuals.cols());
-  Eigen::VectorXd sum(n), weight(n);
-  for (Eigen::Index j = 0; j < residuals.cols(); ++j) {
-    // Forward sums (frames <= t), then the backward ones (frames > t) added on the way back. As
-    // online, a frame where the column is missing neither adds nor ages (and gets the offset of
-    // its neighbours).
-    double s = 0, w = 0;
-    for (Eigen::Index t = 0; t < n; ++t) {
-      const double r = residuals(t, j);
-      if (std::isfinite(r)) {
-        s = decay * s + std::clamp(r, -clip, clip);
-        w = decay * w + 1;
-      }
-      sum[t] = s;
-      weight[t] = w;
-    }
-    s = w = 0;
-    for (Eigen::Index t = n - 1; t >= 0; --t) {
-      const double total = weight[t] + w + options.prior;
-      out(t, j) = total > 0 ? (sum[t] + s) / total : 0.0;
-      const double r = residuals(t, j);
-      if (std::isfinite(r)) {
-        s = decay * (s + std::clamp(r, -clip, clip));
-        w = decay * (w + 1);
-      }
-    }
-  }
-  return out;
-}
-
 }  // namespace manitrack::data

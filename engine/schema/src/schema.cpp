@@ -216,10 +216,6 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                 "self_calibration: pseudo-frames of zero offset in the mean (shrinks early estimates)", "[0, )")
           .real("self_calibration_clip", &O::self_calibration_clip,
                 "self_calibration: a frame's residual is clipped to +-this (observation units)", "(0, )")
-          .choice("self_calibration_offline", &O::self_calibration_offline,
-                  {{"forward", OfflineCalibration::Forward}, {"smoothed", OfflineCalibration::Smoothed}},
-                  "mode = offline with self_calibration: forward = the online estimate; smoothed = a second pass "
-                  "with each frame's offset from the residuals before and after it (twice the work)")
           .real("readout_prior_blend", &O::readout_prior_blend,
                 "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled "
                 "regression)",

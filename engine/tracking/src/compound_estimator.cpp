@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <sstream>
 
-#include "manitrack/data/self_calibration.hpp"
 #include "manitrack/engine/activity_hmm.hpp"
 
 #include <nanoflann.hpp>
@@ -78,29 +77,6 @@ void CompoundEstimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd
   }
   const Eigen::Index n = sensors.rows(), dy = model_->pose_dim;
   out.resize(static_cast<std::size_t>(n));
-  // 0. self_calibration_offline = smoothed: a first causal pass collects every frame's residual to
-  //    the reference; the pass below then tracks the sequence with each frame's offset from the
-  //    residuals on both sides of it, the filter's own calibration held.
-  const TrackerOptions& o = filter_->options();
-  const bool smoothed = o.self_calibration != TrackerOptions::SelfCalibration::None &&
-                        o.self_calibration_offline == TrackerOptions::OfflineCalibration::Smoothed;
-  Eigen::MatrixXd calibrated;
-  if (smoothed) {
-    Eigen::MatrixXd residual(n, sensors.cols());
-    filter_->reset(seed);
-    for (Eigen::Index t = 0; t < n; ++t) {
-      step_online(sensors.row(t).transpose(), out[static_cast<std::size_t>(t)]);
-      residual.row(t) = sensors.row(t) - filter_->sensor_reference().transpose();
-    }
-    calibrated = sensors - data::SelfCalibration::smoothed_offsets(
-                               residual, {o.self_calibration_halflife, o.self_calibration_prior, o.self_calibration_clip});
-  }
-  struct Held {  // released however the pass ends
-    ParticleFilter& filter;
-    ~Held() { filter.hold_self_calibration(false); }
-  } held{*filter_};
-  filter_->hold_self_calibration(smoothed);
-  const Eigen::Ref<const Eigen::MatrixXd> input = smoothed ? Eigen::Ref<const Eigen::MatrixXd>(calibrated) : sensors;
   filter_->reset(seed);
   const bool hmm = filter_->uses_hmm();
   const int M = static_cast<int>(model_->manifolds.size());
@@ -109,7 +85,7 @@ void CompoundEstimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd
   Eigen::VectorXd s(sensors.cols());
   // 1. The causal filter over the whole sequence, keeping what the smoother needs.
   for (Eigen::Index t = 0; t < n; ++t) {
-    s = input.row(t).transpose();
+    s = sensors.row(t).transpose();
     step_online(s, out[static_cast<std::size_t>(t)]);
     raw.row(t) = filter_->raw_pose().transpose();
     if (hmm) {

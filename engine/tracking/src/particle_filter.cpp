@@ -12,7 +12,6 @@ namespace {
 using PoseEstimate = TrackerOptions::PoseEstimate;
 
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const double kLog2Pi = std::log(2.0 * M_PI);
 
 }  // namespace
@@ -405,7 +404,6 @@ Eigen::VectorXd ParticleFilter::sensor_offsets() const { return calibration_.off
 // forgetting mean. A frame that
 // lost every particle (re-initialised) says nothing about the sensors and is left out.
 void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) {
-  sensor_reference_.setConstant(kNaN);  // until this frame gives one
   if (diag_.reinitialised) return;
   if (reference_from_readout_) {
     // The frame's pooled kernel sums (none on a frame whose feature had a missing value the
@@ -794,7 +792,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   } else {
     propagate();
   }
-  const bool calibrate = options_.self_calibration != TrackerOptions::SelfCalibration::None && !calibration_held_;
+  const bool calibrate = options_.self_calibration != TrackerOptions::SelfCalibration::None;
   if (calibrate) calibration_.apply(s, calibrated_obs_);  // NaN (missing) stays NaN
   const Eigen::Ref<const Eigen::VectorXd> obs = calibrate ? Eigen::Ref<const Eigen::VectorXd>(calibrated_obs_) : s;
   weight(obs, have_previous_);

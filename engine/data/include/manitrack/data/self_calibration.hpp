@@ -37,12 +37,6 @@ class SelfCalibration {
   // The current offsets b (zeros before any frame when prior = 0, not 0/0).
   Eigen::VectorXd offsets() const;
 
-  // Offline (a recorded sequence): each frame's offset from the residuals before AND after it,
-  // the two-sided forgetting mean b_j,t = Σ_k λ^|t-k| r_j,k / (Σ_k λ^|t-k| + P) over the rows
-  // of `residuals` (n x columns, raw minus reference, clipped here; NaN = no residual that frame).
-  static Eigen::MatrixXd smoothed_offsets(const Eigen::Ref<const Eigen::MatrixXd>& residuals,
-                                          const SelfCalibrationOptions& options);
-
   Eigen::Index columns() const { return sum_.size(); }
   const SelfCalibrationOptions& options() const { return options_; }
 

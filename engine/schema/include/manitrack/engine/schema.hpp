@@ -131,7 +131,6 @@ struct TrackerOptions {
   enum class Mode { Online, Offline };
   enum class MissingValues { Impute, Fallback };
   enum class SelfCalibration { None, Filter, Readout };
-  enum class OfflineCalibration { Forward, Smoothed };
 
   // n, the number of particles over all activities (docs/method.md: 400 for 10 activities; scale it
   // linearly with the number of activities). At start they are split evenly across manifolds.
@@ -233,12 +232,6 @@ struct TrackerOptions {
   double self_calibration_halflife = 34;  // frames
   double self_calibration_prior = 20;     // frames of zero offset
   double self_calibration_clip = 20;      // observation units (degrees for pitch/roll)
-  // mode = offline with self_calibration != none: "forward" = the online estimate (each frame's
-  // offset from the frames before it); "smoothed" = two passes: the first collects every frame's
-  // residual to the reference, the second tracks s - b̃ with each frame's offset b̃ the two-sided
-  // forgetting mean of the residuals before and after it (same half-life, prior and clip;
-  // data::SelfCalibration::smoothed_offsets). Twice the tracking work.
-  OfflineCalibration self_calibration_offline = OfflineCalibration::Forward;
   // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
   // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
   // probability hmm_stay per frame, and its evidence at frame t is

@@ -75,13 +75,6 @@ class ParticleFilter {
   // from the next frame's observation (zeros before the first frame and with self_calibration =
   // none).
   Eigen::VectorXd sensor_offsets() const;
-  // self_calibration != none, after a step: the reference ŝ the frame's residual was taken
-  // against (NaN where the frame gave none: re-initialised, or a feature the readout could not
-  // read). The residual is the raw observation minus this.
-  const Eigen::VectorXd& sensor_reference() const { return sensor_reference_; }
-  // While held, step() takes its input as calibrated already: it neither removes nor updates the
-  // offsets (the second pass of self_calibration_offline = smoothed; CompoundEstimator).
-  void hold_self_calibration(bool hold) { calibration_held_ = hold; }
 
   // activity_model = hmm, per frame: the HMM's log evidence, the pooled readout's log kernel mass
   // and mean pose per activity, each manifold's weighted mean latent (rows; manifold m uses its
@@ -210,7 +203,6 @@ class ParticleFilter {
   data::SelfCalibration calibration_;
   Eigen::VectorXd calibrated_obs_, sensor_reference_;
   bool reference_from_readout_ = false;  // self_calibration = readout
-  bool calibration_held_ = false;        // hold_self_calibration
   bool reference_ready_ = false;         // this frame's pooled group sums are in frame_
   Eigen::MatrixXd pooled_out_;           // 1 x pooled_output_dim (pose, then sensors)
   Eigen::VectorXd combined_pose_;        // d_y: the vote's pose from the group sums
