@@ -200,6 +200,10 @@ TEST_CASE("temporal_lookup: self_calibration = neighbours estimates a constant o
   CHECK(again.back().pose == fixed.back().pose);
   // Refusals name the key and what to do.
   CHECK_THROWS_WITH(options("offsets = -2\nself_calibration = neighbours\n"), Catch::Contains("must include 0"));
+  TemporalLookupOptions programmatic;  // built in code rather than read from a config
+  programmatic.self_calibration = true;
+  programmatic.history = data::ObservationHistory({-2});
+  CHECK_THROWS_WITH(TemporalLookup::train(set, programmatic), Catch::Contains("must include 0"));
   CHECK_THROWS_WITH(options("self_calibration_halflife = 0\n"),
                     Catch::Contains("test.ini:2: [temporal_lookup] self_calibration_halflife"));
   CHECK_THROWS_WITH(options("self_calibration = rotation\n"), Catch::Contains("rotation"));

@@ -226,6 +226,9 @@ void TemporalLookup::build_indices() {
   const auto& offs = options_.history.offsets();
   const auto zero = std::find(offs.begin(), offs.end(), 0);
   current_block_ = zero == offs.end() ? -1 : static_cast<Eigen::Index>(zero - offs.begin());
+  if (options_.self_calibration && current_block_ < 0)
+    throw Error("temporal_lookup: self_calibration = neighbours reads the neighbours' current frame, so the offsets "
+                "must include 0 (they are " + options_.history.to_string() + ").");
   calibration_ = data::SelfCalibration(sensor_dim_, options_.calibration);
   calibrated_.resize(sensor_dim_);
   reference_.resize(sensor_dim_);
@@ -233,7 +236,7 @@ void TemporalLookup::build_indices() {
 
 // ---------------------------------------------------------------- per frame
 
-std::size_t TemporalLookup::lookup(const double* z, engine::FrameEstimate& out, double* reference) const {
+void TemporalLookup::lookup(const double* z, engine::FrameEstimate& out, double* reference) const {
   out.latent.resize(0);
   out.reinitialised = false;
   const std::size_t found = index_->nearest_k(z, static_cast<std::size_t>(options_.k), rows_.data(), dist_.data());
@@ -247,7 +250,7 @@ std::size_t TemporalLookup::lookup(const double* z, engine::FrameEstimate& out, 
     out.confidence = 0;
     out.pose = Eigen::VectorXd::Constant(poses_.cols(), std::nan(""));
     ref.setConstant(std::nan(""));
-    return 0;
+    return;
   }
   out.activity = activity_[rows_[0]];
   out.confidence = 1;
@@ -255,7 +258,7 @@ std::size_t TemporalLookup::lookup(const double* z, engine::FrameEstimate& out, 
   if (dist_[0] <= 0 || found == 1) {  // an exact match (or k = 1) alone, as scikit-learn does
     out.pose = poses_.row(rows_[0]).transpose();
     if (reference) ref = reading(0);
-    return found;
+    return;
   }
   out.pose.setZero();
   if (reference) ref.setZero();
@@ -268,7 +271,6 @@ std::size_t TemporalLookup::lookup(const double* z, engine::FrameEstimate& out, 
   }
   out.pose /= total;
   if (reference) ref /= total;
-  return found;
 }
 
 void TemporalLookup::log_evidence(const double* z, Eigen::Ref<Eigen::VectorXd> out) const {

@@ -88,8 +88,8 @@ class TemporalLookup final : public engine::Estimator {
   void build_indices();
   // Pose and nearest label of one feature (pose NaN, label -1 when every value is missing); with
   // `reference`, also the neighbours' training reading of the current frame (sensor_dim values,
-  // weighted as the pose; NaN when nothing was found). Returns the number of neighbours found.
-  std::size_t lookup(const double* z, engine::FrameEstimate& out, double* reference = nullptr) const;
+  // weighted as the pose; NaN when nothing was found).
+  void lookup(const double* z, engine::FrameEstimate& out, double* reference = nullptr) const;
   // log p_a(z) for every activity (-inf where no information).
   void log_evidence(const double* z, Eigen::Ref<Eigen::VectorXd> out) const;
   // The activity decision of the causal variants for the newest frame.
