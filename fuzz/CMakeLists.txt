@@ -23,6 +23,6 @@ foreach(_plugin laplacian_eigenmaps nadaraya_watson gaussian_kde random_walk pca
 endforeach()
 # Writes the model seed (a small synthetic two-activity model) for the model target's corpus.
 add_executable(fuzz_model_seed model_seed.cpp)
-target_link_libraries(fuzz_model_seed PRIVATE manitrack::tracking manitrack::model)
+target_link_libraries(fuzz_model_seed PRIVATE manitrack::tracking manitrack::model manitrack::baselines)
 target_include_directories(fuzz_model_seed PRIVATE ${PROJECT_SOURCE_DIR}/tests/model)
 set_target_properties(fuzz_model_seed PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)

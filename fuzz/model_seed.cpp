@@ -1,8 +1,10 @@
 // Writes the model target's seed: the two-activity synthetic model of tests/model (a few tens
-// of kB), once with the compound method and once with a baseline. Usage: fuzz_model_seed DIR
+// of kB), with the compound method, the global manifold, and the self-calibrating temporal lookup
+// (a baseline whose state holds its options). Usage: fuzz_model_seed DIR
 #include <cstdio>
 #include <string>
 
+#include "manitrack/baselines/baselines.hpp"
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/model_file.hpp"
@@ -20,6 +22,7 @@ int main(int argc, char** argv) {
   }
   try {
     register_compound_methods();
+    baselines::register_baseline_methods();
     PluginRegistry::Options o;
     o.use_environment = false;
     o.use_install_prefix = false;
@@ -43,6 +46,12 @@ int main(int argc, char** argv) {
       TrainedMethod t = train_method(method, set, sensors, ctx, text);
       write_model_file(std::string(argv[1]) + "/" + method + ".mtm", t.file);
     }
+    const std::string lookup_text =
+        text + "\n[temporal_lookup]\noffsets = 0,-2\nactivity = hmm\nhmm_neighbours = 5\nself_calibration = neighbours\n";
+    const Config lookup_config = Config::from_string(lookup_text, "synthetic.ini");
+    const TrainContext lookup_ctx{lookup_config, registry, nullptr, false};
+    TrainedMethod t = train_method("temporal_lookup", set, sensors, lookup_ctx, lookup_text);
+    write_model_file(std::string(argv[1]) + "/temporal_lookup.mtm", t.file);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fuzz_model_seed: %s\n", e.what());
     return 1;
