@@ -693,15 +693,66 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
   CHECK(offline_class >= online_class);  // the smoother sees the whole switch
   CHECK(offline_pose <= online_pose * 1.02);
 
-  SECTION("the HMM needs the pooled readout; offline histories are refused for training") {
+  SECTION("the HMM needs the pooled readout") {
     TrackerOptions bad = o;
     bad.pose_estimate = TrackerOptions::PoseEstimate::ReadoutMixture;
     CHECK_THROWS_WITH(bad.validate(), Catch::Contains("activity_model = hmm: needs pose_estimate = readout_bayes"));
+  }
+}
+
+// A centred readout history ([train] readout_history with positive offsets) makes an offline-only
+// model: the offline pass reads the future frames from the recorded sequence, online use is refused.
+TEST_CASE("a readout history with future frames tracks recorded sequences only, and reads their future", "[model]") {
+  // Refused when read, before any training: the config must say mode = offline.
+  {
     Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
     for (const auto& ov : pooled_readout({"train.readout_history=-3,0,3"})) config.set_override(ov);
-    CHECK_THROWS_WITH(TrainOptions::from(section_values(config, train_section())),
-                      Catch::Contains("expected causal offsets"));
+    CHECK_THROWS_WITH(EngineOptions::from(config), Catch::Contains("[train] readout_history = -3,0,3 reads 3 future "
+                                                                   "frames") &&
+                                                       Catch::Contains("set [tracker] mode = offline"));
   }
+  const Trained& t = trained("compound", pooled_readout({"train.readout_history=-3,0,3", "tracker.mode=offline"}));
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  REQUIRE(compound.model().readout_history.to_string() == "-3,0,3");
+  REQUIRE(compound.model().pooled_readout->input_dim() == 3 * compound.model().sensor_dim);
+  TrackerOptions o = compound.options();
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Hmm;
+  o.mode = TrackerOptions::Mode::Online;
+  CHECK_THROWS_WITH(compound.set_options(o), Catch::Contains("reads 3 future frames") &&
+                                                 Catch::Contains("mode = offline"));
+  o.mode = TrackerOptions::Mode::Offline;
+  for (const auto calibration : {TrackerOptions::SelfCalibration::None, TrackerOptions::SelfCalibration::Filter}) {
+    o.self_calibration = calibration;
+    compound.set_options(o);
+    // Two recordings equal up to frame 10 and different after it: a causal feature would give
+    // frames 0-10 the same estimates; this one sees frame t+3.
+    const Eigen::MatrixXd s = synthetic_set::test_stream(60);
+    Eigen::MatrixXd other = s;
+    other.bottomRows(s.rows() - 11) = s.bottomRows(s.rows() - 11).colwise().reverse();
+    std::vector<FrameEstimate> a, b, again;
+    compound.estimate_sequence(s, 2, a);
+    compound.estimate_sequence(other, 2, b);
+    compound.estimate_sequence(s, 2, again);
+    REQUIRE(a.size() == static_cast<std::size_t>(s.rows()));
+    for (std::size_t f = 0; f < a.size(); ++f) {
+      REQUIRE(a[f].pose.allFinite());
+      CHECK(again[f].pose == a[f].pose);  // deterministic; the sequence of the pass before is not read
+    }
+    CHECK(a[7].pose == b[7].pose);   // frame 7 reads frames 4..10: the same in both
+    CHECK(a[8].pose != b[8].pose);   // frame 8 reads frame 11
+    // The last frames read the last one (edges clamped), no frame beyond the sequence.
+    CHECK(a.back().pose.allFinite());
+  }
+  // The filter itself refuses to step past the sequence it was given.
+  ParticleFilter filter(std::shared_ptr<const CompoundModel>(&compound.model(), [](const CompoundModel*) {}), o);
+  const Eigen::MatrixXd s = synthetic_set::test_stream(3);
+  filter.set_lookahead(s.topRows(2));
+  filter.reset(1);
+  FrameEstimate e;
+  filter.step(s.row(0).transpose(), e);
+  filter.step(s.row(1).transpose(), e);
+  CHECK_THROWS_WITH(filter.step(s.row(2).transpose(), e), Catch::Contains("not in the sequence given to set_lookahead"));
 }
 
 // Online self-calibration ([tracker] self_calibration, issue 10): a constant offset on every

@@ -207,8 +207,6 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
     if (ar.has("pooled_readout:history"))
       model.readout_history =
           data::ObservationHistory::parse(ar.get_string("pooled_readout:history"), "model state: pooled_readout:history");
-    if (!model.readout_history.causal())
-      throw Error("model state: the pooled readout's history reads future frames; the model file is corrupt.");
     if (ar.has("pooled_readout:sensor_outputs")) {
       const std::int64_t v = ar.get_int("pooled_readout:sensor_outputs");
       if (v != 0 && v != 1)

@@ -120,7 +120,8 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
                    "[1, )")
           .text("readout_history", &T::readout_history_text,
                 "readout_bandwidth = pooled: frame offsets of the pooled readout's input, e.g. '0,-4,-8' = "
-                "[s_t, s_t-4, s_t-8] (causal offsets <= 0; '0' = the current frame alone)")
+                "[s_t, s_t-4, s_t-8] ('0' = the current frame alone; a positive offset reads future frames: the model "
+                "then tracks recorded sequences only, [tracker] mode = offline)")
           .flag("sensor_readout", &T::sensor_readout,
                 "readout_bandwidth = pooled: the pooled readout also gives the current reading s_t (outputs [y, s_t]), the "
                 "reference of [tracker] self_calibration = readout");
@@ -131,10 +132,6 @@ TrainOptions TrainOptions::from(const ParameterValues& values) {
   TrainOptions o = table().parse(values);
   o.standing_activities = split_list(o.standing_activities_text);
   o.readout_history = data::ObservationHistory::parse(o.readout_history_text, "[train] readout_history");
-  if (!o.readout_history.causal())
-    throw Error("[train] readout_history = " + o.readout_history.to_string() +
-                ": expected causal offsets (<= 0); the tracker reads the feature online. Offline smoothing is "
-                "[tracker] mode = offline.");
   if (!o.readout_history.is_current_only() && !o.readout_pooled())
     throw Error("[train] readout_history = " + o.readout_history.to_string() +
                 ": needs readout_bandwidth = pooled (the history is the pooled readout's input).");
@@ -299,6 +296,14 @@ EngineOptions EngineOptions::from(const Config& config) {
   o.data = DataOptions::from(section_values(config, data_section()));
   o.train = TrainOptions::from(section_values(config, train_section()));
   o.tracker = TrackerOptions::from(section_values(config, tracker_section()));
+  // Refused before any training time is spent: the filter could not read the future online.
+  if (!o.train.readout_history.causal() && o.tracker.mode != TrackerOptions::Mode::Offline) {
+    const auto e = config.get("train", "readout_history");
+    throw Error((e ? location(*e) + ": " : std::string()) + "[train] readout_history = " +
+                o.train.readout_history.to_string() + " reads " + std::to_string(o.train.readout_history.future()) +
+                " future frames, so the model tracks recorded sequences only: set [tracker] mode = offline "
+                "(share/configs/temporal_offline.ini does), or use causal offsets (<= 0) for online tracking.");
+  }
   return o;
 }
 

@@ -78,6 +78,12 @@ void CompoundEstimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd
   const Eigen::Index n = sensors.rows(), dy = model_->pose_dim;
   out.resize(static_cast<std::size_t>(n));
   filter_->reset(seed);
+  // A readout history with future frames reads them from the sequence itself.
+  struct Lookahead {
+    ParticleFilter& filter;
+    ~Lookahead() { filter.clear_lookahead(); }
+  } lookahead{*filter_};
+  if (filter_->needs_lookahead()) filter_->set_lookahead(sensors);
   const bool hmm = filter_->uses_hmm();
   const int M = static_cast<int>(model_->manifolds.size());
   std::vector<ParticleFilter::HmmFrame> frames(hmm ? static_cast<std::size_t>(n) : 0);

@@ -91,7 +91,9 @@ struct TrainOptions {
   int readout_frame_step = 1;
   // readout_bandwidth = pooled: the input of the pooled readout is the observation history
   // [s_{t+o} for o in the offsets] (data/history.hpp) instead of s_t alone ("0"), as written.
-  // Causal offsets only: the tracker builds the same feature online from the frames it has seen.
+  // Online, the tracker builds the same feature from the frames it has seen, so a positive offset
+  // (future frames) makes a model for recorded sequences only ([tracker] mode = offline reads them
+  // from the sequence; ParticleFilter::set_lookahead).
   // from() parses it into readout_history.
   std::string readout_history_text = "0";
   // readout_bandwidth = pooled: the pooled readout's outputs are [y, s_t]

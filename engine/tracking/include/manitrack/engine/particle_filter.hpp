@@ -75,6 +75,13 @@ class ParticleFilter {
   // from the next frame's observation (zeros before the first frame and with self_calibration =
   // none).
   Eigen::VectorXd sensor_offsets() const;
+  // A model whose readout history reads future frames ([train] readout_history with positive
+  // offsets, e.g. -6,0,6) tracks recorded sequences only: the offline pass hands the filter the
+  // whole (raw) sequence first; the t-th step() after reset() is frame t of it. Future frames
+  // enter the feature with the current self-calibration offsets removed, missing values missing.
+  void set_lookahead(const Eigen::Ref<const Eigen::MatrixXd>& sequence);
+  void clear_lookahead() { lookahead_.resize(0, 0); }
+  bool needs_lookahead() const { return lookahead_needed_; }
 
   // activity_model = hmm, per frame: the HMM's log evidence, the pooled readout's log kernel mass
   // and mean pose per activity, each manifold's weighted mean latent (rows; manifold m uses its
@@ -219,6 +226,16 @@ class ParticleFilter {
   // Observation history of the pooled readout (readout_bayes) and the activity HMM.
   data::HistoryBuffer history_;
   Eigen::VectorXd feature_;
+  // A readout history with future frames (positive offsets, offline models): the causal part's
+  // buffer and feature, each block's source (>= 0: that block of the causal feature; < 0: the
+  // future offset -source), the recorded sequence and the index of the frame being stepped.
+  bool lookahead_needed_ = false;
+  data::HistoryBuffer past_history_;
+  Eigen::VectorXd past_feature_, future_frame_;
+  std::vector<int> block_source_;
+  Eigen::MatrixXd lookahead_;
+  Eigen::Index frame_index_ = 0;
+  void build_feature();
   bool use_hmm_ = false;
   ActivityHmm hmm_;
   Eigen::VectorXd log_group_rows_;
