@@ -60,9 +60,16 @@ Fixture make(const CompoundModel::ParameterOverrides& overrides, const char* pat
   // Warm-up: a loaded model builds its regression grids at their first query (3-D: seconds),
   // which must not be timed as the first frame (with a 3-D model that one frame outlasted the
   // benchmark's minimum time, so BM_Track3D reported one iteration).
-  FrameEstimate est;
-  f.estimator->reset(1);
-  for (Eigen::Index t = 0; t < 30; ++t) f.estimator->step(f.stream.row(t).transpose(), est);
+  // An offline-only model (mode = offline stored, e.g. a readout history with future frames)
+  // warms up on a recorded piece; only BM_TrackOffline runs it.
+  if (f.estimator->causal()) {
+    FrameEstimate est;
+    f.estimator->reset(1);
+    for (Eigen::Index t = 0; t < 30; ++t) f.estimator->step(f.stream.row(t).transpose(), est);
+  } else {
+    std::vector<FrameEstimate> out;
+    f.estimator->estimate_sequence(f.stream.topRows(30), 1, out);
+  }
   return f;
 }
 
