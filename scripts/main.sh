@@ -31,9 +31,10 @@ echo "== 3/5 track $(basename "$sequence")"
 
 echo "== 4/5 evaluate default and temporal against the baselines on $fold (noisy)"
 # temporal = default + observation history + activity HMM (share/configs/temporal.ini); the
-# strongest causal baseline: kNN on [s_t, s_t-4, s_t-8] with an activity HMM (docs/evaluation.md).
+# causal lookup: kNN on [s_t, s_t-4, s_t-8] with an activity HMM, and the strongest causal baseline,
+# the same lookup self-calibrating as the tracker does (docs/evaluation.md).
 "$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on --out "$out/evaluation" \
-  --methods "default,temporal,nearest_neighbour,direct_regression,temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm]"
+  --methods "default,temporal,nearest_neighbour,direct_regression,temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm],temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm;temporal_lookup.self_calibration=neighbours]"
 
 echo "== 5/5 report of $(basename "$sequence")"
 "$bin/manitrack-report" --model "$out/model.mtm" --estimate "$out/estimate.csv" --truth "$sequence" --mass "$out/mass.csv" \
