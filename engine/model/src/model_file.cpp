@@ -337,12 +337,13 @@ struct Reader {
                                : (s.source < shared.size() && shared[s.source]->cols() == cols ? shared[s.source]->rows() : -1);
       if (src_rows < 0) fail("segment of '" + key + "' reads matrix " + std::to_string(s.source) + ", which is not an earlier " +
                              std::to_string(cols) + "-column matrix of " + what);
+      // The count first: count - 1 of a corrupt count (INT64_MIN) would overflow.
+      if (s.count < 1 || s.count > rows) fail("segment of '" + key + "' in " + what + " reaches outside its matrices");
       const std::int64_t last = s.count - 1;
       auto inside = [](std::int64_t first, std::int64_t step, std::int64_t last_k, std::int64_t n) {
         return first >= 0 && first < n && step >= -n && step <= n && first + step * last_k >= 0 && first + step * last_k < n;
       };
-      if (s.count < 1 || s.count > rows || !inside(s.dst_first, s.dst_step, last, rows) ||
-          !inside(s.src_first, s.src_step, last, src_rows))
+      if (!inside(s.dst_first, s.dst_step, last, rows) || !inside(s.src_first, s.src_step, last, src_rows))
         fail("segment of '" + key + "' in " + what + " reaches outside its matrices");
       for (std::int64_t k = 0; k < s.count; ++k) {
         char& c = covered[static_cast<std::size_t>(s.dst_first + s.dst_step * k)];
