@@ -358,26 +358,15 @@ void TemporalLookup::estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& 
     for (Eigen::Index t = 0; t < n; ++t) lookup(z.row(t).data(), out[static_cast<std::size_t>(t)]);
   } else {
     // Forward order: frame t's feature reads past frames as they were calibrated at their own
-    // time and the current and future frames with the current offsets; then frame t's residual
-    // enters the estimate. Edges clamp as ObservationHistory::features does.
-    const auto& offs = options_.history.offsets();
-    const Eigen::Index d = sensor_dim_;
-    z.resize(n, d * static_cast<Eigen::Index>(offs.size()));
-    Eigen::MatrixXd calibrated(n, d);
-    Eigen::VectorXd frame(d);
+    // time and the future ones with the current offsets; then frame t's residual enters the
+    // estimate. Edges clamp as ObservationHistory::features does.
+    z.resize(n, index_->dim());
+    data::HistoryBuffer history = data::HistoryBuffer::for_recording(options_.history, sensor_dim_);
     calibration_.reset();
     for (Eigen::Index t = 0; t < n; ++t) {
       calibration_.apply(sensors.row(t).transpose(), calibrated_);
-      calibrated.row(t) = calibrated_.transpose();
-      for (std::size_t i = 0; i < offs.size(); ++i) {
-        const Eigen::Index u = std::clamp<Eigen::Index>(t + offs[i], 0, n - 1);
-        if (u <= t) {
-          z.row(t).segment(static_cast<Eigen::Index>(i) * d, d) = calibrated.row(u);
-        } else {
-          calibration_.apply(sensors.row(u).transpose(), frame);
-          z.row(t).segment(static_cast<Eigen::Index>(i) * d, d) = frame.transpose();
-        }
-      }
+      history.push(calibrated_, sensors, &calibration_, feature_);
+      z.row(t) = feature_.transpose();
       lookup(z.row(t).data(), out[static_cast<std::size_t>(t)], reference_.data());
       calibration_.update(sensors.row(t).transpose(), reference_);
     }

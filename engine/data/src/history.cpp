@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "manitrack/data/self_calibration.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::data {
@@ -85,17 +86,44 @@ HistoryBuffer::HistoryBuffer(ObservationHistory history, Eigen::Index frame_dim)
   ring_.resize(history_.past() + 1, d_);
 }
 
+HistoryBuffer HistoryBuffer::for_recording(ObservationHistory history, Eigen::Index frame_dim) {
+  HistoryBuffer b;
+  b.history_ = std::move(history);
+  b.d_ = frame_dim;
+  b.ring_.resize(b.history_.past() + 1, frame_dim);
+  return b;
+}
+
 void HistoryBuffer::push(const Eigen::Ref<const Eigen::VectorXd>& frame, Eigen::Ref<Eigen::VectorXd> feature) {
+  if (!history_.causal())
+    throw Error("observation history '" + history_.to_string() +
+                "' reads future frames; a stream can only be given a causal one (offsets <= 0).");
+  push(frame, Eigen::MatrixXd(0, d_), nullptr, feature);
+}
+
+void HistoryBuffer::push(const Eigen::Ref<const Eigen::VectorXd>& frame, const Eigen::Ref<const Eigen::MatrixXd>& sequence,
+                         const SelfCalibration* future, Eigen::Ref<Eigen::VectorXd> feature) {
   if (frame.size() != d_ || feature.size() != feature_dim())
     throw Error("observation history: a frame of " + std::to_string(frame.size()) + " values (expected " +
                 std::to_string(d_) + ") or a feature buffer of " + std::to_string(feature.size()) + " (expected " +
                 std::to_string(feature_dim()) + ").");
+  if (!history_.causal() && (sequence.cols() != d_ || count_ >= sequence.rows()))
+    throw Error("observation history '" + history_.to_string() + "': frame " + std::to_string(count_) +
+                " is not in the recorded sequence (" + std::to_string(sequence.rows()) + " frames of " +
+                std::to_string(sequence.cols()) + " values) its future offsets read.");
   const Eigen::Index rows = ring_.rows();
   ring_.row(static_cast<Eigen::Index>(count_ % rows)) = frame.transpose();
   for (std::size_t k = 0; k < history_.size(); ++k) {
-    // Offset o reads frame count_ + o, or the first frame of the stream before it existed.
-    const long long src = std::max<long long>(0, count_ + history_.offsets()[k]);
-    feature.segment(d_ * static_cast<Eigen::Index>(k), d_) = ring_.row(static_cast<Eigen::Index>(src % rows)).transpose();
+    const int o = history_.offsets()[k];
+    auto block = feature.segment(d_ * static_cast<Eigen::Index>(k), d_);
+    if (o <= 0) {
+      // Offset o reads frame count_ + o, or the first frame of the stream before it existed.
+      const long long src = std::max<long long>(0, count_ + o);
+      block = ring_.row(static_cast<Eigen::Index>(src % rows)).transpose();
+    } else {
+      block = sequence.row(std::min<Eigen::Index>(static_cast<Eigen::Index>(count_ + o), sequence.rows() - 1)).transpose();
+      if (future) future->apply(block, block);
+    }
   }
   ++count_;
 }

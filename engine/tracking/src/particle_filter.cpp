@@ -53,31 +53,13 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     }
   }
   if (options_.pose_estimate == PoseEstimate::ReadoutBayes) {
-    const std::vector<int>& offsets = model_->readout_history.offsets();
-    lookahead_needed_ = !model_->readout_history.causal();
-    if (!lookahead_needed_) {
-      history_ = data::HistoryBuffer(model_->readout_history, ds_);
-    } else {
-      if (options_.mode != TrackerOptions::Mode::Offline)
-        throw Error("the model's readout history (" + model_->readout_history.to_string() + ") reads " +
-                    std::to_string(model_->readout_history.future()) + " future frames: it tracks recorded sequences "
-                    "only ([tracker] mode = offline); train with causal offsets ([train] readout_history <= 0) for "
-                    "online use");
-      std::vector<int> past;
-      for (const int o : offsets) {
-        if (o <= 0) {
-          block_source_.push_back(static_cast<int>(past.size()));
-          past.push_back(o);
-        } else {
-          block_source_.push_back(-o);
-        }
-      }
-      if (past.empty()) past.push_back(0);  // (its feature unused: every block is a future one)
-      past_history_ = data::HistoryBuffer(data::ObservationHistory(past), ds_);
-      past_feature_.resize(past_history_.feature_dim());
-      future_frame_.resize(ds_);
-    }
-    feature_.resize(ds_ * static_cast<Eigen::Index>(offsets.size()));
+    if (!model_->readout_history.causal() && options_.mode != TrackerOptions::Mode::Offline)
+      throw Error("the model's readout history (" + model_->readout_history.to_string() + ") reads " +
+                  std::to_string(model_->readout_history.future()) + " future frames: it tracks recorded sequences "
+                  "only ([tracker] mode = offline); train with causal offsets ([train] readout_history <= 0) for "
+                  "online use");
+    history_ = data::HistoryBuffer::for_recording(model_->readout_history, ds_);
+    feature_.resize(history_.feature_dim());
   }
   if (options_.self_calibration == TrackerOptions::SelfCalibration::Readout) {
     if (options_.pose_estimate != PoseEstimate::ReadoutBayes)
@@ -414,8 +396,6 @@ void ParticleFilter::reset(std::uint64_t seed) {
   have_previous_ = false;
   diag_ = {};
   history_.reset();
-  past_history_.reset();
-  frame_index_ = 0;
   last_seen_.setZero(ds_);
   missing_for_.setConstant(ds_, std::numeric_limits<int>::max() / 2);
   calibration_.reset();
@@ -431,32 +411,20 @@ void ParticleFilter::set_lookahead(const Eigen::Ref<const Eigen::MatrixXd>& sequ
   lookahead_ = sequence;
 }
 
-// The readout's feature of this frame: the history buffer's (causal models), or the causal
-// blocks from their buffer and the future ones from the recorded sequence, edges clamped as
-// ObservationHistory::features does.
+// The readout's feature of this frame; a history with future frames reads them from the recorded
+// sequence, with the current self-calibration offsets removed.
 void ParticleFilter::build_feature() {
-  if (!lookahead_needed_) {
+  if (!needs_lookahead()) {
     history_.push(completed_, feature_);
     return;
   }
-  if (frame_index_ >= lookahead_.rows())
+  if (history_.frames() >= lookahead_.rows())
     throw Error("the model's readout history (" + model_->readout_history.to_string() + ") reads future frames, but "
-                "frame " + std::to_string(frame_index_) + " is not in the sequence given to set_lookahead (" +
+                "frame " + std::to_string(history_.frames()) + " is not in the sequence given to set_lookahead (" +
                 std::to_string(lookahead_.rows()) + " frames): such a model tracks recorded sequences only "
                 "([tracker] mode = offline)");
-  past_history_.push(completed_, past_feature_);
   const bool calibrate = options_.self_calibration != TrackerOptions::SelfCalibration::None;
-  for (std::size_t i = 0; i < block_source_.size(); ++i) {
-    const Eigen::Index at = static_cast<Eigen::Index>(i) * ds_;
-    if (block_source_[i] >= 0) {
-      feature_.segment(at, ds_) = past_feature_.segment(block_source_[i] * ds_, ds_);
-      continue;
-    }
-    const Eigen::Index u = std::min<Eigen::Index>(frame_index_ - block_source_[i], lookahead_.rows() - 1);
-    future_frame_ = lookahead_.row(u).transpose();
-    if (calibrate) calibration_.apply(future_frame_, future_frame_);
-    feature_.segment(at, ds_) = future_frame_;
-  }
+  history_.push(completed_, lookahead_, calibrate ? &calibration_ : nullptr, feature_);
 }
 
 // self_calibration (TrackerOptions): after the frame's estimate, each observed column's residual to
@@ -868,7 +836,6 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   out.reinitialised = diag_.reinitialised;
   estimate(out);
   if (calibrate) update_offsets(s);
-  ++frame_index_;
 }
 
 // activity_model = hmm: the activity from the HMM over activities (evidence: the pooled readout's

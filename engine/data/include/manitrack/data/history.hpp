@@ -51,17 +51,28 @@ class ObservationHistory {
   std::vector<int> offsets_;
 };
 
-// Causal history of a stream, one frame at a time: push(s) appends the newest frame and writes
-// its feature (the same values ObservationHistory::features gives for that row of the whole
-// stream). Only causal histories; the buffer holds past() + 1 frames.
+class SelfCalibration;
+
+// History of a stream, one frame at a time: push(s) appends the newest frame and writes its
+// feature (the same values ObservationHistory::features gives for that row of the whole stream).
+// The buffer holds past() + 1 frames. A stream can only be given a causal history; one with
+// future offsets is for a recorded sequence (for_recording, and the second push).
 class HistoryBuffer {
  public:
   HistoryBuffer() = default;
   // Throws manitrack::Error if `history` is not causal.
   HistoryBuffer(ObservationHistory history, Eigen::Index frame_dim);
+  // Any history, future offsets included: push with the recorded sequence.
+  static HistoryBuffer for_recording(ObservationHistory history, Eigen::Index frame_dim);
   void reset() { count_ = 0; }
-  // `feature` must have frame_dim * history.size() entries.
+  // `feature` must have frame_dim * history.size() entries. Throws if the history is not causal.
   void push(const Eigen::Ref<const Eigen::VectorXd>& frame, Eigen::Ref<Eigen::VectorXd> feature);
+  // A recorded sequence: the pushed frame is row frames() of `sequence` as the caller prepared it
+  // (e.g. calibrated); each offset o > 0 reads row min(frames() + o, last) of `sequence` with
+  // `future`'s current offsets removed (nullptr: as recorded); offsets <= 0 read the pushed frames.
+  void push(const Eigen::Ref<const Eigen::VectorXd>& frame, const Eigen::Ref<const Eigen::MatrixXd>& sequence,
+            const SelfCalibration* future, Eigen::Ref<Eigen::VectorXd> feature);
+  long long frames() const { return count_; }  // pushed since reset
   const ObservationHistory& history() const { return history_; }
   Eigen::Index feature_dim() const { return d_ * static_cast<Eigen::Index>(history_.size()); }
 

@@ -81,7 +81,9 @@ class ParticleFilter {
   // enter the feature with the current self-calibration offsets removed, missing values missing.
   void set_lookahead(const Eigen::Ref<const Eigen::MatrixXd>& sequence);
   void clear_lookahead() { lookahead_.resize(0, 0); }
-  bool needs_lookahead() const { return lookahead_needed_; }
+  bool needs_lookahead() const {
+    return options_.pose_estimate == TrackerOptions::PoseEstimate::ReadoutBayes && !model_->readout_history.causal();
+  }
 
   // activity_model = hmm, per frame: the HMM's log evidence, the pooled readout's log kernel mass
   // and mean pose per activity, each manifold's weighted mean latent (rows; manifold m uses its
@@ -226,15 +228,8 @@ class ParticleFilter {
   // Observation history of the pooled readout (readout_bayes) and the activity HMM.
   data::HistoryBuffer history_;
   Eigen::VectorXd feature_;
-  // A readout history with future frames (positive offsets, offline models): the causal part's
-  // buffer and feature, each block's source (>= 0: that block of the causal feature; < 0: the
-  // future offset -source), the recorded sequence and the index of the frame being stepped.
-  bool lookahead_needed_ = false;
-  data::HistoryBuffer past_history_;
-  Eigen::VectorXd past_feature_, future_frame_;
-  std::vector<int> block_source_;
+  // A readout history with future frames (offline models): the recorded sequence they come from.
   Eigen::MatrixXd lookahead_;
-  Eigen::Index frame_index_ = 0;
   void build_feature();
   bool use_hmm_ = false;
   ActivityHmm hmm_;
