@@ -12,35 +12,20 @@
 #   done
 #   /usr/bin/python3 scripts/checks/offset_budget.py $D            # the budget (a few minutes)
 #   /usr/bin/python3 scripts/checks/offset_budget.py $D --online   # + causal self-calibration (~10 min)
-import glob
 import sys
 
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
+
+from synth_io import edist, history, seqs
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 root = args[0] if args else "/tmp/offsets"
 offsets = [0, -4, -8]
 
 
-def seqs(d):
-    out = []
-    for s_dir in sorted(glob.glob(d + "/take-*")):
-        s = np.loadtxt(s_dir + "/sensors.csv", delimiter=",", skiprows=1)[:, 1:]
-        p = np.loadtxt(s_dir + "/positions.csv", delimiter=",", skiprows=1)[:, 1:]
-        a = np.genfromtxt(s_dir + "/activity.csv", delimiter=",", skip_header=1, dtype=str)[:, 1]
-        out.append((s, p, np.r_[0, np.nonzero(a[1:] != a[:-1])[0] + 1, len(a)]))
-    return out
-
-
 def feat(s):
-    T = len(s)
-    return np.hstack([s[np.clip(np.arange(T) + o, 0, T - 1)] for o in offsets])
-
-
-def edist(P, Y):
-    J = P.shape[1] // 3
-    return np.linalg.norm((P - Y).reshape(len(P), J, 3), axis=2).mean()
+    return history(s, offsets)
 
 
 class Knn:

@@ -13,36 +13,20 @@
 #     $B/manitrack-synth --fold bandai-10/take-$k --out $D/take${k}clean --force
 #   done
 #   /usr/bin/python3 scripts/checks/readout_kernels.py $D
-import glob
 import sys
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+from synth_io import edist, history, seqs
 
 root = sys.argv[1] if len(sys.argv) > 1 else "/tmp/offsets"
 lags = [0, -4, -8]
 rng = np.random.default_rng(0)
 
 
-def seqs(d, noise=0.0):
-    out = []
-    for s_dir in sorted(glob.glob(d + "/take-*")):
-        s = np.loadtxt(s_dir + "/sensors.csv", delimiter=",", skiprows=1)[:, 1:]
-        p = np.loadtxt(s_dir + "/positions.csv", delimiter=",", skiprows=1)[:, 1:]
-        if noise:
-            s = s + rng.normal(0, noise, s.shape)
-        out.append((s, p))
-    return out
-
-
 def feat(s):
-    T = len(s)
-    return np.hstack([s[np.clip(np.arange(T) + o, 0, T - 1)] for o in lags])
-
-
-def edist(P, Y):
-    J = P.shape[1] // 3
-    return np.linalg.norm((P - Y).reshape(len(P), J, 3), axis=2).mean()
+    return history(s, lags)
 
 
 class Data:
@@ -75,8 +59,12 @@ def balloon(data, d, i, k, alpha):
     return nw(data, d, i, h)
 
 
-def load(takes, clean_noise):
-    return sum([seqs(f"{root}/take{k}clean", 2.0) if clean_noise else seqs(f"{root}/take{k}") for k in takes], [])
+def load(takes, clean_noise):  # (sensors, positions); calibrated training: clean + 2 degrees per frame
+    out = []
+    for k in takes:
+        for s, p, _ in seqs(f"{root}/take{k}clean" if clean_noise else f"{root}/take{k}"):
+            out.append((s + rng.normal(0, 2.0, s.shape) if clean_noise else s, p))
+    return out
 
 
 K = 300  # neighbours kept for the Gaussian kernels
