@@ -19,6 +19,7 @@
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/model_file.hpp"
 #include "manitrack/engine/registry.hpp"
+#include "manitrack/engine/sensor_fit_estimator.hpp"
 
 using namespace manitrack;
 using namespace manitrack::engine;
@@ -307,6 +308,48 @@ void BM_TrackOffline(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations() * n), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_TrackOffline)->Arg(1500)->Unit(benchmark::kMillisecond);
+
+// The model file as manitrack-track runs it (take_estimator: the stored [tracker] options and the
+// [sensor_fit] wrapper when the config has one; compare with BM_TrackActivityModel / BM_TrackOffline
+// in the same run for what the fit costs). /0: online, frame by frame (causal models only); /1: a
+// recorded sequence of 1500 frames at once (estimate_sequence); time per frame in both.
+void BM_TrackModelFile(benchmark::State& state) {
+  if (!have_model(state)) return;
+  static std::unique_ptr<Estimator> est = [] {
+    ModelFile file = read_model_file(model_path());
+    static const PluginRegistry registry;
+    return take_estimator(file, registry);
+  }();
+  const Fixture& f = stock();  // the same synthetic stream
+  state.SetLabel(dynamic_cast<const SensorFitEstimator*>(est.get()) ? "with [sensor_fit]" : "no [sensor_fit]");
+  if (state.range(0) == 0) {
+    if (!est->causal()) {
+      state.SkipWithError("an offline-only model: see BM_TrackModelFile/1");
+      return;
+    }
+    FrameEstimate out;
+    est->reset(1);
+    Eigen::Index t = 0;
+    for (auto _ : state) {
+      est->step(f.stream.row(t).transpose(), out);
+      benchmark::DoNotOptimize(out.pose.data());
+      if (++t == f.stream.rows()) t = 0;
+    }
+    state.SetItemsProcessed(state.iterations());
+    state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+    return;
+  }
+  const Eigen::Index n = std::min<Eigen::Index>(1500, f.stream.rows());
+  std::vector<FrameEstimate> out;
+  for (auto _ : state) {
+    est->estimate_sequence(f.stream.topRows(n), 1, out);
+    benchmark::DoNotOptimize(out.back().pose.data());
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * n), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_TrackModelFile)->DenseRange(0, 1)->Unit(benchmark::kMicrosecond);
 
 void BM_TrackExact(benchmark::State& state) {
   if (!have_model(state)) return;

@@ -12,6 +12,7 @@ add_library(manitrack_data STATIC
   src/ground_truth.cpp
   src/history.cpp
   src/self_calibration.cpp
+  src/sensor_fit.cpp
   src/dropout.cpp
   src/pose_bvh.cpp
   src/synthesis.cpp)

@@ -2,6 +2,7 @@
 add_library(manitrack_model STATIC
   src/compound_model.cpp
   src/model_file.cpp
+  src/sensor_fit_estimator.cpp
   src/session.cpp
   src/train.cpp)
 add_library(manitrack::model ALIAS manitrack_model)

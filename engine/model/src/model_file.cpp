@@ -16,6 +16,7 @@
 #include <map>
 
 #include "manitrack/engine/io.hpp"
+#include "manitrack/engine/sensor_fit_estimator.hpp"
 #include "manitrack/engine/registry.hpp"
 #include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/memory.hpp"
@@ -633,10 +634,22 @@ ModelFile read_model_file(const std::string& path) {
   return parse(bytes.data(), bytes.size(), path);
 }
 
+namespace {
+
+// [sensor_fit] of the config the model was trained with (model files before it have none: off).
+std::unique_ptr<Estimator> fitted(std::unique_ptr<Estimator> estimator, const ModelFile& model) {
+  if (model.config_text.empty()) return estimator;
+  const Config config = Config::from_string(model.config_text, model.method + " model's config");
+  return with_sensor_fit(std::move(estimator), SensorFitOptions::from(config), model.body, model.sensors.sensors,
+                         model.sensors.observation);
+}
+
+}  // namespace
+
 std::unique_ptr<Estimator> load_estimator(const ModelFile& model, const PluginRegistry& registry) {
   const MethodEntry& entry = find_method(model.method);
   try {
-    return entry.load(model.estimator, registry);
+    return fitted(entry.load(model.estimator, registry), model);
   } catch (const Error& e) {
     throw Error("cannot load the '" + model.method + "' model: " + e.what());
   }
@@ -647,7 +660,8 @@ std::unique_ptr<Estimator> take_estimator(ModelFile& model, const PluginRegistry
   StateArchive state = std::move(model.estimator);
   model.estimator = StateArchive();
   try {
-    return entry.load_owned ? entry.load_owned(std::move(state), registry) : entry.load(state, registry);
+    return fitted(entry.load_owned ? entry.load_owned(std::move(state), registry) : entry.load(state, registry),
+                  model);
   } catch (const Error& e) {
     throw Error("cannot load the '" + model.method + "' model: " + e.what());
   }

@@ -1,6 +1,7 @@
 #include "manitrack/engine/session.hpp"
 
 #include "manitrack/data/sensors.hpp"
+#include "manitrack/engine/sensor_fit_estimator.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::engine {
@@ -35,6 +36,9 @@ TrainedMethod train_method(const std::string& method, const TrainingSet& set, co
   out.file.sensors = sensors;
   out.file.body = set.recordings.front().body;
   out.estimator->save(out.file.estimator);
+  // After save: the wrapper trains nothing; the config text carries [sensor_fit] for the loader.
+  out.estimator = with_sensor_fit(std::move(out.estimator), SensorFitOptions::from(ctx.config), out.file.body,
+                                  sensors.sensors, sensors.observation);
   return out;
 }
 

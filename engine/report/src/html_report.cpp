@@ -198,7 +198,7 @@ SequenceView load_sequence_view(const engine::ModelFile& model, const std::strin
 }
 
 void add_prior_density(SequenceView& v, const engine::Estimator& estimator) {
-  const auto* compound = dynamic_cast<const engine::CompoundEstimator*>(&estimator);
+  const auto* compound = engine::estimator_as<engine::CompoundEstimator>(estimator);
   if (!compound) return;
   const engine::CompoundModel& model = compound->filter().model();
   constexpr int n = 48;

@@ -10,7 +10,7 @@ namespace manitrack::report {
 namespace {
 
 const engine::ParticleFilter& filter_of(const engine::Estimator& estimator) {
-  const auto* compound = dynamic_cast<const engine::CompoundEstimator*>(&estimator);
+  const auto* compound = engine::estimator_as<engine::CompoundEstimator>(estimator);
   if (!compound || compound->filter().model().manifolds.size() != estimator.activities().size()) {
     throw Error("the particle mass per activity exists only for the compound tracker (one manifold per activity); "
                 "this model's method is '" + estimator.method() + "'");

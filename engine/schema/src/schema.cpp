@@ -284,10 +284,48 @@ SectionSpec tracker_section() {
   return {"tracker", TrackerOptions::parameters(), "the switching particle filter (docs/method.md, Tracking: eq. 1-4)"};
 }
 
+// ------------------------------------------------------------------------------------ [sensor_fit]
+
+const OptionTable<SensorFitOptions>& SensorFitOptions::table() {
+  using O = SensorFitOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>("[sensor_fit]")
+          .real("fraction", &O::fraction,
+                "share of the way each sensed segment is turned toward what its sensor reads (forward "
+                "kinematics of the estimate; 0 = off, 1 = the sensor reads exactly the observation)",
+                "[0, 1]")
+          .choice("gain", &O::gain, {{"fixed", SensorFitOptions::Gain::Fixed}, {"adaptive", SensorFitOptions::Gain::Adaptive}},
+                  "fixed = every sensor turned by fraction; adaptive = per sensor 1 - 2 sensor_noise^2 / E[residual "
+                  "angle^2] (a Wiener gain; forgetting mean), at most fraction")
+          .real("sensor_noise", &O::sensor_noise, "gain = adaptive: the sensors' noise, degrees per angle and frame",
+                "(0, )")
+          .flag("self_calibration", &O::self_calibration,
+                "estimate the test sensors' mounting offsets online (forgetting mean of the residual to the "
+                "estimate's forward-kinematics reading) and remove them before the fit")
+          .real("self_calibration_halflife", &O::self_calibration_halflife,
+                "self_calibration: half-life of the forgetting mean of the residuals, frames", "(0, )")
+          .real("self_calibration_prior", &O::self_calibration_prior,
+                "self_calibration: pseudo-frames of zero offset in the mean (shrinks early estimates)", "[0, )")
+          .real("self_calibration_clip", &O::self_calibration_clip,
+                "self_calibration: a frame's residual is clipped to +-this (observation units)", "(0, )");
+  return t;
+}
+
+SensorFitOptions SensorFitOptions::from(const ParameterValues& values) { return table().parse(values); }
+
+SensorFitOptions SensorFitOptions::from(const Config& config) {
+  return from(section_values(config, sensor_fit_section()));
+}
+
+SectionSpec sensor_fit_section() {
+  return {"sensor_fit", SensorFitOptions::table().specs(),
+          "the estimated pose turned toward the sensors' readings (forward kinematics), any method"};
+}
+
 // ------------------------------------------------------------------------------- all four at once
 
 std::vector<SectionSpec> engine_sections() {
-  return {model_section(), data_section(), train_section(), tracker_section()};
+  return {model_section(), data_section(), train_section(), tracker_section(), sensor_fit_section()};
 }
 
 EngineOptions EngineOptions::from(const Config& config) {

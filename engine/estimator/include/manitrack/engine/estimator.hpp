@@ -104,7 +104,20 @@ class Estimator {
   // Fitted state; the method's `load` function restores it. Use put_nested() to store
   // plugin states inside it.
   virtual void save(StateArchive& archive) const = 0;
+  // An estimator that wraps a method (engine/model SensorFitEstimator: [sensor_fit]) returns it;
+  // a method itself returns nullptr. See estimator_as().
+  virtual const Estimator* wrapped() const { return nullptr; }
 };
+
+// `e`, or the method it wraps (and so on), as a T; nullptr when none is one. What code that needs
+// a method's own interface (the compound tracker's particle mass) uses instead of a dynamic_cast
+// on the estimator it was handed, which may be a wrapper.
+template <class T>
+const T* estimator_as(const Estimator& e) {
+  for (const Estimator* p = &e; p != nullptr; p = p->wrapped())
+    if (const T* typed = dynamic_cast<const T*>(p)) return typed;
+  return nullptr;
+}
 
 // What a train function gets besides the data.
 struct TrainContext {

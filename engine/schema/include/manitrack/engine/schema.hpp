@@ -292,8 +292,39 @@ struct TrackerOptions {
 };
 SectionSpec tracker_section();
 
+// ----------------------------------------------------------------------------------- [sensor_fit]
+// The pose every method estimates, moved toward what the sensors read through the body's forward
+// kinematics (data/sensor_fit.hpp, docs/method.md "Fitting the pose to the sensors"): any method
+// (the compound tracker, the baselines) can take it, so it is an engine section, applied by
+// engine/model's SensorFitEstimator around the trained method. fraction = 0 (the default) is off.
+// The test sensors' mounting offsets are estimated first, online (self_calibration = forward):
+// each column's residual between the raw reading and h(estimate), a forgetting mean (data
+// SelfCalibration) removed before the fit.
+struct SensorFitOptions {
+  enum class Gain { Fixed, Adaptive };
+  double fraction = 0;         // 0 = off; 1 = every sensed segment turned until its sensor reads s
+  // fixed: every sensor at `fraction`; adaptive: per sensor the gain of a scalar Wiener filter,
+  // 1 - (2 sensor_noise²) / E[θ²], θ the angle between the read and the estimate's up direction
+  // (E a forgetting mean with the calibration's half-life and its prior pseudo-frames at the noise
+  // level), at most `fraction`: a sensor whose residual is no larger than its noise leaves the
+  // estimate alone.
+  Gain gain = Gain::Fixed;
+  double sensor_noise = 2;     // degrees per angle and frame (the synthetic sensors' noise)
+  bool self_calibration = true;
+  double self_calibration_halflife = 34;
+  double self_calibration_prior = 20;
+  double self_calibration_clip = 20;
+
+  static const OptionTable<SensorFitOptions>& table();
+  static SensorFitOptions from(const ParameterValues& values);
+  static SensorFitOptions from(const Config& config);
+  bool enabled() const { return fraction > 0; }
+};
+SectionSpec sensor_fit_section();
+
 // ------------------------------------------------------------------------------- all four at once
-// Every engine section, in the order resolved_ini() prints them: [model], [data], [train], [tracker].
+// Every engine section, in the order resolved_ini() prints them: [model], [data], [train], [tracker],
+// [sensor_fit].
 std::vector<SectionSpec> engine_sections();
 
 // The four sections of a config, parsed (defaults filled in, every value checked; errors name
