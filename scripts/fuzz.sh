@@ -58,7 +58,7 @@ for t in "${targets[@]}"; do
     config) seeds+=("$root/share/configs") ;;
     model)
       mkdir -p "$work/seeds/model"
-      [ -e "$work/seeds/model/temporal_lookup.mtm" ] || "$build/fuzz/fuzz_model_seed" "$work/seeds/model"
+      [ -e "$work/seeds/model/sensor_fit.mtm" ] || "$build/fuzz/fuzz_model_seed" "$work/seeds/model"
       seeds+=("$work/seeds/model") ;;
   esac
   limit=(-max_total_time="$seconds")

@@ -31,10 +31,13 @@ echo "== 3/5 track $(basename "$sequence")"
 
 echo "== 4/5 evaluate default and temporal against the baselines on $fold (noisy)"
 # temporal = default + observation history + activity HMM (share/configs/temporal.ini); the
-# causal lookup: kNN on [s_t, s_t-4, s_t-8] with an activity HMM, and the strongest causal baseline,
-# the same lookup self-calibrating as the tracker does (docs/evaluation.md).
+# causal lookup: kNN on [s_t, s_t-4, s_t-8] with an activity HMM; the same lookup self-calibrating
+# as the tracker does; and the strongest causal baseline, that lookup with its pose fitted to the
+# sensors as default.ini fits the tracker's (docs/evaluation.md). Baselines named without a config
+# take default.ini's [sensor_fit] (on), so the plain ones say sensor_fit.fraction=0.
+lookup="temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm"
 "$bin/manitrack-evaluate" --config "$config" --split "$fold" --noise on --out "$out/evaluation" \
-  --methods "default,temporal,nearest_neighbour,direct_regression,temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm],temporal_lookup[temporal_lookup.offsets=0,-4,-8;temporal_lookup.activity=hmm;temporal_lookup.self_calibration=neighbours]"
+  --methods "default,temporal,nearest_neighbour[sensor_fit.fraction=0],direct_regression[sensor_fit.fraction=0],$lookup;sensor_fit.fraction=0],$lookup;temporal_lookup.self_calibration=neighbours;sensor_fit.fraction=0],$lookup;temporal_lookup.self_calibration=neighbours]"
 
 echo "== 5/5 report of $(basename "$sequence")"
 "$bin/manitrack-report" --model "$out/model.mtm" --estimate "$out/estimate.csv" --truth "$sequence" --mass "$out/mass.csv" \

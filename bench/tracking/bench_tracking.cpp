@@ -316,9 +316,14 @@ BENCHMARK(BM_TrackOffline)->Arg(1500)->Unit(benchmark::kMillisecond);
 void BM_TrackModelFile(benchmark::State& state) {
   if (!have_model(state)) return;
   static std::unique_ptr<Estimator> est = [] {
+    register_compound_methods();
     ModelFile file = read_model_file(model_path());
     static const PluginRegistry registry;
-    return take_estimator(file, registry);
+    std::unique_ptr<Estimator> e = take_estimator(file, registry);
+    // Warm-up as make() does (lazily built regression grids are not the per-frame cost).
+    std::vector<FrameEstimate> out;
+    e->estimate_sequence(stock().stream.topRows(30), 1, out);
+    return e;
   }();
   const Fixture& f = stock();  // the same synthetic stream
   state.SetLabel(dynamic_cast<const SensorFitEstimator*>(est.get()) ? "with [sensor_fit]" : "no [sensor_fit]");

@@ -121,8 +121,9 @@ void track_recorded(const engine::ModelFile& model, engine::Estimator& estimator
   if (!r.quiet) {
     char loaded[64] = "";
     if (r.load_seconds >= 0) std::snprintf(loaded, sizeof loaded, "; model loaded in %.3f s", r.load_seconds);
-    std::fprintf(stderr, "tracked %lld frames with '%s' in %.3f s (%.0f frames/s%s)%s%s\n", static_cast<long long>(n),
-                 estimator.method().c_str(), secs, n / std::max(secs, 1e-9), loaded,
+    std::fprintf(stderr, "tracked %lld frames with '%s in %.3f s (%.0f frames/s%s)%s%s\n", static_cast<long long>(n),
+                 (estimator.method() + (estimator.wrapped() ? "' + [sensor_fit]" : "'")).c_str(), secs,
+                 n / std::max(secs, 1e-9), loaded,
                  reinitialised ? ", re-initialised on " : "",
                  reinitialised ? (std::to_string(reinitialised) + " frame(s)").c_str() : "");
   }

@@ -95,9 +95,13 @@ std::unique_ptr<Estimator> with_sensor_fit(std::unique_ptr<Estimator> method, co
   if (!body)
     throw Error("[sensor_fit] fraction = " + std::to_string(options.fraction) +
                 ": fitting poses to the sensors needs the body model, and this model has none");
-  const data::SensorModel model(*body, sensors);
-  return std::make_unique<SensorFitEstimator>(std::move(method),
-                                              data::SensorPoseModel(std::move(body), model, observation), options);
+  try {
+    const data::SensorModel model(*body, sensors);
+    return std::make_unique<SensorFitEstimator>(std::move(method),
+                                                data::SensorPoseModel(std::move(body), model, observation), options);
+  } catch (const Error& e) {
+    throw Error(std::string("[sensor_fit]: ") + e.what());
+  }
 }
 
 }  // namespace manitrack::engine

@@ -27,7 +27,6 @@ class SensorFitEstimator final : public Estimator {
  public:
   SensorFitEstimator(std::unique_ptr<Estimator> method, data::SensorPoseModel sensors, SensorFitOptions options);
 
-  const Estimator& method_estimator() const { return *method_; }
   const SensorFitOptions& options() const { return options_; }
   // The current offset estimate (observation units, d_s); zeros when self_calibration is off.
   Eigen::VectorXd sensor_offsets() const;
