@@ -154,7 +154,7 @@ TEST_CASE("Poses written as BVH read back to the same pose vector (decode -> wri
   CHECK(lowest == Approx(0.0).margin(1e-6));
 }
 
-TEST_CASE("A skeleton without stored channels gets the default layout; bad input is refused", "[data][pose][bvh]") {
+TEST_CASE("A skeleton without stored channels gets the default layout, bad input is refused", "[data][pose][bvh]") {
   auto s = toy_skeleton();
   const Motion m = random_motion(s, 20, 0.3, 5);
   s->channels.clear();

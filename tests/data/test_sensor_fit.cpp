@@ -51,7 +51,7 @@ TEST_CASE("h(y) of the encoded motion reproduces the clean sensors the synthesis
   CHECK(worst < 1e-6);
 }
 
-TEST_CASE("fit: fraction 1 makes every sensor read the observation; 0 changes nothing; unsensed joints stay",
+TEST_CASE("fit: fraction 1 makes every sensor read the observation, 0 changes nothing, unsensed joints stay",
           "[data][sensor_fit][real]") {
   Wave w;
   if (!load_wave(w)) {
@@ -86,7 +86,7 @@ TEST_CASE("fit: fraction 1 makes every sensor read the observation; 0 changes no
   }
 }
 
-TEST_CASE("fit: a fraction turns a segment that share of the way; a missing value leaves its segment",
+TEST_CASE("fit: a fraction turns a segment that share of the way, a missing value leaves its segment",
           "[data][sensor_fit][real]") {
   Wave w;
   if (!load_wave(w)) {

@@ -62,7 +62,7 @@ TEST_CASE("Pitch/roll equal the z-y'-x'' angles of the sensor orientation, any y
   }
 }
 
-TEST_CASE("Gimbal lock: pitch +-90 is reported, roll is not recoverable; gravity stays continuous", "[data][sensors]") {
+TEST_CASE("Gimbal lock: pitch +-90 is reported, roll is not recoverable, gravity stays continuous", "[data][sensors]") {
   // Two orientations at pitch 90 with different roll are the same up direction.
   const Eigen::Vector2d a = pitch_roll_from_orientation(from_ypr_zup(0, 90, 0));
   const Eigen::Vector2d b = pitch_roll_from_orientation(from_ypr_zup(0, 90, 60));

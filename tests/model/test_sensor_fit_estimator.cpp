@@ -24,22 +24,36 @@ namespace {
 // Returns a fixed table of poses, one per step (the "method" whose output is fitted).
 class TablePoses final : public Estimator {
  public:
-  TablePoses(Eigen::MatrixXd poses, Eigen::Index sensor_dim) : poses_(std::move(poses)), sensor_dim_(sensor_dim) {}
+  TablePoses(Eigen::MatrixXd poses, Eigen::Index sensor_dim, bool causal = true)
+      : poses_(std::move(poses)), sensor_dim_(sensor_dim), causal_(causal) {}
+  bool causal() const override { return causal_; }
+  void estimate_sequence(const Eigen::Ref<const Eigen::MatrixXd>& s, std::uint64_t seed,
+                         std::vector<FrameEstimate>& out) override {
+    // An "offline" table runs its rows without step() (which an offline method refuses).
+    reset(seed);
+    out.resize(s.rows());
+    for (Eigen::Index t = 0; t < s.rows(); ++t) next(out[t]);
+  }
   std::string method() const override { return "table"; }
   const std::vector<std::string>& activities() const override { return activities_; }
   Eigen::Index sensor_dim() const override { return sensor_dim_; }
   Eigen::Index pose_dim() const override { return poses_.cols(); }
   void reset(std::uint64_t) override { t_ = 0; }
   void step(const Eigen::Ref<const Eigen::VectorXd>&, FrameEstimate& out) override {
-    out.activity = 0;
-    out.confidence = 1;
-    out.pose = poses_.row(std::min<Eigen::Index>(t_++, poses_.rows() - 1)).transpose();
+    if (!causal_) throw manitrack::Error("offline table: use estimate_sequence");
+    next(out);
   }
   void save(StateArchive&) const override {}
 
  private:
+  void next(FrameEstimate& out) {
+    out.activity = 0;
+    out.confidence = 1;
+    out.pose = poses_.row(std::min<Eigen::Index>(t_++, poses_.rows() - 1)).transpose();
+  }
   Eigen::MatrixXd poses_;
   Eigen::Index sensor_dim_;
+  bool causal_;
   Eigen::Index t_ = 0;
   std::vector<std::string> activities_{"wave"};
 };
@@ -58,8 +72,8 @@ bool load_clip(Clip& c, const std::string& name = "wave-left-hand_normal_001") {
   return true;
 }
 
-std::unique_ptr<Estimator> wrap(const Clip& c, const Eigen::MatrixXd& poses, SensorFitOptions o) {
-  return with_sensor_fit(std::make_unique<TablePoses>(poses, c.rec.sensors.cols()), o, c.rec.body, c.specs,
+std::unique_ptr<Estimator> wrap(const Clip& c, const Eigen::MatrixXd& poses, SensorFitOptions o, bool causal = true) {
+  return with_sensor_fit(std::make_unique<TablePoses>(poses, c.rec.sensors.cols(), causal), o, c.rec.body, c.specs,
                          data::Observation::PitchRoll);
 }
 
@@ -119,7 +133,7 @@ TEST_CASE("sensor_fit: the online offset estimate finds a constant mounting offs
   CHECK(worst_gap(model, raw_est, c.rec.sensors, settled) > 1.5);
 }
 
-TEST_CASE("sensor_fit: step and estimate_sequence agree; activity and confidence are the method's", "[sensor_fit]") {
+TEST_CASE("sensor_fit: step and estimate_sequence agree, activity and confidence are the method's", "[sensor_fit]") {
   Clip c;
   if (!load_clip(c)) {
     WARN("real data not found: skipped");
@@ -157,6 +171,41 @@ TEST_CASE("sensor_fit: step and estimate_sequence agree; activity and confidence
   CHECK((after - truth).norm() < 0.9 * (before - truth).norm());
 }
 
+TEST_CASE("sensor_fit: offline_pass = two_sided calibrates an offline method's first frames from the later ones",
+          "[sensor_fit]") {
+  Clip c;
+  if (!load_clip(c)) {
+    WARN("real data not found: skipped");
+    return;
+  }
+  Eigen::VectorXd offset(c.rec.sensors.cols());
+  for (Eigen::Index j = 0; j < offset.size(); ++j) offset(j) = j % 2 ? -2.0 : 3.0;
+  const Eigen::MatrixXd s = c.rec.sensors.rowwise() + offset.transpose();
+  const data::SensorPoseModel model(c.rec.body, data::SensorModel(*c.rec.body, c.specs), data::Observation::PitchRoll);
+  SensorFitOptions o;
+  o.fraction = 1;
+  std::vector<FrameEstimate> forward, two_sided, causal_two_sided, causal_forward;
+  wrap(c, c.rec.poses, o, false)->estimate_sequence(s, 1, forward);
+  o.offline_pass = SensorFitOptions::OfflinePass::TwoSided;
+  wrap(c, c.rec.poses, o, false)->estimate_sequence(s, 1, two_sided);
+  // The first 20 frames: the forward pass has seen almost nothing and fits the offsets; the
+  // two-sided one knows them from the rest of the recording (shrunk by its prior only).
+  auto gap = [&](const std::vector<FrameEstimate>& est) {
+    double sum = 0;
+    for (Eigen::Index t = 0; t < 20; ++t)
+      sum += (model.observe(est[t].pose) - c.rec.sensors.row(t).transpose()).cwiseAbs().mean();
+    return sum / 20;
+  };
+  INFO("mean gap to the clean reading, frames 0-19: forward " << gap(forward) << ", two-sided " << gap(two_sided));
+  CHECK(gap(two_sided) < 0.5 * gap(forward));
+  CHECK(gap(two_sided) < 1.0);
+  // A causal method's sequence stays its online estimates, whatever offline_pass says.
+  wrap(c, c.rec.poses, o)->estimate_sequence(s, 1, causal_two_sided);
+  o.offline_pass = SensorFitOptions::OfflinePass::Forward;
+  wrap(c, c.rec.poses, o)->estimate_sequence(s, 1, causal_forward);
+  for (std::size_t t = 0; t < causal_forward.size(); ++t) CHECK(causal_two_sided[t].pose == causal_forward[t].pose);
+}
+
 TEST_CASE("sensor_fit: the adaptive gain leaves an estimate whose residual is within the sensor noise",
           "[sensor_fit]") {
   Clip c;
@@ -192,7 +241,7 @@ TEST_CASE("sensor_fit: the adaptive gain leaves an estimate whose residual is wi
   CHECK(adaptive_moves < 0.01 * fixed_moves);
 }
 
-TEST_CASE("sensor_fit: off by default; a model file brings the wrapper back with its config", "[sensor_fit]") {
+TEST_CASE("sensor_fit: off by default, and a model file brings the wrapper back with its config", "[sensor_fit]") {
   Clip a, b;
   if (!load_clip(a) || !load_clip(b, "walk_normal_001")) {
     WARN("real data not found: skipped");

@@ -1,6 +1,8 @@
 #include "manitrack/engine/sensor_fit_estimator.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "manitrack/sdk/error.hpp"
 
@@ -84,7 +86,89 @@ void SensorFitEstimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixX
   calibration_.reset();
   residual_sum_.setZero();
   residual_weight_.setZero();
-  for (Eigen::Index t = 0; t < sensors.rows(); ++t) fit(sensors.row(t).transpose(), out[t]);
+  if (method_->causal() || options_.offline_pass == SensorFitOptions::OfflinePass::Forward) {
+    // A causal method's sequence is its online estimates, and so is their fit.
+    for (Eigen::Index t = 0; t < sensors.rows(); ++t) fit(sensors.row(t).transpose(), out[t]);
+    return;
+  }
+  fit_two_sided(sensors, out);
+}
+
+namespace {
+
+// Σ_k λ^|t-k| v_k over the frames with a finite v_k (and the matching weights Σ λ^|t-k|), per
+// column: a forward and a backward forgetting sum, frame t counted once.
+void two_sided_sums(const Eigen::MatrixXd& v, double lambda, Eigen::MatrixXd& sum, Eigen::MatrixXd& weight) {
+  const Eigen::Index T = v.rows(), C = v.cols();
+  Eigen::MatrixXd fs = Eigen::MatrixXd::Zero(T, C), fw = fs, bs = fs, bw = fs;
+  for (Eigen::Index j = 0; j < C; ++j) {
+    double s = 0, w = 0;
+    for (Eigen::Index t = 0; t < T; ++t) {
+      s *= lambda;
+      w *= lambda;
+      if (std::isfinite(v(t, j))) s += v(t, j), w += 1;
+      fs(t, j) = s, fw(t, j) = w;
+    }
+    s = 0, w = 0;
+    for (Eigen::Index t = T - 1; t >= 0; --t) {
+      s *= lambda;
+      w *= lambda;
+      if (std::isfinite(v(t, j))) s += v(t, j), w += 1;
+      bs(t, j) = s, bw(t, j) = w;
+    }
+  }
+  const Eigen::MatrixXd own = v.unaryExpr([](double x) { return std::isfinite(x) ? x : 0.0; });
+  const Eigen::MatrixXd seen = v.unaryExpr([](double x) { return std::isfinite(x) ? 1.0 : 0.0; });
+  sum = fs + bs - own;
+  weight = fw + bw - seen;
+}
+
+}  // namespace
+
+void SensorFitEstimator::fit_two_sided(const Eigen::Ref<const Eigen::MatrixXd>& sensors,
+                                       std::vector<FrameEstimate>& out) {
+  const Eigen::Index T = sensors.rows(), C = sensors.cols();
+  const bool angles = sensors_.observation() == data::Observation::PitchRoll;
+  // Residuals to the method's estimates, clipped as the forgetting mean clips them.
+  Eigen::MatrixXd r = Eigen::MatrixXd::Constant(T, C, std::numeric_limits<double>::quiet_NaN());
+  for (Eigen::Index t = 0; t < T; ++t) {
+    if (out[t].pose.size() != sensors_.body().pose_dim()) continue;
+    const Eigen::VectorXd h = sensors_.observe(out[t].pose);
+    for (Eigen::Index j = 0; j < C; ++j) {
+      const double s = sensors(t, j);
+      if (!std::isfinite(s)) continue;
+      const double d = angles ? std::remainder(s - h(j), 360.0) : s - h(j);
+      r(t, j) = std::clamp(d, -options_.self_calibration_clip, options_.self_calibration_clip);
+    }
+  }
+  Eigen::MatrixXd offsets = Eigen::MatrixXd::Zero(T, C);
+  if (options_.self_calibration) {
+    Eigen::MatrixXd sum, weight;
+    two_sided_sums(r, decay_, sum, weight);
+    offsets = sum.array() / (weight.array() + options_.self_calibration_prior);
+  }
+  Eigen::MatrixXd calibrated = sensors - offsets;  // NaN stays NaN
+  // The adaptive gain's E[θ²], two-sided as well, its prior at the noise level.
+  const double noise = 2 * std::pow(options_.sensor_noise * M_PI / 180, 2);
+  Eigen::MatrixXd gains = Eigen::MatrixXd::Constant(T, sensors_.sensors(), options_.fraction);
+  if (options_.gain == SensorFitOptions::Gain::Adaptive) {
+    Eigen::MatrixXd theta2 = Eigen::MatrixXd::Constant(T, sensors_.sensors(), std::numeric_limits<double>::quiet_NaN());
+    for (Eigen::Index t = 0; t < T; ++t) {
+      if (out[t].pose.size() != sensors_.body().pose_dim()) continue;
+      theta2.row(t) = sensors_.residual_angles(calibrated.row(t).transpose(), out[t].pose).array().square().transpose();
+    }
+    Eigen::MatrixXd sum, weight;
+    two_sided_sums(theta2, decay_, sum, weight);
+    const double prior = options_.self_calibration_prior;
+    for (Eigen::Index t = 0; t < T; ++t)
+      for (int i = 0; i < sensors_.sensors(); ++i) {
+        const double mean = weight(t, i) + prior > 0 ? (sum(t, i) + prior * noise) / (weight(t, i) + prior) : 0;
+        gains(t, i) = mean > noise ? std::min(options_.fraction, 1 - noise / mean) : 0;
+      }
+  }
+  for (Eigen::Index t = 0; t < T; ++t)
+    if (out[t].pose.size() == sensors_.body().pose_dim())
+      sensors_.fit(calibrated.row(t).transpose(), gains.row(t).transpose(), out[t].pose);
 }
 
 std::unique_ptr<Estimator> with_sensor_fit(std::unique_ptr<Estimator> method, const SensorFitOptions& options,

@@ -299,6 +299,11 @@ const OptionTable<SensorFitOptions>& SensorFitOptions::table() {
                   "angle^2] (a Wiener gain; forgetting mean), at most fraction")
           .real("sensor_noise", &O::sensor_noise, "gain = adaptive: the sensors' noise, degrees per angle and frame",
                 "(0, )")
+          .choice("offline_pass", &O::offline_pass,
+                  {{"forward", SensorFitOptions::OfflinePass::Forward},
+                   {"two_sided", SensorFitOptions::OfflinePass::TwoSided}},
+                  "an offline method's recorded sequence: forward = the online pass; two_sided = the offsets and "
+                  "the adaptive gain from past and future frames")
           .flag("self_calibration", &O::self_calibration,
                 "estimate the test sensors' mounting offsets online (forgetting mean of the residual to the "
                 "estimate's forward-kinematics reading) and remove them before the fit")

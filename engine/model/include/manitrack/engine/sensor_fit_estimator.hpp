@@ -7,7 +7,8 @@
 // kinematics reading of the method's own estimate, enters a forgetting mean per column
 // (data::SelfCalibration) after frame t; frame t is fitted to s_t minus the offsets of frames
 // before it (causal). In estimate_sequence the same pass runs forward over the method's estimates
-// of the whole sequence (offline methods included).
+// of the whole sequence; for an offline method, offline_pass = two_sided takes the offsets (and the
+// adaptive gain's E[θ²]) from a forgetting mean over the past and the future frames instead.
 //
 // The wrapper owns nothing that is trained: save() writes the method's own state, and the model
 // file's config text carries [sensor_fit], so with_sensor_fit() rebuilds the same wrapper when a
@@ -56,6 +57,8 @@ class SensorFitEstimator final : public Estimator {
   double decay_ = 1;
 
   void fit(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out);
+  // offline_pass = two_sided on an offline method's sequence: offsets and E[θ²] from every frame.
+  void fit_two_sided(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::vector<FrameEstimate>& out);
 };
 
 // `method` wrapped when `options` is enabled (and returned as it is otherwise). The body and the

@@ -310,6 +310,11 @@ struct SensorFitOptions {
   // estimate alone.
   Gain gain = Gain::Fixed;
   double sensor_noise = 2;     // degrees per angle and frame (the synthetic sensors' noise)
+  // An offline method's recorded sequence (estimate_sequence): forward = the online pass over it;
+  // two_sided = offsets and E[θ²] from a forgetting mean over past and future frames (Σ λ^|t-k|).
+  // Causal methods always take the forward pass (their sequence equals their online estimates).
+  enum class OfflinePass { Forward, TwoSided };
+  OfflinePass offline_pass = OfflinePass::Forward;
   bool self_calibration = true;
   double self_calibration_halflife = 34;
   double self_calibration_prior = 20;
