@@ -84,6 +84,17 @@ std::vector<FrameEstimate> run(Estimator& e, const Eigen::MatrixXd& s) {
   return out;
 }
 
+// A mounting offset per column: +3 degrees on every pitch, -2 on every roll.
+Eigen::VectorXd constant_offset(const Clip& c) {
+  Eigen::VectorXd offset(c.rec.sensors.cols());
+  for (Eigen::Index j = 0; j < offset.size(); ++j) offset(j) = j % 2 ? -2.0 : 3.0;
+  return offset;
+}
+
+data::SensorPoseModel pose_model(const Clip& c) {
+  return data::SensorPoseModel(c.rec.body, data::SensorModel(*c.rec.body, c.specs), data::Observation::PitchRoll);
+}
+
 // Largest reading gap (degrees, on the circle) between h(pose) and `s` over the last frames.
 double worst_gap(const data::SensorPoseModel& m, const std::vector<FrameEstimate>& est, const Eigen::MatrixXd& s,
                  Eigen::Index from) {
@@ -105,8 +116,7 @@ TEST_CASE("sensor_fit: the online offset estimate finds a constant mounting offs
     return;
   }
   // The method knows the true pose; the sensors read it with a constant offset per column.
-  Eigen::VectorXd offset(c.rec.sensors.cols());
-  for (Eigen::Index j = 0; j < offset.size(); ++j) offset(j) = j % 2 ? -2.0 : 3.0;
+  const Eigen::VectorXd offset = constant_offset(c);
   const Eigen::MatrixXd s = c.rec.sensors.rowwise() + offset.transpose();
   SensorFitOptions o;
   o.fraction = 1;
@@ -121,7 +131,7 @@ TEST_CASE("sensor_fit: the online offset estimate finds a constant mounting offs
   const Eigen::VectorXd expected = offset * (w / (w + o.self_calibration_prior));
   INFO("offsets found: " << found.transpose() << "; expected " << expected.transpose());
   CHECK((found - expected).cwiseAbs().maxCoeff() < 0.05 * 3.0);
-  const data::SensorPoseModel model(c.rec.body, data::SensorModel(*c.rec.body, c.specs), data::Observation::PitchRoll);
+  const data::SensorPoseModel model = pose_model(c);
   // After the estimate settles, the fitted pose reads the clean sensors, not the offset ones.
   const Eigen::Index settled = s.rows() - 100;
   CHECK(worst_gap(model, est, c.rec.sensors, settled) < 1.0);
@@ -178,10 +188,9 @@ TEST_CASE("sensor_fit: offline_pass = two_sided calibrates an offline method's f
     WARN("real data not found: skipped");
     return;
   }
-  Eigen::VectorXd offset(c.rec.sensors.cols());
-  for (Eigen::Index j = 0; j < offset.size(); ++j) offset(j) = j % 2 ? -2.0 : 3.0;
+  const Eigen::VectorXd offset = constant_offset(c);
   const Eigen::MatrixXd s = c.rec.sensors.rowwise() + offset.transpose();
-  const data::SensorPoseModel model(c.rec.body, data::SensorModel(*c.rec.body, c.specs), data::Observation::PitchRoll);
+  const data::SensorPoseModel model = pose_model(c);
   SensorFitOptions o;
   o.fraction = 1;
   std::vector<FrameEstimate> forward, two_sided, causal_two_sided, causal_forward;

@@ -34,10 +34,28 @@ SensorPoseModel::SensorPoseModel(std::shared_ptr<const BodyModel> body, const Se
     segment_.push_back(j);
     mounting_.push_back(sensors.mounting(i));
   }
+  for (int j : segment_) {
+    std::vector<int> below;
+    for (int x : order_)
+      if (sk.is_ancestor(j, x)) below.push_back(x);  // j itself first: parents precede children
+    subtree_.push_back(std::move(below));
+  }
   sensor_order_.resize(segment_.size());
   std::iota(sensor_order_.begin(), sensor_order_.end(), 0);
   std::stable_sort(sensor_order_.begin(), sensor_order_.end(),
                    [&](int a, int b) { return position[segment_[a]] < position[segment_[b]]; });
+}
+
+void SensorPoseModel::update_global(const Eigen::Ref<const Eigen::VectorXd>& y, int j,
+                                    std::vector<Eigen::Quaterniond>& g) const {
+  const BodyModel& b = *body_;
+  if (j == b.joints()[0]) {
+    g[j] = (rotvec_exp(Eigen::Vector3d(y(0), 0.0, y(1))) * reference_[j]).normalized();
+    return;
+  }
+  const int k = slot_[j];
+  const Eigen::Quaterniond local = k > 0 ? reference_[j] * rotvec_exp(y.segment<3>(b.pose_offset(k))) : reference_[j];
+  g[j] = (g[b.skeleton().parents[j]] * local).normalized();
 }
 
 void SensorPoseModel::globals(const Eigen::Ref<const Eigen::VectorXd>& y, std::vector<Eigen::Quaterniond>& g) const {
@@ -45,19 +63,8 @@ void SensorPoseModel::globals(const Eigen::Ref<const Eigen::VectorXd>& y, std::v
   if (y.size() != b.pose_dim())
     throw Error("SensorPoseModel: a pose has " + std::to_string(y.size()) + " values, expected d_y = " +
                 std::to_string(b.pose_dim()));
-  const Skeleton& sk = b.skeleton();
-  g.resize(sk.size());
-  const int pelvis = b.joints()[0];
-  for (int j : order_) {
-    if (j == pelvis) {
-      g[j] = (rotvec_exp(Eigen::Vector3d(y(0), 0.0, y(1))) * reference_[j]).normalized();
-      continue;
-    }
-    const int k = slot_[j];
-    const Eigen::Quaterniond local =
-        k > 0 ? reference_[j] * rotvec_exp(y.segment<3>(b.pose_offset(k))) : reference_[j];
-    g[j] = (g[sk.parents[j]] * local).normalized();
-  }
+  g.resize(b.skeleton().size());
+  for (int j : order_) update_global(y, j, g);
 }
 
 Eigen::VectorXd SensorPoseModel::observe(const Eigen::Ref<const Eigen::VectorXd>& y) const {
@@ -126,11 +133,11 @@ void SensorPoseModel::fit(const Eigen::Ref<const Eigen::VectorXd>& s, const Eige
   const BodyModel& b = *body_;
   const Skeleton& sk = b.skeleton();
   std::vector<Eigen::Quaterniond> g;
+  globals(y, g);
   for (int i : sensor_order_) {
     const double fraction = fractions(i);
     Eigen::Vector3d observed;
     if (fraction == 0 || !observed_up(s, i, observed)) continue;
-    globals(y, g);  // after the corrections of the segments above this one
     const int j = segment_[i];
     const Eigen::Quaterniond q = g[j] * mounting_[i];              // sensor -> world
     const Eigen::Vector3d predicted = q.conjugate() * Eigen::Vector3d::UnitY();
@@ -141,6 +148,8 @@ void SensorPoseModel::fit(const Eigen::Ref<const Eigen::VectorXd>& s, const Eige
     const Eigen::Quaterniond segment_global = (q * r.conjugate() * mounting_[i].conjugate()).normalized();
     const Eigen::Quaterniond local = g[sk.parents[j]].conjugate() * segment_global;
     y.segment<3>(b.pose_offset(slot_[j])) = rotvec_log(reference_[j].conjugate() * local);
+    // The segment and everything below it turn; the sensors further down read the turned pose.
+    for (int x : subtree_[i]) update_global(y, x, g);
   }
 }
 

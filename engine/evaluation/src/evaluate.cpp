@@ -14,6 +14,7 @@
 #include "manitrack/engine/compound_model.hpp"
 #include "manitrack/engine/estimator.hpp"
 #include "manitrack/engine/sensor_fit_estimator.hpp"
+#include "manitrack/engine/session.hpp"
 #include "manitrack/engine/train.hpp"
 #include "manitrack/evaluation/run.hpp"
 #include "manitrack/sdk/error.hpp"
@@ -177,11 +178,9 @@ Report evaluate(const std::vector<MethodSpec>& methods, const EvaluateOptions& o
         estimator = engine::find_method(spec.method).train(set, ctx);
         // [sensor_fit] is the engine's, around whichever method was trained (as a model file
         // loads it).
-        estimator = engine::with_sensor_fit(
-            std::move(estimator), engine::SensorFitOptions::from(spec.config), set.recordings.front().body,
-            options.fold_options.sensors.empty() ? data::skeleton_profile(fold.train.front().source).sensors
-                                                 : options.fold_options.sensors,
-            options.fold_options.observation);
+        const engine::SensorSetup sensors = engine::sensor_setup(fold.train.front(), options.fold_options);
+        estimator = engine::with_sensor_fit(std::move(estimator), engine::SensorFitOptions::from(spec.config),
+                                            set.recordings.front().body, sensors.sensors, sensors.observation);
       } catch (const Error& e) {
         // Several columns and folds run in one process: say which one failed.
         throw Error(tag + ": training failed: " + e.what());

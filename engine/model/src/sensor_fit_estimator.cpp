@@ -25,9 +25,11 @@ SensorFitEstimator::SensorFitEstimator(std::unique_ptr<Estimator> method, data::
   calibration_ = data::SelfCalibration(method_->sensor_dim(), c);
   calibrated_.resize(method_->sensor_dim());
   fractions_ = Eigen::VectorXd::Constant(sensors_.sensors(), options_.fraction);
-  residual_sum_ = Eigen::VectorXd::Zero(sensors_.sensors());
-  residual_weight_ = Eigen::VectorXd::Zero(sensors_.sensors());
-  decay_ = std::exp2(-1.0 / options_.self_calibration_halflife);
+  // E[θ²] is the same forgetting mean as the offsets, over θ² - 2σ² (its prior pseudo-frames at the
+  // noise level); θ² <= π², so nothing is clipped.
+  c.clip = M_PI * M_PI;
+  excess_power_ = data::SelfCalibration(sensors_.sensors(), c);
+  noise_power_ = Eigen::VectorXd::Constant(sensors_.sensors(), 2 * std::pow(options_.sensor_noise * M_PI / 180, 2));
 }
 
 Eigen::VectorXd SensorFitEstimator::sensor_offsets() const {
@@ -37,8 +39,7 @@ Eigen::VectorXd SensorFitEstimator::sensor_offsets() const {
 void SensorFitEstimator::reset(std::uint64_t seed) {
   method_->reset(seed);
   calibration_.reset();
-  residual_sum_.setZero();
-  residual_weight_.setZero();
+  excess_power_.reset();
 }
 
 void SensorFitEstimator::fit(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
@@ -46,33 +47,30 @@ void SensorFitEstimator::fit(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEs
   if (options_.self_calibration) calibration_.apply(s, calibrated_);
   else calibrated_ = s;
   // h(ŷ): the reading of the method's own estimate, before it is fitted (a residual measured
-  // after the fit would shrink toward zero and hide the offset). Angles are taken on the circle
-  // (a roll of 179 against -179 is 2 degrees, not 358).
-  predicted_ = sensors_.observe(out.pose);
-  const bool angles = sensors_.observation() == data::Observation::PitchRoll;
-  for (Eigen::Index j = 0; j < s.size(); ++j)
-    if (angles && std::isfinite(s(j))) predicted_(j) = s(j) - std::remainder(s(j) - predicted_(j), 360.0);
+  // after the fit would shrink toward zero and hide the offset).
+  if (options_.self_calibration) {
+    predicted_ = sensors_.observe(out.pose);
+    for (Eigen::Index j = 0; j < s.size(); ++j)
+      if (std::isfinite(s(j))) predicted_(j) = s(j) - residual(s(j), predicted_(j));
+  }
   if (options_.gain == SensorFitOptions::Gain::Adaptive) {
     // Wiener gain per sensor from the residual angles of this frame and the past.
     const Eigen::VectorXd theta = sensors_.residual_angles(calibrated_, out.pose);
-    const double noise = 2 * std::pow(options_.sensor_noise * M_PI / 180, 2);
-    for (int i = 0; i < sensors_.sensors(); ++i) {
-      residual_sum_(i) *= decay_;
-      residual_weight_(i) *= decay_;
-      if (std::isfinite(theta(i))) {
-        residual_sum_(i) += theta(i) * theta(i);
-        residual_weight_(i) += 1;
-      }
-      // The calibration's prior pseudo-frames enter at the noise level: no gain until the residuals
-      // show more than noise.
-      const double prior = options_.self_calibration_prior;
-      const double mean = residual_weight_(i) + prior > 0
-                              ? (residual_sum_(i) + prior * noise) / (residual_weight_(i) + prior) : 0;
-      fractions_(i) = mean > noise ? std::min(options_.fraction, 1 - noise / mean) : 0;
-    }
+    excess_power_.update(theta.array().square().matrix(), noise_power_);
+    const Eigen::VectorXd power = excess_power_.offsets() + noise_power_;
+    for (int i = 0; i < sensors_.sensors(); ++i)
+      fractions_(i) = gain(power(i), noise_power_(i));
   }
   sensors_.fit(calibrated_, fractions_, out.pose);
   if (options_.self_calibration) calibration_.update(s, predicted_);
+}
+
+double SensorFitEstimator::residual(double s, double h) const {
+  return sensors_.observation() == data::Observation::PitchRoll ? std::remainder(s - h, 360.0) : s - h;
+}
+
+double SensorFitEstimator::gain(double power, double noise) const {
+  return power > noise ? std::min(options_.fraction, 1 - noise / power) : 0;
 }
 
 void SensorFitEstimator::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out) {
@@ -84,8 +82,7 @@ void SensorFitEstimator::estimate_sequence(const Eigen::Ref<const Eigen::MatrixX
                                            std::vector<FrameEstimate>& out) {
   method_->estimate_sequence(sensors, seed, out);
   calibration_.reset();
-  residual_sum_.setZero();
-  residual_weight_.setZero();
+  excess_power_.reset();
   if (method_->causal() || options_.offline_pass == SensorFitOptions::OfflinePass::Forward) {
     // A causal method's sequence is its online estimates, and so is their fit.
     for (Eigen::Index t = 0; t < sensors.rows(); ++t) fit(sensors.row(t).transpose(), out[t]);
@@ -128,7 +125,7 @@ void two_sided_sums(const Eigen::MatrixXd& v, double lambda, Eigen::MatrixXd& su
 void SensorFitEstimator::fit_two_sided(const Eigen::Ref<const Eigen::MatrixXd>& sensors,
                                        std::vector<FrameEstimate>& out) {
   const Eigen::Index T = sensors.rows(), C = sensors.cols();
-  const bool angles = sensors_.observation() == data::Observation::PitchRoll;
+  const double decay = std::exp2(-1.0 / options_.self_calibration_halflife);
   // Residuals to the method's estimates, clipped as the forgetting mean clips them.
   Eigen::MatrixXd r = Eigen::MatrixXd::Constant(T, C, std::numeric_limits<double>::quiet_NaN());
   for (Eigen::Index t = 0; t < T; ++t) {
@@ -137,19 +134,18 @@ void SensorFitEstimator::fit_two_sided(const Eigen::Ref<const Eigen::MatrixXd>& 
     for (Eigen::Index j = 0; j < C; ++j) {
       const double s = sensors(t, j);
       if (!std::isfinite(s)) continue;
-      const double d = angles ? std::remainder(s - h(j), 360.0) : s - h(j);
-      r(t, j) = std::clamp(d, -options_.self_calibration_clip, options_.self_calibration_clip);
+      r(t, j) = std::clamp(residual(s, h(j)), -options_.self_calibration_clip, options_.self_calibration_clip);
     }
   }
   Eigen::MatrixXd offsets = Eigen::MatrixXd::Zero(T, C);
   if (options_.self_calibration) {
     Eigen::MatrixXd sum, weight;
-    two_sided_sums(r, decay_, sum, weight);
+    two_sided_sums(r, decay, sum, weight);
     offsets = sum.array() / (weight.array() + options_.self_calibration_prior);
   }
   Eigen::MatrixXd calibrated = sensors - offsets;  // NaN stays NaN
   // The adaptive gain's E[θ²], two-sided as well, its prior at the noise level.
-  const double noise = 2 * std::pow(options_.sensor_noise * M_PI / 180, 2);
+  const double noise = noise_power_(0);
   Eigen::MatrixXd gains = Eigen::MatrixXd::Constant(T, sensors_.sensors(), options_.fraction);
   if (options_.gain == SensorFitOptions::Gain::Adaptive) {
     Eigen::MatrixXd theta2 = Eigen::MatrixXd::Constant(T, sensors_.sensors(), std::numeric_limits<double>::quiet_NaN());
@@ -158,13 +154,11 @@ void SensorFitEstimator::fit_two_sided(const Eigen::Ref<const Eigen::MatrixXd>& 
       theta2.row(t) = sensors_.residual_angles(calibrated.row(t).transpose(), out[t].pose).array().square().transpose();
     }
     Eigen::MatrixXd sum, weight;
-    two_sided_sums(theta2, decay_, sum, weight);
+    two_sided_sums(theta2, decay, sum, weight);
     const double prior = options_.self_calibration_prior;
     for (Eigen::Index t = 0; t < T; ++t)
-      for (int i = 0; i < sensors_.sensors(); ++i) {
-        const double mean = weight(t, i) + prior > 0 ? (sum(t, i) + prior * noise) / (weight(t, i) + prior) : 0;
-        gains(t, i) = mean > noise ? std::min(options_.fraction, 1 - noise / mean) : 0;
-      }
+      for (int i = 0; i < sensors_.sensors(); ++i)
+        gains(t, i) = gain((sum(t, i) + prior * noise) / (weight(t, i) + prior), noise);
   }
   for (Eigen::Index t = 0; t < T; ++t)
     if (out[t].pose.size() == sensors_.body().pose_dim())

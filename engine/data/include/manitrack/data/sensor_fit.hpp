@@ -59,11 +59,14 @@ class SensorPoseModel {
   std::vector<int> slot_;              // skeleton joint -> index in the joint set, -1 = outside
   std::vector<int> sensor_order_;      // sensors sorted by their segment's position in order_
   std::vector<int> segment_;           // per sensor: skeleton index of its segment
+  std::vector<std::vector<int>> subtree_;  // per sensor: its segment and the joints below, parents first
   std::vector<Eigen::Quaterniond> mounting_;  // per sensor: sensor -> segment
   std::vector<Eigen::Quaterniond> reference_;  // per skeleton joint: local reference rotation
 
   // Global rotations (heading-free) of every joint of the subtree for pose y.
   void globals(const Eigen::Ref<const Eigen::VectorXd>& y, std::vector<Eigen::Quaterniond>& g) const;
+  // g[j] from its parent's (already current) global rotation and j's local rotation in y.
+  void update_global(const Eigen::Ref<const Eigen::VectorXd>& y, int j, std::vector<Eigen::Quaterniond>& g) const;
   // Up direction (sensor coordinates) read by sensor i from observation s; false when missing.
   bool observed_up(const Eigen::Ref<const Eigen::VectorXd>& s, int i, Eigen::Vector3d& up) const;
 };

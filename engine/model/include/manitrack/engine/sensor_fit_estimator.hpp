@@ -52,11 +52,15 @@ class SensorFitEstimator final : public Estimator {
   data::SensorPoseModel sensors_;
   SensorFitOptions options_;
   data::SelfCalibration calibration_;
+  data::SelfCalibration excess_power_;  // gain = adaptive: per sensor the forgetting mean of θ² - 2σ²
+  Eigen::VectorXd noise_power_;          // 2σ² (radians²) per sensor
   Eigen::VectorXd calibrated_, predicted_, fractions_;  // per-frame scratch
-  Eigen::VectorXd residual_sum_, residual_weight_;      // gain = adaptive: forgetting E[θ²] per sensor
-  double decay_ = 1;
 
   void fit(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstimate& out);
+  // s - h per column, on the circle for angles (a roll of 179 against -179 is 2 degrees, not 358).
+  double residual(double s, double h) const;
+  // The Wiener gain for a residual power E[θ²] against the noise 2σ², at most `fraction`.
+  double gain(double power, double noise) const;
   // offline_pass = two_sided on an offline method's sequence: offsets and E[θ²] from every frame.
   void fit_two_sided(const Eigen::Ref<const Eigen::MatrixXd>& sensors, std::vector<FrameEstimate>& out);
 };
