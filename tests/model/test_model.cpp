@@ -700,6 +700,41 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
   }
 }
 
+// hmm_evidence_weight = 0 means the HMM hears the filter's particle mass alone. The density term
+// must then vanish, not become 0 * log 0 = NaN for an activity whose kernels are all cut off near
+// the feature: the evidence floor turned that NaN into -30 nats, a hidden density gate that
+// excluded such activities whatever their particle mass.
+TEST_CASE("activity_model = hmm with hmm_evidence_weight = 0 reads the particle mass alone", "[model]") {
+  const Trained& t = trained("compound", pooled_readout());
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  TrackerOptions o = compound.options();
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Hmm;
+  o.hmm_evidence_weight = 0;
+  o.hmm_filter_weight = 1;
+  o.self_calibration = TrackerOptions::SelfCalibration::None;
+  o.validate();
+  ParticleFilter filter(std::shared_ptr<const CompoundModel>(&compound.model(), [](const CompoundModel*) {}), o);
+  const int m = static_cast<int>(compound.model().manifolds.size());
+  // The test stream, then the same frames pushed far outside one activity's sensor range, where
+  // the kd-tree cuts off every kernel of at least one activity.
+  const Eigen::MatrixXd s = synthetic_set::test_stream(40);
+  Eigen::MatrixXd stream(2 * s.rows(), s.cols());
+  stream << s, s.array() + 60.0;
+  filter.reset(5);
+  FrameEstimate e;
+  int cut_off = 0;
+  for (Eigen::Index f = 0; f < stream.rows(); ++f) {
+    filter.step(stream.row(f).transpose(), e);
+    const auto& frame = filter.hmm_frame();
+    for (int a = 0; a < m; ++a) cut_off += !std::isfinite(frame.log_mass[a]);
+    // evidence = log(mass + 1e-3): finite for every activity, and the masses sum to 1.
+    REQUIRE(frame.evidence.allFinite());
+    CHECK(frame.evidence.array().exp().sum() == Approx(1.0 + m * 1e-3).epsilon(1e-9));
+  }
+  CHECK(cut_off > 0);  // the case the floor used to turn into a gate did occur
+}
+
 // A centred readout history ([train] readout_history with positive offsets) makes an offline-only
 // model: the offline pass reads the future frames from the recorded sequence, online use is refused.
 TEST_CASE("a readout history with future frames tracks recorded sequences only, and reads their future", "[model]") {

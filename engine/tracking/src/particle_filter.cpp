@@ -865,7 +865,13 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
     model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
     frame_.log_mass = group_log_mass_.row(0).transpose();
     reference_ready_ = true;
-    frame_.evidence = options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_);
+    // Weight 0 means no density term at all: 0 * log 0 would be NaN for an activity without
+    // kernel support near the feature, and the floor below would then exclude that activity,
+    // a hidden density gate.
+    if (options_.hmm_evidence_weight > 0)
+      frame_.evidence = options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_);
+    else
+      frame_.evidence.setZero();
   } else {
     // A missing value: the pooled readout cannot be asked; only the filter speaks (if it may).
     frame_.log_mass.setConstant(kNegInf);
