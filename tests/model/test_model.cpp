@@ -714,6 +714,11 @@ TEST_CASE("activity_model = hmm with hmm_evidence_weight = 0 reads the particle 
   o.hmm_filter_weight = 1;
   o.self_calibration = TrackerOptions::SelfCalibration::None;
   o.validate();
+  {
+    TrackerOptions deaf = o;  // no evidence at all: refused, not a constant activity
+    deaf.hmm_filter_weight = 0;
+    CHECK_THROWS_WITH(deaf.validate(), Catch::Contains("hmm_evidence_weight and hmm_filter_weight are both 0"));
+  }
   ParticleFilter filter(std::shared_ptr<const CompoundModel>(&compound.model(), [](const CompoundModel*) {}), o);
   const int m = static_cast<int>(compound.model().manifolds.size());
   // The test stream, then the same frames pushed far outside one activity's sensor range, where

@@ -274,6 +274,10 @@ void TrackerOptions::validate() const {
   if (activity_model == ActivityModel::Hmm && pose_estimate != PoseEstimate::ReadoutBayes)
     throw Error("[tracker] activity_model = hmm: needs pose_estimate = readout_bayes (the HMM's evidence comes from "
                 "the pooled readout's per-activity kernel sums), found pose_estimate = " + name(pose_estimate));
+  if (activity_model == ActivityModel::Hmm && !(hmm_evidence_weight > 0) && !(hmm_filter_weight > 0))
+    throw Error("[tracker] activity_model = hmm: hmm_evidence_weight and hmm_filter_weight are both 0, so the HMM "
+                "hears no evidence and would report its first activity forever; set hmm_evidence_weight > 0 (the "
+                "activity densities) or hmm_filter_weight > 0 (the filter's particle mass)");
   if (activity_model == ActivityModel::Bank && pose_estimate != PoseEstimate::ReadoutBayes &&
       pose_estimate != PoseEstimate::Latent)
     throw Error("[tracker] activity_model = bank: needs pose_estimate = readout_bayes (the pooled readout weighted "
