@@ -68,3 +68,70 @@ TEST_CASE("observation histories refuse what they cannot honour") {
   CHECK(h.past() == 8);
   CHECK(ObservationHistory::parse("-6,0,6", "here").future() == 6);
 }
+
+TEST_CASE("a direction item reads the unit direction of the last L frames' change, scaled and floored") {
+  const double scale = ObservationHistory::kDirectionScale, floor = ObservationHistory::kDirectionFloor;
+  Eigen::MatrixXd s(6, 2);
+  s << 0, 0,     //
+      30, 40,    // |change from frame 0| = 50 > floor: a unit vector
+      3, 4,      // |change from frame 1| = 45
+      6, 8,      // |change from frame 2| = 5 < floor: shortened, divided by the floor
+      6, 8,      // no change
+      100, 0;
+  const ObservationHistory h = ObservationHistory::parse("d1,0", "here");
+  CHECK(h.to_string() == "0,d1");  // frame blocks first, whatever the order in the text
+  CHECK(h.size() == 2);
+  CHECK(h.past() == 1);
+  CHECK(h.causal());
+  CHECK_FALSE(h.is_current_only());
+  const Eigen::MatrixXd f = h.features(s);
+  REQUIRE(f.cols() == 4);
+  CHECK(f.leftCols(2) == s);
+  CHECK(f.row(0).tail(2).isZero());  // no history yet: the first frame is its own past
+  CHECK(f(1, 2) == Approx(scale * 0.6));
+  CHECK(f(1, 3) == Approx(scale * 0.8));
+  CHECK(f.row(1).tail(2).norm() == Approx(scale));
+  CHECK(f(2, 2) == Approx(scale * -27.0 / 45.0));
+  CHECK(f(3, 2) == Approx(scale * 3.0 / floor));
+  CHECK(f(3, 3) == Approx(scale * 4.0 / floor));
+  CHECK(f.row(4).tail(2).isZero());
+  // The same motion done twice as fast reads the same direction; a constant offset cancels.
+  Eigen::MatrixXd slow(5, 1), fast(3, 1);
+  slow << 0, 10, 20, 30, 40;
+  fast << 0, 20, 40;
+  const ObservationHistory d1 = ObservationHistory::parse("0,d1", "here");
+  CHECK(d1.features(slow)(3, 1) == Approx(d1.features(fast)(1, 1)));
+  CHECK((d1.features(slow.array() + 7.0).col(1) - d1.features(slow).col(1)).cwiseAbs().maxCoeff() < 1e-12);
+
+  SECTION("a stream gives the same features one frame at a time, missing values included") {
+    Eigen::MatrixXd r = 20 * Eigen::MatrixXd::Random(30, 3);
+    r(9, 2) = std::nan("");
+    const ObservationHistory hist = ObservationHistory::parse("0,-4,d3,d8", "here");
+    REQUIRE(hist.past() == 8);
+    const Eigen::MatrixXd whole = hist.features(r);
+    REQUIRE(whole.cols() == 12);
+    HistoryBuffer buffer(hist, 3);
+    Eigen::VectorXd z(12);
+    for (Eigen::Index t = 0; t < r.rows(); ++t) {
+      buffer.push(r.row(t).transpose(), z);
+      for (Eigen::Index j = 0; j < 12; ++j) {
+        if (std::isnan(whole(t, j))) {
+          CHECK(std::isnan(z[j]));
+        } else {
+          CHECK(z[j] == Approx(whole(t, j)).margin(1e-12));
+        }
+      }
+    }
+    // Frame 9's missing value: its d3 block is missing whole (frames 9 and 12 read it too).
+    CHECK(whole.row(9).segment(6, 3).array().isNaN().all());
+    CHECK(whole.row(12).segment(6, 3).array().isNaN().all());
+    CHECK(whole.row(11).segment(6, 3).allFinite());
+  }
+  SECTION("refusals name the item") {
+    CHECK_THROWS_WITH(ObservationHistory::parse("0,d0", "here"), Catch::Contains("d0") && Catch::Contains("1..300"));
+    CHECK_THROWS_WITH(ObservationHistory::parse("0,d-8", "here"), Catch::Contains("direction items dL"));
+    CHECK_THROWS_WITH(ObservationHistory::parse("0,d8,d8", "here"), Catch::Contains("d8 is given twice"));
+    CHECK_THROWS_WITH(ObservationHistory::parse("0,dx", "here"), Catch::Contains("'0,dx'"));
+    CHECK_THROWS_WITH(ObservationHistory::parse("d8", "here"), Catch::Contains("at least one frame offset"));
+  }
+}

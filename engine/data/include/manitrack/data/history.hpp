@@ -5,11 +5,21 @@
 // past only), "-6,0,6" give [s_{t-6}, s_t, s_{t+6}] (centred: needs 6 future frames, so only for
 // recorded data or with a 6-frame latency).
 //
+// A direction item "dL" (L > 0 frames) adds where the sensors are heading rather than where they
+// were: kDirectionScale * (s_t - s_{t-L}) / max(|s_t - s_{t-L}|, kDirectionFloor), the unit
+// direction of the last L frames' change (shorter below the floor, where the change is the
+// sensors' noise: 12 values of 2-degree noise differ by about 10 degrees). It is the same for a
+// slow and a fast performance of a motion, and a constant mounting offset cancels in it, which is
+// why it generalises to styles the training data lack where [s_t, s_t-4, s_t-8] does not
+// (docs/results.md section 20). Direction blocks come after the frame blocks in the feature,
+// wherever they stand in the text: "0,-4,d8" and "d8,0,-4" are the same history ("0,-4,d8").
+//
 // Sequence edges: a frame before the first (or after the last) is replaced by the first (last)
 // frame of the sequence, i.e. the index t+o is clamped to [0, n-1]. At the start of a stream
 // "no history yet" thus reads as "the person held still", which is what the training features
 // see at the start of each training recording too (they are built per recording, clamped the
-// same way). Missing values (NaN) stay missing in every feature that reads them.
+// same way). Missing values (NaN) stay missing in every feature that reads them (a direction
+// block reads every column of its two frames).
 #pragma once
 
 #include <string>
@@ -22,23 +32,30 @@ namespace manitrack::data {
 class ObservationHistory {
  public:
   ObservationHistory() : offsets_{0} {}  // s_t alone
-  // Offsets in the order they are concatenated; at least one, each within +-kMaxOffset, no
-  // repeats. Throws manitrack::Error saying what is wrong.
-  explicit ObservationHistory(std::vector<int> offsets);
-  // Parses "0,-4,-8" (integers separated by commas, blanks allowed). `where` prefixes the
-  // error message (e.g. "default.ini:12: [train] readout_history").
+  // Frame offsets in the order they are concatenated, then direction lags; at least one frame
+  // offset, each within +-kMaxOffset, lags in 1..kMaxOffset, no repeats. Throws manitrack::Error
+  // saying what is wrong.
+  explicit ObservationHistory(std::vector<int> offsets, std::vector<int> direction_lags = {});
+  // Parses "0,-4,-8" or "0,-4,d8" (integers and dL items separated by commas, blanks allowed).
+  // `where` prefixes the error message (e.g. "default.ini:12: [train] readout_history").
   static ObservationHistory parse(const std::string& text, const std::string& where);
 
   static constexpr int kMaxOffset = 300;
+  static constexpr double kDirectionScale = 60;  // a unit direction weighs like 60 degrees of reading
+  static constexpr double kDirectionFloor = 10;  // degrees: changes below it are shortened, not stretched
 
+  // The frame offsets (the blocks that copy a frame), in feature order.
   const std::vector<int>& offsets() const { return offsets_; }
-  std::size_t size() const { return offsets_.size(); }
+  // The direction items' lags L (blocks after the frame blocks), in feature order.
+  const std::vector<int>& direction_lags() const { return directions_; }
+  // Blocks of frame_dim values in a feature: frame offsets plus direction items.
+  std::size_t size() const { return offsets_.size() + directions_.size(); }
   // True when no offset is positive (online use needs no future frame).
   bool causal() const { return future() == 0; }
   int future() const;  // largest positive offset (0 if none): the latency of online use
-  int past() const;    // largest negative offset, as a positive number
-  bool is_current_only() const { return offsets_.size() == 1 && offsets_[0] == 0; }
-  std::string to_string() const;  // "0,-4,-8"
+  int past() const;    // frames read before the current one (offsets and direction lags)
+  bool is_current_only() const { return offsets_.size() == 1 && offsets_[0] == 0 && directions_.empty(); }
+  std::string to_string() const;  // "0,-4,-8" or "0,-4,d8"
 
   // Features of every row of `frames` (n x d) -> n x (d * size()), edges clamped as above.
   Eigen::MatrixXd features(const Eigen::Ref<const Eigen::MatrixXd>& frames) const;
@@ -49,6 +66,7 @@ class ObservationHistory {
 
  private:
   std::vector<int> offsets_;
+  std::vector<int> directions_;
 };
 
 class SelfCalibration;
