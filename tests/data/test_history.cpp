@@ -9,6 +9,22 @@ using namespace manitrack;
 using data::HistoryBuffer;
 using data::ObservationHistory;
 
+namespace {
+
+// A buffer's feature of frame t against row t of the whole stream's features: missing where it is
+// missing, equal (to rounding: a direction block divides) elsewhere.
+void check_same_feature(const Eigen::VectorXd& z, const Eigen::MatrixXd& whole, Eigen::Index t) {
+  for (Eigen::Index j = 0; j < z.size(); ++j) {
+    if (std::isnan(whole(t, j))) {
+      CHECK(std::isnan(z[j]));
+    } else {
+      CHECK(z[j] == Approx(whole(t, j)).margin(1e-12));
+    }
+  }
+}
+
+}  // namespace
+
 TEST_CASE("history features read s_{t+o} with the index clamped at the sequence edges") {
   Eigen::MatrixXd s(5, 1);
   s << 10, 11, 12, 13, 14;
@@ -44,13 +60,7 @@ TEST_CASE("a history buffer gives the same features one frame at a time as the w
     buffer.reset();
     for (Eigen::Index t = 0; t < s.rows(); ++t) {
       buffer.push(s.row(t).transpose(), z);
-      for (Eigen::Index j = 0; j < 9; ++j) {
-        if (std::isnan(whole(t, j))) {
-          CHECK(std::isnan(z[j]));
-        } else {
-          CHECK(z[j] == whole(t, j));
-        }
-      }
+      check_same_feature(z, whole, t);
     }
   }
 }
@@ -114,13 +124,7 @@ TEST_CASE("a direction item reads the unit direction of the last L frames' chang
     Eigen::VectorXd z(12);
     for (Eigen::Index t = 0; t < r.rows(); ++t) {
       buffer.push(r.row(t).transpose(), z);
-      for (Eigen::Index j = 0; j < 12; ++j) {
-        if (std::isnan(whole(t, j))) {
-          CHECK(std::isnan(z[j]));
-        } else {
-          CHECK(z[j] == Approx(whole(t, j)).margin(1e-12));
-        }
-      }
+      check_same_feature(z, whole, t);
     }
     // Frame 9's missing value: its d3 block is missing whole (frames 9 and 12 read it too).
     CHECK(whole.row(9).segment(6, 3).array().isNaN().all());
