@@ -12,13 +12,13 @@ using data::ObservationHistory;
 namespace {
 
 // A buffer's feature of frame t against row t of the whole stream's features: missing where it is
-// missing, equal (to rounding: a direction block divides) elsewhere.
+// missing, equal elsewhere (both compute a direction block with the same arithmetic).
 void check_same_feature(const Eigen::VectorXd& z, const Eigen::MatrixXd& whole, Eigen::Index t) {
   for (Eigen::Index j = 0; j < z.size(); ++j) {
     if (std::isnan(whole(t, j))) {
       CHECK(std::isnan(z[j]));
     } else {
-      CHECK(z[j] == Approx(whole(t, j)).margin(1e-12));
+      CHECK(z[j] == whole(t, j));
     }
   }
 }
@@ -105,13 +105,22 @@ TEST_CASE("a direction item reads the unit direction of the last L frames' chang
   CHECK(f(3, 2) == Approx(scale * 3.0 / floor));
   CHECK(f(3, 3) == Approx(scale * 4.0 / floor));
   CHECK(f.row(4).tail(2).isZero());
-  // The same motion done twice as fast reads the same direction; a constant offset cancels.
-  Eigen::MatrixXd slow(5, 1), fast(3, 1);
-  slow << 0, 10, 20, 30, 40;
-  fast << 0, 20, 40;
+  // The same curved motion (an arc of radius 400 degrees) done at two speeds: the raw change of the
+  // last frame differs by a factor 2, its direction only by half the chord's turn (0.025 rad). A
+  // constant offset (a remounted sensor) cancels.
+  Eigen::MatrixXd slow(41, 2), fast(21, 2);
+  for (int t = 0; t <= 40; ++t) slow.row(t) << 400 * std::cos(0.05 * t), 400 * std::sin(0.05 * t);
+  for (int t = 0; t <= 20; ++t) fast.row(t) = slow.row(2 * t);
   const ObservationHistory d1 = ObservationHistory::parse("0,d1", "here");
-  CHECK(d1.features(slow)(3, 1) == Approx(d1.features(fast)(1, 1)));
-  CHECK((d1.features(slow.array() + 7.0).col(1) - d1.features(slow).col(1)).cwiseAbs().maxCoeff() < 1e-12);
+  const Eigen::MatrixXd fs = d1.features(slow), ff = d1.features(fast);
+  for (int t = 1; t <= 20; ++t) {
+    const Eigen::Vector2d a = fs.row(2 * t).tail(2), b = ff.row(t).tail(2);  // the same point of the arc
+    CHECK((slow.row(2 * t) - slow.row(2 * t - 1)).norm() == Approx(0.5 * (fast.row(t) - fast.row(t - 1)).norm()).epsilon(1e-3));
+    CHECK(a.norm() == Approx(scale));  // both changes are above the floor: unit directions
+    CHECK(b.norm() == Approx(scale));
+    CHECK(std::acos(std::min(1.0, a.dot(b) / (scale * scale))) == Approx(0.025).margin(1e-6));
+  }
+  CHECK((d1.features(slow.array() + 7.0).rightCols(2) - fs.rightCols(2)).cwiseAbs().maxCoeff() < 1e-9);
 
   SECTION("a stream gives the same features one frame at a time, missing values included") {
     Eigen::MatrixXd r = 20 * Eigen::MatrixXd::Random(30, 3);
@@ -136,6 +145,8 @@ TEST_CASE("a direction item reads the unit direction of the last L frames' chang
     CHECK_THROWS_WITH(ObservationHistory::parse("0,d-8", "here"), Catch::Contains("direction items dL"));
     CHECK_THROWS_WITH(ObservationHistory::parse("0,d8,d8", "here"), Catch::Contains("d8 is given twice"));
     CHECK_THROWS_WITH(ObservationHistory::parse("0,dx", "here"), Catch::Contains("'0,dx'"));
+    for (const char* bad : {"0,d 8", "0,d+8", "0,d", "0,D8", "0,d8x"})
+      CHECK_THROWS_WITH(ObservationHistory::parse(bad, "here"), Catch::Contains("direction items dL"));
     CHECK_THROWS_WITH(ObservationHistory::parse("d8", "here"), Catch::Contains("at least one frame offset"));
   }
 }

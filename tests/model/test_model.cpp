@@ -717,7 +717,14 @@ TEST_CASE("activity_model = hmm with hmm_evidence_weight = 0 reads the particle 
   {
     TrackerOptions deaf = o;  // no evidence at all: refused, not a constant activity
     deaf.hmm_filter_weight = 0;
-    CHECK_THROWS_WITH(deaf.validate(), Catch::Contains("hmm_evidence_weight and hmm_filter_weight are both 0"));
+    CHECK_THROWS_WITH(deaf.validate(), Catch::Contains("hmm_evidence_weight and hmm_filter_weight are all 0") &&
+                                           Catch::Contains("retrain"));
+    deaf.activity_model = TrackerOptions::ActivityModel::Bank;  // the bank hears its filters' likelihoods
+    deaf.bank_evidence_weight = 0.3;
+    CHECK_NOTHROW(deaf.validate());
+    deaf.bank_evidence_weight = 0;
+    CHECK_THROWS_WITH(deaf.validate(), Catch::Contains("activity_model = bank") &&
+                                           Catch::Contains("bank_evidence_weight are all 0"));
   }
   ParticleFilter filter(std::shared_ptr<const CompoundModel>(&compound.model(), [](const CompoundModel*) {}), o);
   const int m = static_cast<int>(compound.model().manifolds.size());

@@ -53,7 +53,8 @@ int majority(const int* labels, std::size_t n, int prefer, std::vector<int>& cou
 engine::SectionSpec TemporalLookupOptions::section() {
   return {kSection,
           {{"offsets", ParameterType::String, "0",
-            "frame offsets of the history feature, e.g. '0,-4,-8' (causal) or '-6,0,6' (centred, offline)", {}},
+            "frame offsets of the history feature, e.g. '0,-4,-8' (causal) or '-6,0,6' (centred, offline), and "
+            "direction items dL (the unit direction of s_t - s_t-L, e.g. '0,-4,-8,d8')", {}},
            {"k", ParameterType::Int, "10", "neighbours averaged (weights 1/distance) for the pose; 1 = nearest", {}},
            {"activity", ParameterType::String, "nearest", "nearest label, majority vote over a window, or an HMM",
             {"nearest", "vote", "hmm"}},
@@ -159,9 +160,9 @@ std::unique_ptr<TemporalLookup> TemporalLookup::train(const engine::TrainingSet&
   out->sensor_columns_ = set.sensor_columns;
   out->sensor_dim_ = set.recordings.front().sensors.cols();
   if (out->sensor_dim_ * static_cast<Eigen::Index>(out->options_.history.size()) > 63)
-    throw Error("temporal_lookup: " + std::to_string(out->options_.history.size()) + " offsets of " +
-                std::to_string(out->sensor_dim_) + " sensor values make a feature of more than 63 values; use fewer "
-                "offsets.");
+    throw Error("temporal_lookup: " + std::to_string(out->options_.history.size()) + " history blocks (offsets and "
+                "direction items) of " + std::to_string(out->sensor_dim_) + " sensor values make a feature of more "
+                "than 63 values; use fewer.");
   // Per recording: the history feature of every frame (clamped at the recording's edges), kept
   // when complete.
   Eigen::Index total = 0;
@@ -223,6 +224,8 @@ void TemporalLookup::build_indices() {
   const std::size_t k = static_cast<std::size_t>(std::max(options_.k, options_.hmm_neighbours));
   rows_.resize(k);
   dist_.resize(k);
+  // The frame blocks come first in a feature (direction items after them), so offset 0's index
+  // among the offsets is its block's index.
   const auto& offs = options_.history.offsets();
   const auto zero = std::find(offs.begin(), offs.end(), 0);
   current_block_ = zero == offs.end() ? -1 : static_cast<Eigen::Index>(zero - offs.begin());

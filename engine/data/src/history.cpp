@@ -1,6 +1,7 @@
 #include "manitrack/data/history.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -60,10 +61,11 @@ ObservationHistory ObservationHistory::parse(const std::string& text, const std:
     std::string v = b == std::string::npos ? std::string() : item.substr(b, e - b + 1);
     const bool direction = !v.empty() && v[0] == 'd';
     if (direction) v.erase(0, 1);
+    // dL takes digits right after the d: strtol would skip blanks and take a sign.
     char* end = nullptr;
     errno = 0;
     const long x = v.empty() ? 0 : std::strtol(v.c_str(), &end, 10);
-    const bool sign_ok = !direction || (!v.empty() && v[0] != '-' && v[0] != '+');
+    const bool sign_ok = !direction || (!v.empty() && std::isdigit(static_cast<unsigned char>(v[0])));
     if (v.empty() || *end != '\0' || errno != 0 || x < -kMaxOffset || x > kMaxOffset || !sign_ok)
       throw Error(where + ": expected frame offsets as integers within +-" + std::to_string(kMaxOffset) +
                   " and direction items dL (L frames back, 1.." + std::to_string(kMaxOffset) +

@@ -220,7 +220,7 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
                   (model.pooled_sensor_outputs ? " and the sensor readings" : "") + "); the model file is corrupt.");
     if (model.pooled_readout->input_dim() != model.sensor_dim * static_cast<Eigen::Index>(model.readout_history.size()))
       throw Error("model state: the pooled readout takes " + std::to_string(model.pooled_readout->input_dim()) +
-                  " inputs, its history of " + std::to_string(model.readout_history.size()) + " frames of " +
+                  " inputs, its history of " + std::to_string(model.readout_history.size()) + " blocks of " +
                   std::to_string(model.sensor_dim) + " sensor values makes a different number; the model file is "
                   "corrupt.");
     if (ar.has("pooled_readout:group_rows")) {

@@ -121,7 +121,8 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .text("readout_history", &T::readout_history_text,
                 "readout_bandwidth = pooled: frame offsets of the pooled readout's input, e.g. '0,-4,-8' = "
                 "[s_t, s_t-4, s_t-8] ('0' = the current frame alone; a positive offset reads future frames: the model "
-                "then tracks recorded sequences only, [tracker] mode = offline)")
+                "then tracks recorded sequences only, [tracker] mode = offline), and direction items dL, e.g. "
+                "'0,-4,-8,d8' (the unit direction of s_t - s_t-8; docs/method.md \"Observation history\")")
           .flag("sensor_readout", &T::sensor_readout,
                 "readout_bandwidth = pooled: the pooled readout also gives the current reading s_t (outputs [y, s_t]), the "
                 "reference of [tracker] self_calibration = readout");
@@ -274,10 +275,18 @@ void TrackerOptions::validate() const {
   if (activity_model == ActivityModel::Hmm && pose_estimate != PoseEstimate::ReadoutBayes)
     throw Error("[tracker] activity_model = hmm: needs pose_estimate = readout_bayes (the HMM's evidence comes from "
                 "the pooled readout's per-activity kernel sums), found pose_estimate = " + name(pose_estimate));
-  if (activity_model == ActivityModel::Hmm && !(hmm_evidence_weight > 0) && !(hmm_filter_weight > 0))
-    throw Error("[tracker] activity_model = hmm: hmm_evidence_weight and hmm_filter_weight are both 0, so the HMM "
-                "hears no evidence and would report its first activity forever; set hmm_evidence_weight > 0 (the "
-                "activity densities) or hmm_filter_weight > 0 (the filter's particle mass)");
+  // No evidence at all: the HMM would report its first activity forever. (A model file that stores
+  // this was trained when weight 0 still let a kernel-support gate through, results.md section 19.)
+  const bool deaf = !(hmm_evidence_weight > 0) && !(hmm_filter_weight > 0) &&
+                    (activity_model == ActivityModel::Hmm || !(bank_evidence_weight > 0));
+  if ((activity_model == ActivityModel::Hmm || activity_model == ActivityModel::Bank) && deaf)
+    throw Error(std::string("[tracker] activity_model = ") + (activity_model == ActivityModel::Bank ? "bank" : "hmm") +
+                ": hmm_evidence_weight and hmm_filter_weight" +
+                (activity_model == ActivityModel::Bank ? ", bank_evidence_weight" : "") +
+                " are all 0, so the HMM hears no evidence and would report its first activity forever; set "
+                "hmm_evidence_weight > 0 (the activity densities) or hmm_filter_weight > 0 (the filter's particle "
+                "mass)" + (activity_model == ActivityModel::Bank ? " or bank_evidence_weight > 0" : "") +
+                ". A model file that stores this was trained before weight 0 meant no density term: retrain it.");
   if (activity_model == ActivityModel::Bank && pose_estimate != PoseEstimate::ReadoutBayes &&
       pose_estimate != PoseEstimate::Latent)
     throw Error("[tracker] activity_model = bank: needs pose_estimate = readout_bayes (the pooled readout weighted "
