@@ -91,6 +91,14 @@ Eigen::VectorXd constant_offset(const Clip& c) {
   return offset;
 }
 
+// The clip whose sensors read its true poses with constant_offset added (false: no real data).
+bool load_offset_clip(Clip& c, Eigen::VectorXd& offset, Eigen::MatrixXd& s) {
+  if (!load_clip(c)) return false;
+  offset = constant_offset(c);
+  s = c.rec.sensors.rowwise() + offset.transpose();
+  return true;
+}
+
 data::SensorPoseModel pose_model(const Clip& c) {
   return data::SensorPoseModel(c.rec.body, data::SensorModel(*c.rec.body, c.specs), data::Observation::PitchRoll);
 }
@@ -110,14 +118,14 @@ double worst_gap(const data::SensorPoseModel& m, const std::vector<FrameEstimate
 
 TEST_CASE("sensor_fit: the online offset estimate finds a constant mounting offset and the fit ignores it",
           "[sensor_fit]") {
+  // The method knows the true pose; the sensors read it with a constant offset per column.
   Clip c;
-  if (!load_clip(c)) {
+  Eigen::VectorXd offset;
+  Eigen::MatrixXd s;
+  if (!load_offset_clip(c, offset, s)) {
     WARN("real data not found: skipped");
     return;
   }
-  // The method knows the true pose; the sensors read it with a constant offset per column.
-  const Eigen::VectorXd offset = constant_offset(c);
-  const Eigen::MatrixXd s = c.rec.sensors.rowwise() + offset.transpose();
   SensorFitOptions o;
   o.fraction = 1;
   auto fitted = wrap(c, c.rec.poses, o);
@@ -184,12 +192,12 @@ TEST_CASE("sensor_fit: step and estimate_sequence agree, activity and confidence
 TEST_CASE("sensor_fit: offline_pass = two_sided calibrates an offline method's first frames from the later ones",
           "[sensor_fit]") {
   Clip c;
-  if (!load_clip(c)) {
+  Eigen::VectorXd offset;
+  Eigen::MatrixXd s;
+  if (!load_offset_clip(c, offset, s)) {
     WARN("real data not found: skipped");
     return;
   }
-  const Eigen::VectorXd offset = constant_offset(c);
-  const Eigen::MatrixXd s = c.rec.sensors.rowwise() + offset.transpose();
   const data::SensorPoseModel model = pose_model(c);
   SensorFitOptions o;
   o.fraction = 1;

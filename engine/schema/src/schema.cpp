@@ -277,15 +277,14 @@ void TrackerOptions::validate() const {
                 "the pooled readout's per-activity kernel sums), found pose_estimate = " + name(pose_estimate));
   // No evidence at all: the HMM would report its first activity forever. (A model file that stores
   // this was trained when weight 0 still let a kernel-support gate through, results.md section 19.)
-  const bool deaf = !(hmm_evidence_weight > 0) && !(hmm_filter_weight > 0) &&
-                    (activity_model == ActivityModel::Hmm || !(bank_evidence_weight > 0));
-  if ((activity_model == ActivityModel::Hmm || activity_model == ActivityModel::Bank) && deaf)
-    throw Error(std::string("[tracker] activity_model = ") + (activity_model == ActivityModel::Bank ? "bank" : "hmm") +
-                ": hmm_evidence_weight and hmm_filter_weight" +
-                (activity_model == ActivityModel::Bank ? ", bank_evidence_weight" : "") +
+  const bool bank = activity_model == ActivityModel::Bank;
+  if ((bank || activity_model == ActivityModel::Hmm) && !(hmm_evidence_weight > 0) && !(hmm_filter_weight > 0) &&
+      !(bank && bank_evidence_weight > 0))
+    throw Error(std::string("[tracker] activity_model = ") + (bank ? "bank" : "hmm") +
+                ": hmm_evidence_weight and hmm_filter_weight" + (bank ? ", bank_evidence_weight" : "") +
                 " are all 0, so the HMM hears no evidence and would report its first activity forever; set "
                 "hmm_evidence_weight > 0 (the activity densities) or hmm_filter_weight > 0 (the filter's particle "
-                "mass)" + (activity_model == ActivityModel::Bank ? " or bank_evidence_weight > 0" : "") +
+                "mass)" + (bank ? " or bank_evidence_weight > 0" : "") +
                 ". A model file that stores this was trained before weight 0 meant no density term: retrain it.");
   if (activity_model == ActivityModel::Bank && pose_estimate != PoseEstimate::ReadoutBayes &&
       pose_estimate != PoseEstimate::Latent)
