@@ -822,6 +822,7 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
   const nanoflann::SearchParams unsorted(32, 0.0f, false);
   Eigen::VectorXd u(d);
   Eigen::VectorXf v(d);
+  bool far_first = far_hint_->load(std::memory_order_relaxed);
   for (Eigen::Index q = 0; q < m; ++q) {
     u = Xq.row(q).transpose().cwiseQuotient(h_);
     ix->query(u, v);
@@ -829,20 +830,37 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
     std::fill(num.begin(), num.end(), 0.0);
     GroupAccumulator<float> acc{static_cast<float>(radius2), ix->targets.data(), d_out, ix->groups.data(),
                                 den.data(), num.data()};
-    ix->tree.findNeighbors(acc, v.data(), unsorted);
+    // A query with no row within the radius takes the far path: the same relative cut-off around
+    // the nearest row. The radius search that finds nothing costs a whole traversal, so after a
+    // far query the next one asks for the nearest row first (far queries come in runs, e.g. a
+    // motion unlike the training data). Either order takes the same path with the same sums:
+    // the search finds nothing exactly when the nearest row is not inside the radius.
     double shift = 0;
-    if (acc.count == 0) {  // far from the data: the same relative cut-off around the nearest row
-      std::uint32_t idx = 0;
-      float dmin2 = 0;
+    std::uint32_t idx = 0;
+    float dmin2 = 0;
+    bool far = far_first;
+    if (far_first) {
       ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
-      GroupAccumulator<float> far{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
-                                  ix->targets.data(), d_out, ix->groups.data(), den.data(), num.data()};
-      far.shift = dmin2;
-      ix->tree.findNeighbors(far, v.data(), unsorted);
+      far = !(dmin2 < acc.radius2);
+      if (!far) ix->tree.findNeighbors(acc, v.data(), unsorted);
+    } else {
+      ix->tree.findNeighbors(acc, v.data(), unsorted);
+      if (acc.count == 0) {
+        ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
+        far = true;
+      }
+    }
+    if (far) {
+      GroupAccumulator<float> wide{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
+                                   ix->targets.data(), d_out, ix->groups.data(), den.data(), num.data()};
+      wide.shift = dmin2;
+      ix->tree.findNeighbors(wide, v.data(), unsorted);
       shift = dmin2;
     }
+    far_first = far;
     finish(q, shift);
   }
+  far_hint_->store(far_first, std::memory_order_relaxed);
 }
 
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {

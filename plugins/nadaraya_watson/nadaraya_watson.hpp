@@ -58,6 +58,7 @@
 
 #include <cstdint>
 #include <map>
+#include <atomic>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -204,6 +205,10 @@ class NadarayaWatson final : public Regressor, public ReportsFit, public SharedB
   mutable std::unique_ptr<std::once_flag> index_once_;
   mutable std::unique_ptr<Grid> grid_;             // built once, through grid_once_
   mutable std::unique_ptr<std::once_flag> grid_once_;  // renewed by every fit/load
+  // predict_group_sums: whether the last query was far from every row (the next one then asks
+  // for the nearest row first). A cost hint only: the sums do not depend on it, so copies and
+  // threads may share it.
+  std::shared_ptr<std::atomic<bool>> far_hint_ = std::make_shared<std::atomic<bool>>(false);
   FitSummary summary_;
 };
 

@@ -549,3 +549,69 @@ TEST_CASE("nadaraya_watson group sums: each group's log kernel mass and mean, re
   nw.fit_grouped(X, Z, groups);
   CHECK_THROWS_WITH(nw.predict_group_sums(Q.topRows(1), lm, mm), Catch::Contains("expected m x 3, m x 4"));
 }
+
+// Far from every row (nothing within truncation_radius), the group sums use the same relative
+// cut-off around the nearest row; after a far query the next one looks up the nearest row first.
+// Which order a query takes must not change its sums: runs of near and far queries in one call,
+// one by one and in reverse give the same numbers, and a far query's masses follow the formula
+// relative to its nearest row.
+TEST_CASE("nadaraya_watson group sums: far and near queries in any order give the same sums") {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Index n = 400, G = 3, d = 4;
+  Eigen::MatrixXd X(n, d), Z(n, 1);
+  std::vector<int> groups(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    groups[static_cast<std::size_t>(i)] = static_cast<int>(i % G);
+    for (Eigen::Index k = 0; k < d; ++k) X(i, k) = normal(rng) + static_cast<double>(i % G);
+    Z(i, 0) = X(i, 0);
+  }
+  NadarayaWatson nw = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.3"}, {"evaluation", "truncated"},
+                               {"truncation_radius", "3"}});
+  nw.fit_grouped(X, Z, groups);
+  // Near (on a training row's neighbourhood) and far (10 bandwidths and more away) in runs.
+  const int pattern[] = {0, 1, 1, 1, 0, 0, 1, 0, 1, 1, 0, 0, 0, 1};
+  const Eigen::Index m = sizeof pattern / sizeof pattern[0];
+  Eigen::MatrixXd Q(m, d);
+  for (Eigen::Index q = 0; q < m; ++q) {
+    Q.row(q) = X.row((q * 37) % n);
+    if (pattern[q]) Q.row(q).array() += 4.0 + 0.5 * static_cast<double>(q % 3);
+  }
+  Eigen::MatrixXd lm(m, G), means(m * G, 1);
+  nw.predict_group_sums(Q, lm, means);
+  // One by one, forwards (the hint follows every query) and backwards (other predecessors).
+  for (bool backwards : {false, true}) {
+    for (Eigen::Index k = 0; k < m; ++k) {
+      const Eigen::Index q = backwards ? m - 1 - k : k;
+      Eigen::MatrixXd l1(1, G), m1(G, 1);
+      nw.predict_group_sums(Q.row(q), l1, m1);
+      for (Eigen::Index g = 0; g < G; ++g) {
+        if (std::isfinite(lm(q, g))) {
+          CHECK(l1(0, g) == lm(q, g));
+          CHECK(m1(g, 0) == means(q * G + g, 0));
+        } else {
+          CHECK_FALSE(std::isfinite(l1(0, g)));
+        }
+      }
+    }
+  }
+  // A far query: each group's mass relative to the nearest row, cut at (nearest + r^2) in
+  // squared bandwidths: log sum_i exp(-(|u_i|^2 - |u_min|^2) / 2) - ... + shift, i.e. the plain log
+  // kernel mass of the rows inside the widened radius.
+  for (Eigen::Index q = 0; q < m; ++q) {
+    if (!pattern[q]) continue;
+    const Eigen::ArrayXd d2 = ((X.rowwise() - Q.row(q)).rowwise().squaredNorm().array()) / (0.3 * 0.3);
+    const double dmin2 = d2.minCoeff();
+    REQUIRE(dmin2 > 9);  // really far: nothing within the 3-bandwidth radius
+    for (Eigen::Index g = 0; g < G; ++g) {
+      double den = 0;
+      for (Eigen::Index i = 0; i < n; ++i)
+        if (groups[static_cast<std::size_t>(i)] == g && d2[i] < dmin2 + 9) den += std::exp(-0.5 * (d2[i] - dmin2));
+      if (den > 0) {
+        CHECK(lm(q, g) == Approx(std::log(den) - 0.5 * dmin2).epsilon(1e-4));
+      } else {
+        CHECK_FALSE(std::isfinite(lm(q, g)));
+      }
+    }
+  }
+}
