@@ -10,6 +10,7 @@
 #include <limits>
 #include <thread>
 
+#include "manitrack/data/history.hpp"
 #include "manitrack/engine/compound_estimator.hpp"
 #include "manitrack/engine/config.hpp"
 #include "manitrack/engine/model_file.hpp"
@@ -745,6 +746,91 @@ TEST_CASE("activity_model = hmm with hmm_evidence_weight = 0 reads the particle 
     CHECK(frame.evidence.array().exp().sum() == Approx(1.0 + m * 1e-3).epsilon(1e-9));
   }
   CHECK(cut_off > 0);  // the case the floor used to turn into a gate did occur
+}
+
+// [train] evidence_history: a second, density-only grouped kernel sum on its own history is the
+// HMM's density evidence; the pose still reads the pooled readout at s_t.
+TEST_CASE("an evidence density on its own history is the HMM's density evidence, the pose reads s_t", "[model]") {
+  SECTION("refused where it cannot work, before any training") {
+    Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    config.set_override("train.evidence_history=0,d4");
+    CHECK_THROWS_WITH(EngineOptions::from(config), Catch::Contains("[train] evidence_history = 0,d4") &&
+                                                       Catch::Contains("needs readout_bandwidth = pooled"));
+    Config future = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    for (const auto& ov : pooled_readout({"train.evidence_history=0,3"})) future.set_override(ov);
+    CHECK_THROWS_WITH(EngineOptions::from(future), Catch::Contains("reads 3 future frames") &&
+                                                       Catch::Contains("causal offsets"));
+  }
+  const Trained& t = trained("compound", pooled_readout({"train.evidence_history=0,d4", "train.evidence_frame_step=2"}));
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const CompoundModel& model = compound.model();
+  REQUIRE(model.evidence_density);
+  CHECK(model.readout_history.to_string() == "0");  // the pose readout keeps s_t
+  CHECK(model.evidence_history.to_string() == "0,d4");
+  CHECK(model.evidence_density->input_dim() == 2 * model.sensor_dim);
+  REQUIRE(model.evidence_group_rows.size() == 2);
+  // Every 2nd complete row: about half the pooled readout's rows (readout_frame_step 1).
+  CHECK(model.evidence_group_rows.sum() == Approx(model.pooled_group_rows.sum() / 2).margin(2));
+
+  TrackerOptions o = compound.options();
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Hmm;
+  o.hmm_evidence_weight = 0.5;
+  o.hmm_filter_weight = 1;
+  o.self_calibration = TrackerOptions::SelfCalibration::None;
+  ParticleFilter filter(std::shared_ptr<const CompoundModel>(&model, [](const CompoundModel*) {}), o);
+  const int m = static_cast<int>(model.manifolds.size());
+  const Eigen::MatrixXd s = synthetic_set::test_stream(60);
+  data::HistoryBuffer history = data::HistoryBuffer::for_recording(model.evidence_history, model.sensor_dim);
+  Eigen::VectorXd z(history.feature_dim());
+  Eigen::MatrixXd log_mass(1, m), means(m, 1), pooled_mass(1, m), pooled_means(m, model.pooled_output_dim());
+  filter.reset(5);
+  FrameEstimate e;
+  double largest_gap = 0, pooled_gap = 0;
+  for (Eigen::Index f = 0; f < s.rows(); ++f) {
+    filter.step(s.row(f).transpose(), e);
+    history.push(s.row(f).transpose(), z);
+    model.evidence_density->predict_group_sums(z.transpose(), log_mass, means);
+    model.pooled_readout->predict_group_sums(s.row(f), pooled_mass, pooled_means);
+    const ParticleFilter::HmmFrame& frame = filter.hmm_frame();
+    // The expected evidence: 0.5 (log K_a([s_t, d4]) - log N_a) + log(m_a + 1e-3), floored at the best - 30.
+    const Eigen::VectorXd w = (filter.log_weights().array() - filter.log_weights().maxCoeff()).exp().matrix();
+    Eigen::VectorXd expect(m), mass = Eigen::VectorXd::Zero(m);
+    for (Eigen::Index p = 0; p < w.size(); ++p) mass[filter.particle_manifolds()[static_cast<std::size_t>(p)]] += w[p] / w.sum();
+    for (int a = 0; a < m; ++a) {
+      expect[a] = 0.5 * (log_mass(0, a) - std::log(model.evidence_group_rows[a])) + std::log(mass[a] + 1e-3);
+    }
+    const double top = expect.maxCoeff();
+    for (int a = 0; a < m; ++a) expect[a] = std::max(expect[a], top - 30);
+    largest_gap = std::max(largest_gap, (frame.evidence - expect).cwiseAbs().maxCoeff());
+    // The pose's kernel sums are the pooled readout's at s_t, not the evidence density's.
+    pooled_gap = std::max(pooled_gap, (frame.log_mass - pooled_mass.row(0).transpose()).cwiseAbs().maxCoeff());
+  }
+  CHECK(largest_gap < 1e-9);
+  CHECK(pooled_gap < 1e-9);
+
+  SECTION("stored and reloaded with the model") {
+    const std::string bytes = serialize_model(t.file);
+    std::unique_ptr<Estimator> reloaded = load_estimator(parse_model(bytes, "memory.mtm"), registry());
+    auto& back = dynamic_cast<CompoundEstimator&>(*reloaded);
+    REQUIRE(back.model().evidence_density);
+    CHECK(back.model().evidence_history.to_string() == "0,d4");
+    CHECK(back.model().evidence_group_rows == model.evidence_group_rows);
+    compound.set_options(o);
+    back.set_options(o);
+    auto a = run(compound, s, 7), b = run(back, s, 7);
+    for (std::size_t f = 0; f < a.size(); ++f) {
+      CHECK(a[f].activity == b[f].activity);
+      CHECK(a[f].pose == b[f].pose);
+    }
+  }
+  SECTION("a model state whose evidence density disagrees with itself is refused") {
+    StateArchive ar;
+    model.save(ar);
+    ar.put("evidence_density:group_rows", Eigen::MatrixXd::Ones(3, 1));
+    CHECK_THROWS_WITH(CompoundModel::load(ar, registry()),
+                      Catch::Contains("evidence density") && Catch::Contains("corrupt"));
+  }
 }
 
 // A centred readout history ([train] readout_history with positive offsets) makes an offline-only

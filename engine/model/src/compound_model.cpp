@@ -146,6 +146,14 @@ void CompoundModel::save(StateArchive& ar) const {
     ar.put("pooled_readout:group_rows", as_column(pooled_group_rows));
   }
   if (pooled_readout && pooled_sensor_outputs) ar.put("pooled_readout:sensor_outputs", static_cast<std::int64_t>(1));
+  if (evidence_density) {
+    StateArchive inner;
+    evidence_density->save(inner);
+    put_nested(ar, "evidence_density", inner, evidence_density_record.version);
+    for (const auto& [k, v] : evidence_density_record.parameters) ar.put("evidence_density:param." + k, v);
+    ar.put("evidence_density:history", evidence_history.to_string());
+    ar.put("evidence_density:group_rows", as_column(evidence_group_rows));
+  }
   const std::vector<SwitchingTables::Table> tables =
       switching_tables ? switching_tables->tables() : std::vector<SwitchingTables::Table>();
   ar.put("switching_tables", static_cast<std::int64_t>(tables.size()));
@@ -230,6 +238,24 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
         throw Error("model state: pooled_readout:group_rows disagrees with the pooled readout's groups; the model "
                     "file is corrupt.");
     }
+  }
+  if (ar.has("evidence_density:plugin")) {
+    model.evidence_density = restore<Regressor>(ar, "evidence_density", "(all)", "evidence_density", registry,
+                                                model.evidence_density_record, overrides);
+    model.evidence_history = data::ObservationHistory::parse(ar.get_string("evidence_density:history"),
+                                                             "model state: evidence_density:history");
+    model.evidence_group_rows = ar.get_matrix("evidence_density:group_rows").col(0);
+    if (!model.pooled_readout || !model.evidence_history.causal() ||
+        model.evidence_density->input_dim() !=
+            model.sensor_dim * static_cast<Eigen::Index>(model.evidence_history.size()) ||
+        model.evidence_density->group_count() != model.pooled_readout->group_count() ||
+        model.evidence_group_rows.size() != model.evidence_density->group_count() ||
+        !(model.evidence_group_rows.array() > 0).all())
+      throw Error("model state: the evidence density (history " + model.evidence_history.to_string() + ", " +
+                  std::to_string(model.evidence_density->input_dim()) + " inputs, " +
+                  std::to_string(model.evidence_density->group_count()) +
+                  " groups) disagrees with the pooled readout, its history or its rows per group; the model file "
+                  "is corrupt.");
   }
   const std::int64_t count = ar.get_int("manifolds");
   if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));

@@ -245,83 +245,141 @@ ActivityModel train_manifold(const TrainingSet& set, const TrainContext& ctx, in
   return a;
 }
 
+// The observation-history feature of every gathered row of `rows` (gather(set, -1, frame_step)),
+// built per recording at the full frame rate (offsets count frames of the stream) and thinned like
+// gather(). rows.s itself for the current frame alone.
+Eigen::MatrixXd history_rows(const TrainingSet& set, const data::ObservationHistory& history, int frame_step,
+                             const Rows& rows) {
+  if (history.is_current_only()) return rows.s;
+  Eigen::MatrixXd z(rows.s.rows(), rows.s.cols() * static_cast<Eigen::Index>(history.size()));
+  Eigen::Index at = 0;
+  for (const data::Recording& rec : set.recordings) {
+    if (rec.poses.rows() == 0) continue;
+    const Eigen::MatrixXd f = history.features(rec.sensors);
+    for (Eigen::Index i = 0; i < f.rows(); i += frame_step, ++at) z.row(at) = f.row(i);
+  }
+  return z;
+}
+
+// A grouped kernel sum's training rows: the complete rows of the feature z, their poses and
+// their current readings, and the group of every k-th of them (k = readout_frame_step).
+struct GroupedRows {
+  Eigen::MatrixXd z, y, current;
+  std::vector<int> groups;
+  Eigen::VectorXd group_rows;
+};
+
+GroupedRows grouped_rows(const Eigen::MatrixXd& z, const Rows& rows, const Eigen::MatrixXd& current, int k,
+                         bool global, std::size_t activities) {
+  const std::vector<Eigen::Index> complete = complete_rows(z);
+  GroupedRows g;
+  g.z.resize(complete.size(), z.cols());
+  g.y.resize(complete.size(), rows.y.cols());
+  g.current.resize(complete.size(), current.cols());
+  for (std::size_t r = 0; r < complete.size(); ++r) {
+    g.z.row(r) = z.row(complete[r]);
+    g.y.row(r) = rows.y.row(complete[r]);
+    g.current.row(r) = current.row(complete[r]);
+  }
+  for (std::size_t r = 0; r < complete.size(); r += static_cast<std::size_t>(k))
+    g.groups.push_back(global ? 0 : rows.activity[complete[r]]);
+  g.group_rows = Eigen::VectorXd::Zero(global ? 1 : static_cast<Eigen::Index>(activities));
+  for (int a : g.groups) g.group_rows[a] += 1;
+  return g;
+}
+
+// Tunes the [pose_readout] plugin as configured on (z -> y) and returns the parameters that fix
+// its scalar bandwidth (SDK capability SharedBandwidth), and the bandwidth in `h`. `what` names
+// the kernel sum in messages.
+std::map<std::string, std::string> tune_shared_bandwidth(const TrainContext& ctx, const Eigen::MatrixXd& z,
+                                                         const Eigen::MatrixXd& y, const std::string& what,
+                                                         double& h) {
+  ComponentRecord tuning;
+  std::shared_ptr<Regressor> probe = make_component<Regressor>(ctx, Role::PoseReadout, "", tuning);
+  const SharedBandwidth* shared = capability<SharedBandwidth>(*probe);
+  if (!shared) {
+    throw Error(what + ": the [pose_readout] plugin '" + tuning.plugin +
+                "' has no shared bandwidth (SDK capability SharedBandwidth) to fix for every activity "
+                "(nadaraya_watson has)");
+  }
+  fit_distinct(*probe, z, y);
+  const std::optional<double> tuned = shared->scalar_bandwidth();
+  if (!tuned) {
+    std::string settings;
+    for (const auto& [key, value] : shared->scalar_bandwidth_parameters())
+      settings += (settings.empty() ? "" : ", ") + key + " = " + value;
+    throw Error(what + ": the [pose_readout] bandwidth came out per dimension; set " + settings +
+                " under [pose_readout] (one bandwidth is what the activities can share)");
+  }
+  h = *tuned;
+  return shared->fixed_bandwidth_parameters(*tuned);
+}
+
 // readout_bandwidth = pooled: tunes the [pose_readout] plugin as configured on every activity's
 // frames (s -> y, the pooled direct regression), takes its bandwidth, and fits the pooled
 // readout with that bandwidth fixed and the frames grouped by manifold (fit_grouped). Since
 // every readout then shares the bandwidth, the tracker can weight the activities by its own
 // posterior in one kernel sum (pose_estimate = readout_bayes). Returns the parameters that fix
-// the bandwidth for the per-activity readouts.
+// the bandwidth for the per-activity readouts. With [train] evidence_history, also the
+// density-only evidence kernel sum (CompoundModel::evidence_density), tuned the same way on its
+// own feature.
 std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, const TrainContext& ctx,
                                                         const TrainOptions& options, bool global,
                                                         CompoundModel& model, TrainReport& rep) {
   const auto t0 = Clock::now();
   if (ctx.log) *ctx.log << "training the pooled readout and its bandwidth\n" << std::flush;
-  Rows rows = gather(set, -1, options.frame_step);
-  const Eigen::MatrixXd current = rows.s;  // s_t of every gathered row (the sensor readout's target)
-  if (!options.readout_history.is_current_only()) {
-    // The history feature of every gathered row, built per recording at the full frame rate
-    // (offsets count frames of the stream) and thinned like gather().
-    Eigen::MatrixXd z(rows.s.rows(), rows.s.cols() * static_cast<Eigen::Index>(options.readout_history.size()));
-    Eigen::Index at = 0;
-    for (const data::Recording& rec : set.recordings) {
-      if (rec.poses.rows() == 0) continue;
-      const Eigen::MatrixXd f = options.readout_history.features(rec.sensors);
-      for (Eigen::Index i = 0; i < f.rows(); i += options.frame_step, ++at) z.row(at) = f.row(i);
-    }
-    rows.s = std::move(z);
-  }
+  const Rows rows = gather(set, -1, options.frame_step);
+  const int k = options.readout_frame_step;
+  const std::size_t activities = set.activities.size();
   model.readout_history = options.readout_history;
-  const std::vector<Eigen::Index> complete = complete_rows(rows.s);
-  Eigen::MatrixXd ss(complete.size(), rows.s.cols()), ys(complete.size(), rows.y.cols());
-  Eigen::MatrixXd cs(complete.size(), current.cols());
-  for (std::size_t k = 0; k < complete.size(); ++k) {
-    ss.row(k) = rows.s.row(complete[k]);
-    ys.row(k) = rows.y.row(complete[k]);
-    cs.row(k) = current.row(complete[k]);
-  }
-  ComponentRecord tuning;
-  std::shared_ptr<Regressor> pooled = make_component<Regressor>(ctx, Role::PoseReadout, "", tuning);
-  const SharedBandwidth* shared = capability<SharedBandwidth>(*pooled);
-  if (!shared) {
-    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
-                "' has no shared bandwidth (SDK capability SharedBandwidth) to fix for every activity "
-                "(nadaraya_watson has)");
-  }
-  fit_distinct(*pooled, ss, ys);
-  const std::optional<double> h = shared->scalar_bandwidth();
-  if (!h) {
-    std::string settings;
-    for (const auto& [key, value] : shared->scalar_bandwidth_parameters())
-      settings += (settings.empty() ? "" : ", ") + key + " = " + value;
-    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] bandwidth came out per dimension; set " +
-                settings + " under [pose_readout] (one bandwidth is what the activities can share)");
-  }
-  const std::map<std::string, std::string> forced = shared->fixed_bandwidth_parameters(*h);
+  const GroupedRows g =
+      grouped_rows(history_rows(set, options.readout_history, options.frame_step, rows), rows, rows.s, k, global, activities);
+  const std::string what = "[train] readout_bandwidth = pooled";
+  double h = 0;
+  const std::map<std::string, std::string> forced = tune_shared_bandwidth(ctx, g.z, g.y, what, h);
   model.pooled_readout = make_component<Regressor>(ctx, Role::PoseReadout, "", model.pooled_readout_record, forced);
   model.pooled_readout_record.role = "pooled_readout";
-  // Every k-th frame, grouped by the manifold it belongs to.
-  const int k = options.readout_frame_step;
-  std::vector<int> groups;
-  for (std::size_t r = 0; r < complete.size(); r += static_cast<std::size_t>(k)) {
-    groups.push_back(global ? 0 : rows.activity[complete[r]]);
-  }
-  model.pooled_group_rows = Eigen::VectorXd::Zero(global ? 1 : static_cast<Eigen::Index>(set.activities.size()));
-  for (int g : groups) model.pooled_group_rows[g] += 1;
+  model.pooled_group_rows = g.group_rows;
   // [train] sensor_readout: the grouped fit's outputs are [y, s_t] (the bandwidth above was tuned
   // on the pose alone).
   model.pooled_sensor_outputs = options.sensor_readout;
   Eigen::MatrixXd outputs;
   if (options.sensor_readout) {
-    outputs.resize(ys.rows(), ys.cols() + cs.cols());
-    outputs << ys, cs;
+    outputs.resize(g.y.rows(), g.y.cols() + g.current.cols());
+    outputs << g.y, g.current;
   }
   try {
-    fit_distinct(*model.pooled_readout, every_kth(ss, k), every_kth(options.sensor_readout ? outputs : ys, k), &groups);
+    fit_distinct(*model.pooled_readout, every_kth(g.z, k), every_kth(options.sensor_readout ? outputs : g.y, k),
+                 &g.groups);
   } catch (const std::exception& e) {
-    throw Error("[train] readout_bandwidth = pooled: the [pose_readout] plugin '" + tuning.plugin +
+    throw Error(what + ": the [pose_readout] plugin '" + model.pooled_readout_record.plugin +
                 "' failed to fit the grouped pooled readout: " + e.what());
   }
-  rep.readout_bandwidth = *h;
+  rep.readout_bandwidth = h;
+  if (options.evidence_history) {
+    // The density evidence: the same frames on the evidence feature; only the groups' kernel
+    // masses are read, so the output is one constant column (the cheapest the sums allow).
+    model.evidence_history = *options.evidence_history;
+    const int ek = options.evidence_frame_step;
+    const GroupedRows e = grouped_rows(history_rows(set, model.evidence_history, options.frame_step, rows), rows,
+                                       rows.s, ek, global, activities);
+    const std::string ewhat = "[train] evidence_history = " + model.evidence_history.to_string();
+    double he = 0;
+    std::map<std::string, std::string> eforced = tune_shared_bandwidth(ctx, e.z, e.y, ewhat, he);
+    if (options.evidence_truncation > 0) eforced["truncation_radius"] = format_real(options.evidence_truncation);
+    model.evidence_density =
+        make_component<Regressor>(ctx, Role::PoseReadout, "", model.evidence_density_record, eforced);
+    model.evidence_density_record.role = "evidence_density";
+    model.evidence_group_rows = e.group_rows;
+    const Eigen::MatrixXd ez = every_kth(e.z, ek);
+    try {
+      fit_distinct(*model.evidence_density, ez, Eigen::MatrixXd::Zero(ez.rows(), 1), &e.groups);
+    } catch (const std::exception& ex) {
+      throw Error(ewhat + ": the [pose_readout] plugin '" + model.evidence_density_record.plugin +
+                  "' failed to fit the grouped evidence density: " + ex.what());
+    }
+    rep.evidence_bandwidth = he;
+  }
   rep.seconds_pooled_readout = seconds_since(t0);
   return forced;
 }
@@ -399,8 +457,12 @@ std::string TrainReport::full() const {
     for (const auto& [k, v] : m.bandwidths) out << "    " << k << " = " << v << "\n";
   }
   if (seconds_pooled_readout > 0) {
-    std::snprintf(buf, sizeof buf, "pooled readout bandwidth %.4g, tuned and fitted in %.2f s\n",
-                  readout_bandwidth, seconds_pooled_readout);
+    if (evidence_bandwidth > 0)
+      std::snprintf(buf, sizeof buf, "pooled readout bandwidth %.4g, evidence density bandwidth %.4g, tuned and fitted in %.2f s\n",
+                    readout_bandwidth, evidence_bandwidth, seconds_pooled_readout);
+    else
+      std::snprintf(buf, sizeof buf, "pooled readout bandwidth %.4g, tuned and fitted in %.2f s\n",
+                    readout_bandwidth, seconds_pooled_readout);
     out << buf;
   }
   out << brief() << "\n";

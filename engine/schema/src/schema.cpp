@@ -125,7 +125,19 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
                 "'0,-4,-8,d8' (the unit direction of s_t - s_t-8; docs/method.md \"Observation history\")")
           .flag("sensor_readout", &T::sensor_readout,
                 "readout_bandwidth = pooled: the pooled readout also gives the current reading s_t (outputs [y, s_t]), the "
-                "reference of [tracker] self_calibration = readout");
+                "reference of [tracker] self_calibration = readout")
+          .text("evidence_history", &T::evidence_history_text,
+                "readout_bandwidth = pooled: history of a density-only grouped kernel sum whose per-activity mass "
+                "is the density evidence of [tracker] activity_model = hmm / bank instead of the pooled readout's, "
+                "e.g. '0,d8' (causal offsets and direction items; empty = none, the pooled readout's density)")
+          .integer("evidence_frame_step", &T::evidence_frame_step,
+                   "evidence_history: the evidence density keeps every k-th complete training row (its cost per "
+                   "tracked frame falls by k; the bandwidth is tuned on every row)",
+                   "[1, )")
+          .real("evidence_truncation", &T::evidence_truncation,
+                "evidence_history: the evidence density's kernel cut-off in bandwidths (sets the [pose_readout] "
+                "plugin's truncation_radius for it; 0 = the plugin's own)",
+                "[0, )");
   return t;
 }
 
@@ -136,6 +148,16 @@ TrainOptions TrainOptions::from(const ParameterValues& values) {
   if (!o.readout_history.is_current_only() && !o.readout_pooled())
     throw Error("[train] readout_history = " + o.readout_history.to_string() +
                 ": needs readout_bandwidth = pooled (the history is the pooled readout's input).");
+  if (!o.evidence_history_text.empty()) {
+    o.evidence_history = data::ObservationHistory::parse(o.evidence_history_text, "[train] evidence_history");
+    if (!o.readout_pooled())
+      throw Error("[train] evidence_history = " + o.evidence_history->to_string() +
+                  ": needs readout_bandwidth = pooled (the evidence density shares its training rows and tuning).");
+    if (!o.evidence_history->causal())
+      throw Error("[train] evidence_history = " + o.evidence_history->to_string() + " reads " +
+                  std::to_string(o.evidence_history->future()) +
+                  " future frames; the evidence density takes causal offsets (<= 0) and direction items only.");
+  }
   if (o.sensor_readout && !o.readout_pooled())
     throw Error("[train] sensor_readout = true: needs readout_bandwidth = pooled (it shares the pooled readout's "
                 "input and bandwidth).");

@@ -103,8 +103,33 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     frame_.log_mass.resize(m_);
     frame_.means.resize(m_, model_->pooled_output_dim());
     frame_.latents.resize(m_, std::max<Eigen::Index>(1, model_->max_latent_dim()));
+    // Each training embedding's centre, the latent of a manifold without particles (computed once:
+    // after resampling most manifolds hold none, and the mean is over every training frame).
+    latent_centres_.setZero(m_, frame_.latents.cols());
+    for (int m = 0; m < m_; ++m) {
+      const ActivityModel& a = model_->manifolds[m];
+      if (a.latent_train.rows() > 0) latent_centres_.row(m).head(a.latent_dim) = a.latent_train.leftCols(a.latent_dim).colwise().mean();
+    }
     frame_.raw_pose.resize(dy_);
     group_log_mass_.resize(1, m_);
+    // The density evidence from the model's evidence density when it has one (the pose still
+    // reads the pooled readout's feature).
+    use_evidence_density_ = model_->evidence_density && options_.hmm_evidence_weight > 0 &&
+                            options_.pose_estimate == PoseEstimate::ReadoutBayes;
+    if (use_evidence_density_) {
+      const Regressor& e = *model_->evidence_density;
+      if (e.group_count() != m_ || e.input_dim() != ds_ * static_cast<Eigen::Index>(model_->evidence_history.size()) ||
+          model_->evidence_group_rows.size() != m_)
+        throw Error("[tracker] activity_model = " + std::string(use_bank_ ? "bank" : "hmm") +
+                    ": the model's evidence density does not match its " + std::to_string(m_) +
+                    " manifolds and its history " + model_->evidence_history.to_string() + "; retrain the model");
+      evidence_history_ = data::HistoryBuffer::for_recording(model_->evidence_history, ds_);
+      evidence_feature_.resize(evidence_history_.feature_dim());
+      evidence_obs_.resize(1, evidence_history_.feature_dim());
+      evidence_log_mass_.resize(1, m_);
+      evidence_means_.resize(m_, e.output_dim());
+      log_evidence_rows_ = model_->evidence_group_rows.array().log().matrix();
+    }
   }
   const bool residual = options_.sensor_covariance == TrackerOptions::SensorCovariance::Residual;
   const double floor2 = options_.sensor_std_floor * options_.sensor_std_floor;
@@ -396,6 +421,7 @@ void ParticleFilter::reset(std::uint64_t seed) {
   have_previous_ = false;
   diag_ = {};
   history_.reset();
+  if (use_evidence_density_) evidence_history_.reset();
   last_seen_.setZero(ds_);
   missing_for_.setConstant(ds_, std::numeric_limits<int>::max() / 2);
   calibration_.reset();
@@ -414,6 +440,7 @@ void ParticleFilter::set_lookahead(const Eigen::Ref<const Eigen::MatrixXd>& sequ
 // The readout's feature of this frame; a history with future frames reads them from the recorded
 // sequence, with the current self-calibration offsets removed.
 void ParticleFilter::build_feature() {
+  if (use_evidence_density_) evidence_history_.push(completed_, evidence_feature_);  // causal only
   if (!needs_lookahead()) {
     history_.push(completed_, feature_);
     return;
@@ -858,8 +885,7 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
       frame_.log_mass.setConstant(kNegInf);
     }
     frame_.evidence = options_.bank_evidence_weight * bank_loglik_;
-    if (have_group_sums_ && options_.hmm_evidence_weight > 0)
-      frame_.evidence.array() += options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_).array();
+    if (have_group_sums_) add_density_evidence();
   } else if (frame_.complete) {
     readout_obs_ = feature_.transpose();
     model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
@@ -868,10 +894,8 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
     // Weight 0 means no density term at all: 0 * log 0 would be NaN for an activity without
     // kernel support near the feature, and the floor below would then exclude that activity,
     // a hidden density gate.
-    if (options_.hmm_evidence_weight > 0)
-      frame_.evidence = options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_);
-    else
-      frame_.evidence.setZero();
+    frame_.evidence.setZero();
+    if (!add_density_evidence() && !(options_.hmm_filter_weight > 0)) frame_.evidence.setConstant(kNegInf);
   } else {
     // A missing value: the pooled readout cannot be asked; only the filter speaks (if it may).
     frame_.log_mass.setConstant(kNegInf);
@@ -901,13 +925,30 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
     } else if (cnt > 0) {
       row = x_.middleRows(off, cnt).leftCols(dm).colwise().mean();
     } else {  // no particle on this manifold: the centre of its training embedding
-      row = model_->manifolds[m].latent_train.leftCols(dm).colwise().mean();
+      row = latent_centres_.row(m).head(dm);
     }
   }
   const Eigen::Index d = model_->manifolds[best].latent_dim;
   latent_est_.head(d) = frame_.latents.row(best).head(d).transpose();
   if (out.latent.size() != d) out.latent.resize(d);
   out.latent = latent_est_.head(d);
+}
+
+bool ParticleFilter::add_density_evidence() {
+  // Weight 0 means no density term at all: 0 * log 0 would be NaN for an activity without
+  // kernel support near the feature, and the floor would then exclude that activity, a hidden
+  // density gate.
+  if (!(options_.hmm_evidence_weight > 0)) return true;
+  if (!use_evidence_density_) {
+    frame_.evidence.array() += options_.hmm_evidence_weight * (frame_.log_mass - log_group_rows_).array();
+    return true;
+  }
+  if (!evidence_feature_.allFinite()) return false;  // a missing value in the evidence history
+  evidence_obs_ = evidence_feature_.transpose();
+  model_->evidence_density->predict_group_sums(evidence_obs_, evidence_log_mass_, evidence_means_);
+  frame_.evidence.array() +=
+      options_.hmm_evidence_weight * (evidence_log_mass_.row(0).transpose() - log_evidence_rows_).array();
+  return true;
 }
 
 void ParticleFilter::combine_groups(const Eigen::Ref<const Eigen::VectorXd>& posterior, const HmmFrame& frame,

@@ -132,6 +132,16 @@ struct CompoundModel {
   // Training rows of each group of the pooled readout (its kernel mass / rows is the group's
   // kernel density, the activity evidence of [tracker] activity_model = hmm).
   Eigen::VectorXd pooled_group_rows;
+  // Optional ([train] evidence_history): a density-only grouped kernel sum over the same training
+  // frames on another observation history (e.g. [s_t, d8]), grouped by activity like the pooled
+  // readout. Its kernel mass per activity / evidence_group_rows is the density evidence of
+  // [tracker] activity_model = hmm / bank in place of the pooled readout's, so the activity reads
+  // the motion while the pose is read out of readout_history's feature. Its one output column is
+  // a constant (only predict_group_sums' masses are used).
+  std::shared_ptr<Regressor> evidence_density;
+  ComponentRecord evidence_density_record;
+  data::ObservationHistory evidence_history;
+  Eigen::VectorXd evidence_group_rows;
   // Tables of the switching prior made by trackers of this model (saved with it; shared by
   // copies of the model). Not restored when a load overrides the pose_regressor's parameters.
   std::shared_ptr<SwitchingTables> switching_tables = std::make_shared<SwitchingTables>();

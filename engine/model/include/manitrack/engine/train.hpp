@@ -34,6 +34,7 @@ struct TrainReport {
   std::vector<std::string> standing_used, standing_rejected;  // recordings behind y0
   double seconds_total = 0;
   double readout_bandwidth = 0, seconds_pooled_readout = 0;  // readout_bandwidth = pooled only
+  double evidence_bandwidth = 0;  // [train] evidence_history only
   std::string brief() const;  // one line
   std::string full() const;   // one block per manifold
 };

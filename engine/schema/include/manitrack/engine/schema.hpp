@@ -18,6 +18,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -101,10 +102,27 @@ struct TrainOptions {
   // observation over the training frames, what a calibrated sensor would read here (the sensor
   // readout), the reference of [tracker] self_calibration = readout. The bandwidth is tuned on y.
   bool sensor_readout = false;
+  // readout_bandwidth = pooled: the history of a second, density-only grouped kernel sum
+  // (CompoundModel::evidence_density) whose per-activity kernel mass at this feature replaces the
+  // pooled readout's as the density evidence of [tracker] activity_model = hmm / bank, so the
+  // activity can read motion (e.g. "0,d8": s_t and the direction of the last 8 frames' change)
+  // while the pose is read out of readout_history's feature. Its bandwidth is tuned like the
+  // pooled readout's (the [pose_readout] plugin on every activity's frames, feature -> pose);
+  // readout_frame_step thins it too. Causal offsets only. Empty (the default) = none: the density
+  // evidence is the pooled readout's.
+  std::string evidence_history_text;
+  // evidence_history: the evidence density keeps every k-th of the complete training rows (its
+  // cost per tracked frame falls by k; the bandwidth is tuned on all of them), and its kernels
+  // are cut at evidence_truncation bandwidths (the [pose_readout] plugin's truncation_radius;
+  // 0 = the plugin's own). A density evidence needs fewer rows and a shorter reach than a pose
+  // readout: it only has to rank the activities.
+  int evidence_frame_step = 1;
+  double evidence_truncation = 0;
 
   // Filled by from():
   std::vector<std::string> standing_activities;
   data::ObservationHistory readout_history;
+  std::optional<data::ObservationHistory> evidence_history;  // empty evidence_history_text = none
 
   bool readout_latent() const { return readout_inputs == ReadoutInputs::LatentAndSensors; }
   bool readout_pooled() const { return readout_bandwidth == ReadoutBandwidth::Pooled; }
@@ -240,10 +258,12 @@ struct TrackerOptions {
   //   log e_α = hmm_evidence_weight · log(K_α(z_t) / N_α) + hmm_filter_weight · log(m_α + 1e-3),
   // K_α(z_t) the kernel mass of activity α's N_α training frames in the pooled readout at the
   // observation feature z_t (a kernel density of the activity, with the pooled bandwidth) and m_α
-  // the filter's particle mass. Evidence below the frame's best by more than 30 (log units) is
+  // the filter's particle mass; a model trained with [train] evidence_history reads K_α from its
+  // evidence density (CompoundModel::evidence_density) at that history's feature instead, the pose
+  // still from the pooled readout. Evidence below the frame's best by more than 30 (log units) is
   // raised to that floor, so no activity is excluded for good by one frame. The pose is then
   // readout_bayes with the HMM posterior in place of the particle mass. Needs pose_estimate =
-  // readout_bayes. default.ini: hmm.
+  // readout_bayes. default.ini: hmm (evidence density on [s_t, dir_8], λ_e = λ_f = 1).
   // "bank" = a bank of per-activity particle filters (filter_bank.cpp, docs/method.md "A bank of
   // per-activity filters"): every manifold keeps its n/M particles every frame (resampled within
   // its own block, never across activities), and each filter's predictive likelihood

@@ -235,7 +235,18 @@ class ParticleFilter {
   ActivityHmm hmm_;
   Eigen::VectorXd log_group_rows_;
   Eigen::MatrixXd group_log_mass_;  // 1 x M
+  // The model's evidence density ([train] evidence_history), when the HMM's density term reads
+  // it: its own history of the observation and per-activity kernel sums.
+  bool use_evidence_density_ = false;
+  data::HistoryBuffer evidence_history_;
+  Eigen::VectorXd evidence_feature_;
+  Eigen::MatrixXd evidence_obs_, evidence_log_mass_, evidence_means_;  // 1 x d_e, 1 x M, M x 1
+  Eigen::VectorXd log_evidence_rows_;
+  // The HMM's density term of this frame: weight · (log K_α - log N_α), or false when the frame
+  // has no density (a missing value the imputation could not fill).
+  bool add_density_evidence();
   HmmFrame frame_;
+  Eigen::MatrixXd latent_centres_;  // M x max d_x: each manifold's mean training latent
   Eigen::VectorXd raw_pose_;
   // activity_model = bank.
   bool use_bank_ = false;
