@@ -834,7 +834,9 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
     // the nearest row. The radius search that finds nothing costs a whole traversal, so after a
     // far query the next one asks for the nearest row first (far queries come in runs, e.g. a
     // motion unlike the training data). Either order takes the same path with the same sums:
-    // the search finds nothing exactly when the nearest row is not inside the radius.
+    // the search finds nothing exactly when the nearest row is not inside the radius (and should
+    // the radius search's float pruning miss a row the nearest-row search saw right at the
+    // radius, the far path runs as it would have).
     double shift = 0;
     std::uint32_t idx = 0;
     float dmin2 = 0;
@@ -842,7 +844,10 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
     if (far_first) {
       ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
       far = !(dmin2 < acc.radius2);
-      if (!far) ix->tree.findNeighbors(acc, v.data(), unsorted);
+      if (!far) {
+        ix->tree.findNeighbors(acc, v.data(), unsorted);
+        far = acc.count == 0;
+      }
     } else {
       ix->tree.findNeighbors(acc, v.data(), unsorted);
       if (acc.count == 0) {
@@ -860,7 +865,8 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
     far_first = far;
     finish(q, shift);
   }
-  far_hint_->store(far_first, std::memory_order_relaxed);
+  // Written only when it changes: trackers on other threads share the model (and this line).
+  if (far_first != far_hint_->load(std::memory_order_relaxed)) far_hint_->store(far_first, std::memory_order_relaxed);
 }
 
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {

@@ -56,9 +56,9 @@
 // with one evaluation mode may be loaded into an instance that uses another.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
-#include <atomic>
 #include <memory>
 #include <mutex>
 #include <optional>

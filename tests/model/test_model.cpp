@@ -760,6 +760,17 @@ TEST_CASE("an evidence density on its own history is the HMM's density evidence,
     for (const auto& ov : pooled_readout({"train.evidence_history=0,3"})) future.set_override(ov);
     CHECK_THROWS_WITH(EngineOptions::from(future), Catch::Contains("reads 3 future frames") &&
                                                        Catch::Contains("causal offsets"));
+    Config same = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    for (const auto& ov : pooled_readout({"train.evidence_history=0"})) same.set_override(ov);
+    CHECK_THROWS_WITH(EngineOptions::from(same), Catch::Contains("is readout_history") &&
+                                                     Catch::Contains("leave evidence_history empty"));
+    Config orphan = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    for (const auto& ov : pooled_readout({"train.evidence_frame_step=8"})) orphan.set_override(ov);
+    CHECK_THROWS_WITH(EngineOptions::from(orphan), Catch::Contains("evidence_frame_step is set") &&
+                                                       Catch::Contains("set [train] evidence_history"));
+    // A frame step that leaves an activity without rows is refused at training, naming the activity.
+    CHECK_THROWS_WITH(trained("compound", pooled_readout({"train.evidence_history=0,d4", "train.evidence_frame_step=100000"})),
+                      Catch::Contains("keeps no complete training row at evidence_frame_step = 100000"));
   }
   const Trained& t = trained("compound", pooled_readout({"train.evidence_history=0,d4", "train.evidence_frame_step=2"}));
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);

@@ -232,7 +232,7 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
                   std::to_string(model.sensor_dim) + " sensor values makes a different number; the model file is "
                   "corrupt.");
     if (ar.has("pooled_readout:group_rows")) {
-      model.pooled_group_rows = ar.get_matrix("pooled_readout:group_rows").col(0);
+      model.pooled_group_rows = get_vector(ar, "pooled_readout:group_rows", -1);
       if (model.pooled_group_rows.size() != model.pooled_readout->group_count() ||
           !(model.pooled_group_rows.array() >= 0).all())
         throw Error("model state: pooled_readout:group_rows disagrees with the pooled readout's groups; the model "
@@ -244,7 +244,7 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
                                                 model.evidence_density_record, overrides);
     model.evidence_history = data::ObservationHistory::parse(ar.get_string("evidence_density:history"),
                                                              "model state: evidence_density:history");
-    model.evidence_group_rows = ar.get_matrix("evidence_density:group_rows").col(0);
+    model.evidence_group_rows = get_vector(ar, "evidence_density:group_rows", -1);
     if (!model.pooled_readout || !model.evidence_history.causal() ||
         model.evidence_density->input_dim() !=
             model.sensor_dim * static_cast<Eigen::Index>(model.evidence_history.size()) ||

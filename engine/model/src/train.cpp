@@ -1,5 +1,6 @@
 #include "manitrack/engine/train.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -262,7 +263,7 @@ Eigen::MatrixXd history_rows(const TrainingSet& set, const data::ObservationHist
 }
 
 // A grouped kernel sum's training rows: the complete rows of the feature z, their poses and
-// their current readings, and the group of every k-th of them (k = readout_frame_step).
+// their current readings, and the group of every k-th of them (k: the kernel sum's frame step).
 struct GroupedRows {
   Eigen::MatrixXd z, y, current;
   std::vector<int> groups;
@@ -367,10 +368,23 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
     double he = 0;
     std::map<std::string, std::string> eforced = tune_shared_bandwidth(ctx, e.z, e.y, ewhat, he);
     if (options.evidence_truncation > 0) eforced["truncation_radius"] = format_real(options.evidence_truncation);
+    if (options.evidence_truncation > 0) {
+      const ComponentChoice choice = component(ctx.config, Role::PoseReadout, "");
+      const auto& specs = ctx.registry.info(choice.plugin).parameters;
+      if (std::none_of(specs.begin(), specs.end(), [](const ParameterSpec& p) { return p.name == "truncation_radius"; }))
+        throw Error("[train] evidence_truncation = " + format_real(options.evidence_truncation) +
+                    ": the [pose_readout] plugin '" + choice.plugin +
+                    "' has no truncation_radius to set for the evidence density (nadaraya_watson has); use 0");
+    }
     model.evidence_density =
         make_component<Regressor>(ctx, Role::PoseReadout, "", model.evidence_density_record, eforced);
     model.evidence_density_record.role = "evidence_density";
     model.evidence_group_rows = e.group_rows;
+    for (Eigen::Index a = 0; a < e.group_rows.size(); ++a)
+      if (!(e.group_rows[a] > 0))
+        throw Error(ewhat + ": activity '" + (global ? std::string("all") : set.activities[static_cast<std::size_t>(a)]) +
+                    "' keeps no complete training row at evidence_frame_step = " + std::to_string(ek) +
+                    " (its density would be empty); lower [train] evidence_frame_step");
     const Eigen::MatrixXd ez = every_kth(e.z, ek);
     try {
       fit_distinct(*model.evidence_density, ez, Eigen::MatrixXd::Zero(ez.rows(), 1), &e.groups);

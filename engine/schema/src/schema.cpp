@@ -153,11 +153,18 @@ TrainOptions TrainOptions::from(const ParameterValues& values) {
     if (!o.readout_pooled())
       throw Error("[train] evidence_history = " + o.evidence_history->to_string() +
                   ": needs readout_bandwidth = pooled (the evidence density shares its training rows and tuning).");
+    if (o.evidence_history->to_string() == o.readout_history.to_string())
+      throw Error("[train] evidence_history = " + o.evidence_history->to_string() +
+                  " is readout_history: the pooled readout's own kernel sums already are that density evidence; "
+                  "leave evidence_history empty");
     if (!o.evidence_history->causal())
       throw Error("[train] evidence_history = " + o.evidence_history->to_string() + " reads " +
                   std::to_string(o.evidence_history->future()) +
                   " future frames; the evidence density takes causal offsets (<= 0) and direction items only.");
   }
+  if (!o.evidence_history && (o.evidence_frame_step != 1 || o.evidence_truncation > 0))
+    throw Error(std::string("[train] ") + (o.evidence_frame_step != 1 ? "evidence_frame_step" : "evidence_truncation") +
+                " is set, but there is no evidence density to apply it to: set [train] evidence_history (e.g. 0,d8)");
   if (o.sensor_readout && !o.readout_pooled())
     throw Error("[train] sensor_readout = true: needs readout_bandwidth = pooled (it shares the pooled readout's "
                 "input and bandwidth).");

@@ -440,11 +440,17 @@ void ParticleFilter::set_lookahead(const Eigen::Ref<const Eigen::MatrixXd>& sequ
 // The readout's feature of this frame; a history with future frames reads them from the recorded
 // sequence, with the current self-calibration offsets removed.
 void ParticleFilter::build_feature() {
-  if (use_evidence_density_) evidence_history_.push(completed_, evidence_feature_);  // causal only
   if (!needs_lookahead()) {
     history_.push(completed_, feature_);
-    return;
+  } else {
+    push_lookahead_feature();
   }
+  // The evidence history (causal only) after the readout's, which may refuse the frame: the two
+  // stay in step.
+  if (use_evidence_density_) evidence_history_.push(completed_, evidence_feature_);
+}
+
+void ParticleFilter::push_lookahead_feature() {
   if (history_.frames() >= lookahead_.rows())
     throw Error("the model's readout history (" + model_->readout_history.to_string() + ") reads future frames, but "
                 "frame " + std::to_string(history_.frames()) + " is not in the sequence given to set_lookahead (" +
@@ -865,8 +871,8 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   if (calibrate) update_offsets(s);
 }
 
-// activity_model = hmm: the activity from the HMM over activities (evidence: the pooled readout's
-// kernel mass per activity at the observation feature, optionally the particle mass), the latent
+// activity_model = hmm: the activity from the HMM over activities (evidence: the per-activity kernel
+// mass of the evidence density, or else of the pooled readout, optionally the particle mass), the latent
 // x̂ = the weighted mean of that activity's particles.
 void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
   for (int m = 0; m < m_; ++m) mass_[m] = weights_.segment(offset_[m], offset_[m + 1] - offset_[m]).sum();
@@ -891,10 +897,7 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
     model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
     frame_.log_mass = group_log_mass_.row(0).transpose();
     reference_ready_ = true;
-    // Weight 0 means no density term at all: 0 * log 0 would be NaN for an activity without
-    // kernel support near the feature, and the floor below would then exclude that activity,
-    // a hidden density gate.
-    frame_.evidence.setZero();
+    frame_.evidence.setZero();  // the density term (add_density_evidence), then the mass
     if (!add_density_evidence() && !(options_.hmm_filter_weight > 0)) frame_.evidence.setConstant(kNegInf);
   } else {
     // A missing value: the pooled readout cannot be asked; only the filter speaks (if it may).

@@ -130,7 +130,8 @@ struct CompoundModel {
   // Columns of the pooled readout's output: pose_dim (+ sensor_dim with pooled_sensor_outputs).
   Eigen::Index pooled_output_dim() const { return pose_dim + (pooled_sensor_outputs ? sensor_dim : 0); }
   // Training rows of each group of the pooled readout (its kernel mass / rows is the group's
-  // kernel density, the activity evidence of [tracker] activity_model = hmm).
+  // kernel density, the activity evidence of [tracker] activity_model = hmm without an
+  // evidence_density).
   Eigen::VectorXd pooled_group_rows;
   // Optional ([train] evidence_history): a density-only grouped kernel sum over the same training
   // frames on another observation history (e.g. [s_t, d8]), grouped by activity like the pooled

@@ -108,7 +108,7 @@ struct TrainOptions {
   // activity can read motion (e.g. "0,d8": s_t and the direction of the last 8 frames' change)
   // while the pose is read out of readout_history's feature. Its bandwidth is tuned like the
   // pooled readout's (the [pose_readout] plugin on every activity's frames, feature -> pose);
-  // readout_frame_step thins it too. Causal offsets only. Empty (the default) = none: the density
+  // evidence_frame_step thins it. Causal offsets only. Empty (the default) = none: the density
   // evidence is the pooled readout's.
   std::string evidence_history_text;
   // evidence_history: the evidence density keeps every k-th of the complete training rows (its

@@ -231,6 +231,7 @@ class ParticleFilter {
   // A readout history with future frames (offline models): the recorded sequence they come from.
   Eigen::MatrixXd lookahead_;
   void build_feature();
+  void push_lookahead_feature();  // build_feature with a readout history that reads future frames
   bool use_hmm_ = false;
   ActivityHmm hmm_;
   Eigen::VectorXd log_group_rows_;
