@@ -835,6 +835,28 @@ TEST_CASE("an evidence density on its own history is the HMM's density evidence,
       CHECK(a[f].pose == b[f].pose);
     }
   }
+  SECTION("the bank's HMM adds the same density term to its filters' likelihoods") {
+    TrackerOptions b = o;
+    b.activity_model = TrackerOptions::ActivityModel::Bank;
+    b.hmm_filter_weight = 0;
+    b.bank_evidence_weight = 0.3;
+    ParticleFilter bank(std::shared_ptr<const CompoundModel>(&model, [](const CompoundModel*) {}), b);
+    data::HistoryBuffer h = data::HistoryBuffer::for_recording(model.evidence_history, model.sensor_dim);
+    bank.reset(5);
+    double gap = 0;
+    for (Eigen::Index f = 0; f < s.rows(); ++f) {
+      bank.step(s.row(f).transpose(), e);
+      h.push(s.row(f).transpose(), z);
+      model.evidence_density->predict_group_sums(z.transpose(), log_mass, means);
+      Eigen::VectorXd expect(m);
+      for (int a = 0; a < m; ++a)
+        expect[a] = 0.3 * bank.bank_log_likelihood()[a] + 0.5 * (log_mass(0, a) - std::log(model.evidence_group_rows[a]));
+      const double top = expect.maxCoeff();
+      for (int a = 0; a < m; ++a) expect[a] = std::max(expect[a], top - 30);
+      gap = std::max(gap, (bank.hmm_frame().evidence - expect).cwiseAbs().maxCoeff());
+    }
+    CHECK(gap < 1e-9);
+  }
   SECTION("a model state whose evidence density disagrees with itself is refused") {
     StateArchive ar;
     model.save(ar);
