@@ -1047,6 +1047,68 @@ TEST_CASE("self_calibration = readout estimates a constant sensor offset and rem
 #include "manitrack/engine/particle_filter.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
+// self_calibration = evidence: the reference is the sensor readout of the evidence density on its
+// own feature ([train] evidence_sensor_readout), not of the pooled readout.
+TEST_CASE("self_calibration = evidence estimates a constant sensor offset from the evidence density", "[model][calibration]") {
+  const Trained& t = trained("compound", pooled_readout({"train.evidence_history=0,d4", "train.evidence_sensor_readout=true"}));
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const CompoundModel& model = compound.model();
+  REQUIRE(model.evidence_sensor_outputs);
+  REQUIRE(model.evidence_density->output_dim() == model.sensor_dim);  // s_t, not the constant column
+  const int frames = 200;
+  const Eigen::MatrixXd clean = synthetic_set::test_stream(frames);
+  const Eigen::RowVector4d offset(6.0, -5.0, 4.0, -6.0);
+  const Eigen::MatrixXd shifted = clean.rowwise() + offset;
+  TrackerOptions o = compound.options();
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Hmm;
+  o.hmm_evidence_weight = 1;
+  o.hmm_filter_weight = 1;
+  o.self_calibration = TrackerOptions::SelfCalibration::Evidence;
+  o.self_calibration_halflife = 100;
+  o.self_calibration_prior = 0;
+  compound.set_options(o);
+  run(compound, shifted, 4);
+  const Eigen::VectorXd b = compound.filter().sensor_offsets();
+  INFO("offset " << offset << ", estimated " << b.transpose());
+  for (int j = 0; j < 4; ++j) CHECK(std::abs(b[j] - offset[j]) < 0.3 * std::abs(offset[j]));
+  // Refused where the evidence density is not read, or gives no sensor readings.
+  TrackerOptions vote = o;
+  vote.activity_model = TrackerOptions::ActivityModel::Particles;
+  CHECK_THROWS_WITH(compound.set_options(vote), Catch::Contains("self_calibration = evidence") &&
+                                                     Catch::Contains("evidence_sensor_readout = true"));
+  const Trained& plain = trained("compound", pooled_readout({"train.evidence_history=0,d4"}));
+  auto& without = dynamic_cast<CompoundEstimator&>(*plain.estimator);
+  CHECK_THROWS_WITH(without.set_options(o), Catch::Contains("self_calibration = evidence"));
+
+  // evidence_calibration = own: the evidence density's observation gets offsets of its own (from
+  // its sensor readout), the filter's the filter reference's; both see the same offset.
+  TrackerOptions own = o;
+  own.self_calibration = TrackerOptions::SelfCalibration::Filter;
+  own.evidence_calibration = TrackerOptions::EvidenceCalibration::Own;
+  compound.set_options(own);
+  run(compound, shifted, 4);
+  const Eigen::VectorXd be = compound.filter().evidence_sensor_offsets(), bf = compound.filter().sensor_offsets();
+  INFO("evidence offsets " << be.transpose() << ", filter offsets " << bf.transpose());
+  for (int j = 0; j < 4; ++j) {
+    CHECK(std::abs(be[j] - offset[j]) < 0.3 * std::abs(offset[j]));
+    CHECK(bf[j] * offset[j] > 0);
+  }
+  CHECK((be - bf).cwiseAbs().maxCoeff() > 1e-6);  // two estimates, not one
+  TrackerOptions shared = own;
+  shared.evidence_calibration = TrackerOptions::EvidenceCalibration::Shared;
+  compound.set_options(shared);
+  run(compound, shifted, 4);
+  CHECK(compound.filter().evidence_sensor_offsets().isZero(0));
+  own.self_calibration = TrackerOptions::SelfCalibration::None;
+  CHECK_THROWS_WITH(compound.set_options(own), Catch::Contains("evidence_calibration = own") &&
+                                                    Catch::Contains("self_calibration = readout or filter"));
+  TrackerOptions no_readout = shared;  // a model whose evidence density gives no sensor readings
+  no_readout.evidence_calibration = TrackerOptions::EvidenceCalibration::Own;
+  CHECK_THROWS_WITH(without.set_options(no_readout), Catch::Contains("evidence_sensor_readout = true"));
+  compound.set_options(o);
+}
+
 TEST_CASE("integer parameters are range-checked as the int they are stored in", "[model][hardening]") {
   // particles = 2^32 + 1 used to become 1 after a 64-bit check and a cast to int.
   CHECK_THROWS_WITH(TrackerOptions::from(resolve_parameters(TrackerOptions::parameters(), {{"particles", "4294967297"}},

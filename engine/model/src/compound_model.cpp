@@ -153,6 +153,7 @@ void CompoundModel::save(StateArchive& ar) const {
     for (const auto& [k, v] : evidence_density_record.parameters) ar.put("evidence_density:param." + k, v);
     ar.put("evidence_density:history", evidence_history.to_string());
     ar.put("evidence_density:group_rows", as_column(evidence_group_rows));
+    if (evidence_sensor_outputs) ar.put("evidence_density:sensor_outputs", static_cast<std::int64_t>(1));
   }
   const std::vector<SwitchingTables::Table> tables =
       switching_tables ? switching_tables->tables() : std::vector<SwitchingTables::Table>();
@@ -245,7 +246,10 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
     model.evidence_history = data::ObservationHistory::parse(ar.get_string("evidence_density:history"),
                                                              "model state: evidence_density:history");
     model.evidence_group_rows = get_vector(ar, "evidence_density:group_rows", -1);
+    model.evidence_sensor_outputs =
+        ar.has("evidence_density:sensor_outputs") && ar.get_int("evidence_density:sensor_outputs") == 1;
     if (!model.pooled_readout || !model.evidence_history.causal() ||
+        model.evidence_density->output_dim() != (model.evidence_sensor_outputs ? model.sensor_dim : 1) ||
         model.evidence_density->input_dim() !=
             model.sensor_dim * static_cast<Eigen::Index>(model.evidence_history.size()) ||
         model.evidence_density->group_count() != model.pooled_readout->group_count() ||

@@ -387,7 +387,10 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
                     " (its density would be empty); lower [train] evidence_frame_step");
     const Eigen::MatrixXd ez = every_kth(e.z, ek);
     try {
-      fit_distinct(*model.evidence_density, ez, Eigen::MatrixXd::Zero(ez.rows(), 1), &e.groups);
+      model.evidence_sensor_outputs = options.evidence_sensor_readout;
+      fit_distinct(*model.evidence_density, ez,
+                   options.evidence_sensor_readout ? every_kth(e.current, ek) : Eigen::MatrixXd::Zero(ez.rows(), 1),
+                   &e.groups);
     } catch (const std::exception& ex) {
       throw Error(ewhat + ": the [pose_readout] plugin '" + model.evidence_density_record.plugin +
                   "' failed to fit the grouped evidence density: " + ex.what());

@@ -137,7 +137,10 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .real("evidence_truncation", &T::evidence_truncation,
                 "evidence_history: the evidence density's kernel cut-off in bandwidths (sets the [pose_readout] "
                 "plugin's truncation_radius for it; 0 = the plugin's own)",
-                "[0, )");
+                "[0, )")
+          .flag("evidence_sensor_readout", &T::evidence_sensor_readout,
+                "evidence_history: the evidence density's outputs are s_t, a sensor readout on its feature (the "
+                "reference of [tracker] self_calibration = evidence)");
   return t;
 }
 
@@ -162,8 +165,10 @@ TrainOptions TrainOptions::from(const ParameterValues& values) {
                   std::to_string(o.evidence_history->future()) +
                   " future frames; the evidence density takes causal offsets (<= 0) and direction items only.");
   }
-  if (!o.evidence_history && (o.evidence_frame_step != 1 || o.evidence_truncation > 0))
-    throw Error(std::string("[train] ") + (o.evidence_frame_step != 1 ? "evidence_frame_step" : "evidence_truncation") +
+  if (!o.evidence_history && (o.evidence_frame_step != 1 || o.evidence_truncation > 0 || o.evidence_sensor_readout))
+    throw Error(std::string("[train] ") +
+                (o.evidence_frame_step != 1 ? "evidence_frame_step"
+                                            : o.evidence_truncation > 0 ? "evidence_truncation" : "evidence_sensor_readout") +
                 " is set, but there is no evidence density to apply it to: set [train] evidence_history (e.g. 0,d8)");
   if (o.sensor_readout && !o.readout_pooled())
     throw Error("[train] sensor_readout = true: needs readout_bandwidth = pooled (it shares the pooled readout's "
@@ -233,16 +238,22 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                    "[0, )")
           .choice("self_calibration", &O::self_calibration,
                   {{"none", SelfCalibration::None}, {"filter", SelfCalibration::Filter},
-                   {"readout", SelfCalibration::Readout}},
+                   {"readout", SelfCalibration::Readout}, {"evidence", SelfCalibration::Evidence}},
                   "online self-calibration of the sensors: none = raw values (paper); readout / filter = each "
                   "column's mounting offset estimated from the residual to the model's sensor readout / the "
-                  "filter's predictive mean, forgetting, and subtracted")
+                  "filter's predictive mean, forgetting, and subtracted; evidence = as readout, on the evidence "
+                  "density's feature ([train] evidence_sensor_readout)")
           .real("self_calibration_halflife", &O::self_calibration_halflife,
                 "self_calibration: half-life of the forgetting mean of the residuals, frames", "(0, )")
           .real("self_calibration_prior", &O::self_calibration_prior,
                 "self_calibration: pseudo-frames of zero offset in the mean (shrinks early estimates)", "[0, )")
           .real("self_calibration_clip", &O::self_calibration_clip,
                 "self_calibration: a frame's residual is clipped to +-this (observation units)", "(0, )")
+          .choice("evidence_calibration", &O::evidence_calibration,
+                  {{"shared", EvidenceCalibration::Shared}, {"own", EvidenceCalibration::Own}},
+                  "the observation of the evidence density ([train] evidence_history): shared = calibrated as the "
+                  "filter's (self_calibration); own = by its own offsets, from the residual to the evidence "
+                  "density's sensor readout ([train] evidence_sensor_readout)")
           .real("readout_prior_blend", &O::readout_prior_blend,
                 "readout_bayes: activity weights (1 - b) * particle mass + b / activities (b = 1: the pooled "
                 "regression)",

@@ -77,6 +77,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   // the density its pose is one grouped kernel sum (bank_pose).
   // self_calibration = readout reads its reference from the same sums.
   reference_from_readout_ = options_.self_calibration == TrackerOptions::SelfCalibration::Readout;
+  reference_from_evidence_ = options_.self_calibration == TrackerOptions::SelfCalibration::Evidence;
   need_group_sums_ = !use_bank_ || (options_.pose_estimate == PoseEstimate::ReadoutBayes &&
                                     (options_.hmm_evidence_weight > 0 || options_.mode == TrackerOptions::Mode::Offline ||
                                      reference_from_readout_));
@@ -131,6 +132,19 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
       log_evidence_rows_ = model_->evidence_group_rows.array().log().matrix();
     }
   }
+  own_evidence_calibration_ = options_.evidence_calibration == TrackerOptions::EvidenceCalibration::Own;
+  if (own_evidence_calibration_ &&
+      (!use_evidence_density_ || !model_->evidence_sensor_outputs ||
+       options_.self_calibration == TrackerOptions::SelfCalibration::None ||
+       options_.self_calibration == TrackerOptions::SelfCalibration::Evidence))
+    throw Error("[tracker] evidence_calibration = own: needs a model trained with [train] evidence_history and "
+                "evidence_sensor_readout = true, read by activity_model = hmm or bank (hmm_evidence_weight > 0, "
+                "pose_estimate = readout_bayes), and self_calibration = readout or filter for the rest; else use "
+                "evidence_calibration = shared");
+  if (reference_from_evidence_ && (!use_evidence_density_ || !model_->evidence_sensor_outputs))
+    throw Error("[tracker] self_calibration = evidence: needs a model trained with [train] evidence_history and "
+                "evidence_sensor_readout = true, read by activity_model = hmm or bank with hmm_evidence_weight > 0 "
+                "and pose_estimate = readout_bayes; or use self_calibration = readout");
   const bool residual = options_.sensor_covariance == TrackerOptions::SensorCovariance::Residual;
   const double floor2 = options_.sensor_std_floor * options_.sensor_std_floor;
   terms_.resize(m_);
@@ -222,6 +236,9 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
   }
   calibration_ = data::SelfCalibration(
       ds_, {options_.self_calibration_halflife, options_.self_calibration_prior, options_.self_calibration_clip});
+  evidence_calibration_ = calibration_;
+  evidence_input_.setZero(ds_);
+  evidence_reference_.setZero(ds_);
   for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
 }
@@ -425,6 +442,7 @@ void ParticleFilter::reset(std::uint64_t seed) {
   last_seen_.setZero(ds_);
   missing_for_.setConstant(ds_, std::numeric_limits<int>::max() / 2);
   calibration_.reset();
+  evidence_calibration_.reset();
   if (use_hmm_) hmm_.reset();
 }
 
@@ -447,7 +465,15 @@ void ParticleFilter::build_feature() {
   }
   // The evidence history (causal only) after the readout's, which may refuse the frame: the two
   // stay in step.
-  if (use_evidence_density_) evidence_history_.push(completed_, evidence_feature_);
+  if (use_evidence_density_) {
+    if (own_evidence_calibration_) {
+      // completed_ = s - b; the evidence reads s - b_e = completed_ + b - b_e.
+      evidence_input_ = completed_ + calibration_.offsets() - evidence_calibration_.offsets();
+      evidence_history_.push(evidence_input_, evidence_feature_);
+    } else {
+      evidence_history_.push(completed_, evidence_feature_);
+    }
+  }
 }
 
 void ParticleFilter::push_lookahead_feature() {
@@ -484,10 +510,29 @@ void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) 
       total += w;
     }
     sensor_reference_ /= total;
+  } else if (reference_from_evidence_) {
+    if (!evidence_sensor_reference(sensor_reference_)) return;
   } else {
     for (Eigen::Index j = 0; j < ds_; ++j) sensor_reference_[j] = pred_s_.col(j).dot(weights_);
   }
   calibration_.update(s, sensor_reference_);
+}
+
+bool ParticleFilter::evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> reference) const {
+  // As the readout's reference, from the evidence density's kernel sums on its own feature.
+  if (!evidence_ready_) return false;
+  const double top = evidence_log_mass_.row(0).maxCoeff();
+  if (!std::isfinite(top)) return false;
+  reference.setZero();
+  double total = 0;
+  for (int m = 0; m < m_; ++m) {
+    if (!std::isfinite(evidence_log_mass_(0, m))) continue;
+    const double w = std::exp(evidence_log_mass_(0, m) - top);
+    reference += w * evidence_means_.row(m).transpose();
+    total += w;
+  }
+  reference /= total;
+  return true;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -847,6 +892,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   diag_.switched = 0;
   diag_.reinitialised = false;
   reference_ready_ = false;
+  evidence_ready_ = false;
   if (!started_) {
     initialise();
     started_ = true;
@@ -869,6 +915,8 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   out.reinitialised = diag_.reinitialised;
   estimate(out);
   if (calibrate) update_offsets(s);
+  if (own_evidence_calibration_ && !diag_.reinitialised && evidence_sensor_reference(evidence_reference_))
+    evidence_calibration_.update(s, evidence_reference_);
 }
 
 // activity_model = hmm: the activity from the HMM over activities (evidence: the per-activity kernel
@@ -949,6 +997,7 @@ bool ParticleFilter::add_density_evidence() {
   if (!evidence_feature_.allFinite()) return false;  // a missing value in the evidence history
   evidence_obs_ = evidence_feature_.transpose();
   model_->evidence_density->predict_group_sums(evidence_obs_, evidence_log_mass_, evidence_means_);
+  evidence_ready_ = true;
   frame_.evidence.array() +=
       options_.hmm_evidence_weight * (evidence_log_mass_.row(0).transpose() - log_evidence_rows_).array();
   return true;

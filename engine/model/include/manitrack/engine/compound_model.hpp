@@ -143,6 +143,8 @@ struct CompoundModel {
   ComponentRecord evidence_density_record;
   data::ObservationHistory evidence_history;
   Eigen::VectorXd evidence_group_rows;
+  // [train] evidence_sensor_readout: its outputs are s_t (sensor_dim columns), not the constant.
+  bool evidence_sensor_outputs = false;
   // Tables of the switching prior made by trackers of this model (saved with it; shared by
   // copies of the model). Not restored when a load overrides the pose_regressor's parameters.
   std::shared_ptr<SwitchingTables> switching_tables = std::make_shared<SwitchingTables>();

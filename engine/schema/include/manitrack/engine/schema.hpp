@@ -118,6 +118,10 @@ struct TrainOptions {
   // readout: it only has to rank the activities.
   int evidence_frame_step = 1;
   double evidence_truncation = 0;
+  // evidence_history: the evidence density's outputs are s_t (CompoundModel::evidence_sensor_outputs),
+  // so it also gives a sensor readout on its own feature, the reference of [tracker]
+  // self_calibration = evidence.
+  bool evidence_sensor_readout = false;
 
   // Filled by from():
   std::vector<std::string> standing_activities;
@@ -150,7 +154,8 @@ struct TrackerOptions {
   enum class BankLikelihood { Sensor, Update };
   enum class Mode { Online, Offline };
   enum class MissingValues { Impute, Fallback };
-  enum class SelfCalibration { None, Filter, Readout };
+  enum class SelfCalibration { None, Filter, Readout, Evidence };
+  enum class EvidenceCalibration { Shared, Own };
 
   // n, the number of particles over all activities (docs/method.md: 400 for 10 activities; scale it
   // linearly with the number of activities). At start they are split evenly across manifolds.
@@ -246,12 +251,21 @@ struct TrackerOptions {
   // sensor_readout = true); "filter" = the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p).
   // Either reference is pulled towards the observation it explains, so the estimate converges
   // at the rate the model disagrees with the offset, not in one frame; the forgetting follows a
-  // remount. Causal: no future frame is used. "none" (paper) = raw values. docs/method.md
+  // remount. "evidence" = as "readout", the kernel regression of the calibrated training readings
+  // on the evidence density's feature ([train] evidence_sensor_readout = true; needs the density
+  // to be read: activity_model = hmm or bank with hmm_evidence_weight > 0). Causal: no future
+  // frame is used. "none" (paper) = raw values. docs/method.md
   // "Online self-calibration".
   SelfCalibration self_calibration = SelfCalibration::None;
   double self_calibration_halflife = 34;  // frames
   double self_calibration_prior = 20;     // frames of zero offset
   double self_calibration_clip = 20;      // observation units (degrees for pitch/roll)
+  // The observation the evidence density reads ([train] evidence_history): "shared" = calibrated
+  // as everything else (self_calibration); "own" = by offsets of its own, estimated the same way
+  // from the residual to the evidence density's sensor readout on its feature ([train]
+  // evidence_sensor_readout = true), while the filter and the pose keep self_calibration's. The
+  // two references disagree on what a calibrated sensor reads: one from s_t, one from [s_t, dir_8].
+  EvidenceCalibration evidence_calibration = EvidenceCalibration::Shared;
   // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
   // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
   // probability hmm_stay per frame, and its evidence at frame t is

@@ -75,6 +75,9 @@ class ParticleFilter {
   // from the next frame's observation (zeros before the first frame and with self_calibration =
   // none).
   Eigen::VectorXd sensor_offsets() const;
+  // evidence_calibration = own: the offsets the evidence density's observation is corrected by
+  // (zeros otherwise).
+  Eigen::VectorXd evidence_sensor_offsets() const { return evidence_calibration_.offsets(); }
   // A model whose readout history reads future frames ([train] readout_history with positive
   // offsets, e.g. -6,0,6) tracks recorded sequences only: the offline pass hands the filter the
   // whole (raw) sequence first; the t-th step() after reset() is frame t of it. Future frames
@@ -239,6 +242,13 @@ class ParticleFilter {
   // The model's evidence density ([train] evidence_history), when the HMM's density term reads
   // it: its own history of the observation and per-activity kernel sums.
   bool use_evidence_density_ = false;
+  bool reference_from_evidence_ = false;  // self_calibration = evidence
+  bool own_evidence_calibration_ = false;  // evidence_calibration = own
+  data::SelfCalibration evidence_calibration_;
+  Eigen::VectorXd evidence_input_, evidence_reference_;  // d_s
+  // The evidence density's sensor readout of this frame (false before it was computed).
+  bool evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> reference) const;
+  bool evidence_ready_ = false;           // the evidence density's sums were computed this frame
   data::HistoryBuffer evidence_history_;
   Eigen::VectorXd evidence_feature_;
   Eigen::MatrixXd evidence_obs_, evidence_log_mass_, evidence_means_;  // 1 x d_e, 1 x M, M x 1
