@@ -1081,31 +1081,67 @@ TEST_CASE("self_calibration = evidence estimates a constant sensor offset from t
   auto& without = dynamic_cast<CompoundEstimator&>(*plain.estimator);
   CHECK_THROWS_WITH(without.set_options(o), Catch::Contains("self_calibration = evidence"));
 
-  // evidence_calibration = own: the evidence density's observation gets offsets of its own (from
-  // its sensor readout), the filter's the filter reference's; both see the same offset.
+  // evidence_calibration = own (default.ini's combination: self_calibration = readout for the
+  // filter and the pose): the evidence density reads s - b_e, its own offsets from its sensor
+  // readout, while everything else reads s - b.
+  const Trained& both = trained("compound", pooled_readout({"train.evidence_history=0,d4", "train.evidence_sensor_readout=true",
+                                                           "train.sensor_readout=true"}));
+  const CompoundModel& bm = dynamic_cast<const CompoundEstimator&>(*both.estimator).model();
   TrackerOptions own = o;
-  own.self_calibration = TrackerOptions::SelfCalibration::Filter;
+  own.self_calibration = TrackerOptions::SelfCalibration::Readout;
   own.evidence_calibration = TrackerOptions::EvidenceCalibration::Own;
-  compound.set_options(own);
-  run(compound, shifted, 4);
-  const Eigen::VectorXd be = compound.filter().evidence_sensor_offsets(), bf = compound.filter().sensor_offsets();
-  INFO("evidence offsets " << be.transpose() << ", filter offsets " << bf.transpose());
+  ParticleFilter filter(std::shared_ptr<const CompoundModel>(&bm, [](const CompoundModel*) {}), own);
+  const int m = static_cast<int>(bm.manifolds.size());
+  data::HistoryBuffer h = data::HistoryBuffer::for_recording(bm.evidence_history, bm.sensor_dim);
+  Eigen::VectorXd z(h.feature_dim());
+  Eigen::MatrixXd log_mass(1, m), means(m, bm.sensor_dim);
+  filter.reset(4);
+  FrameEstimate e;
+  double gap = 0;
+  for (Eigen::Index f = 0; f < shifted.rows(); ++f) {
+    const Eigen::VectorXd be_before = filter.evidence_sensor_offsets();  // what this frame's evidence removes
+    filter.step(shifted.row(f).transpose(), e);
+    h.push(shifted.row(f).transpose() - be_before, z);
+    bm.evidence_density->predict_group_sums(z.transpose(), log_mass, means);
+    const Eigen::VectorXd w = (filter.log_weights().array() - filter.log_weights().maxCoeff()).exp().matrix();
+    Eigen::VectorXd expect(m), mass = Eigen::VectorXd::Zero(m);
+    for (Eigen::Index p = 0; p < w.size(); ++p) mass[filter.particle_manifolds()[static_cast<std::size_t>(p)]] += w[p] / w.sum();
+    for (int a = 0; a < m; ++a)
+      expect[a] = (log_mass(0, a) - std::log(bm.evidence_group_rows[a])) + std::log(mass[a] + 1e-3);
+    const double top = expect.maxCoeff();
+    for (int a = 0; a < m; ++a) expect[a] = std::max(expect[a], top - 30);
+    gap = std::max(gap, (filter.hmm_frame().evidence - expect).cwiseAbs().maxCoeff());
+  }
+  CHECK(gap < 1e-9);
+  const Eigen::VectorXd be = filter.evidence_sensor_offsets(), br = filter.sensor_offsets();
+  INFO("evidence offsets " << be.transpose() << ", readout offsets " << br.transpose());
   for (int j = 0; j < 4; ++j) {
     CHECK(std::abs(be[j] - offset[j]) < 0.3 * std::abs(offset[j]));
-    CHECK(bf[j] * offset[j] > 0);
+    CHECK(std::abs(br[j] - offset[j]) < 0.3 * std::abs(offset[j]));
   }
-  CHECK((be - bf).cwiseAbs().maxCoeff() > 1e-6);  // two estimates, not one
+  CHECK((be - br).cwiseAbs().maxCoeff() > 1e-6);  // two estimates from two references
+  filter.reset(4);
+  CHECK(filter.evidence_sensor_offsets().isZero(0));
+  // Shared: no second estimate. Where the density is not read (the vote), own has nothing to do.
   TrackerOptions shared = own;
   shared.evidence_calibration = TrackerOptions::EvidenceCalibration::Shared;
-  compound.set_options(shared);
-  run(compound, shifted, 4);
-  CHECK(compound.filter().evidence_sensor_offsets().isZero(0));
-  own.self_calibration = TrackerOptions::SelfCalibration::None;
-  CHECK_THROWS_WITH(compound.set_options(own), Catch::Contains("evidence_calibration = own") &&
-                                                    Catch::Contains("self_calibration = readout or filter"));
-  TrackerOptions no_readout = shared;  // a model whose evidence density gives no sensor readings
-  no_readout.evidence_calibration = TrackerOptions::EvidenceCalibration::Own;
-  CHECK_THROWS_WITH(without.set_options(no_readout), Catch::Contains("evidence_sensor_readout = true"));
+  ParticleFilter one(std::shared_ptr<const CompoundModel>(&bm, [](const CompoundModel*) {}), shared);
+  one.reset(4);
+  for (Eigen::Index f = 0; f < 20; ++f) one.step(shifted.row(f).transpose(), e);
+  CHECK(one.evidence_sensor_offsets().isZero(0));
+  TrackerOptions moot = own;
+  moot.activity_model = TrackerOptions::ActivityModel::Particles;
+  CHECK_NOTHROW(ParticleFilter(std::shared_ptr<const CompoundModel>(&bm, [](const CompoundModel*) {}), moot));
+  TrackerOptions no_readout = own;  // a model whose evidence density gives no sensor readings
+  no_readout.self_calibration = TrackerOptions::SelfCalibration::Filter;
+  CHECK_THROWS_WITH(without.set_options(no_readout), Catch::Contains("evidence_calibration = own") &&
+                                                         Catch::Contains("evidence_sensor_readout = true"));
+  // Stored with the model, and a damaged flag is refused.
+  StateArchive ar;
+  bm.save(ar);
+  CHECK(CompoundModel::load(ar, registry()).evidence_sensor_outputs);
+  ar.put("evidence_density:sensor_outputs", static_cast<std::int64_t>(2));
+  CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("evidence_density:sensor_outputs is 2"));
   compound.set_options(o);
 }
 

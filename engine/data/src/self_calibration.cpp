@@ -44,8 +44,16 @@ void SelfCalibration::update(const Eigen::Ref<const Eigen::VectorXd>& s,
 }
 
 Eigen::VectorXd SelfCalibration::offsets() const {
-  const Eigen::ArrayXd w = weight_.array() + options_.prior;
-  return (w > 0).select(sum_.array() / w, 0.0).matrix();
+  Eigen::VectorXd b(sum_.size());
+  offsets(b);
+  return b;
+}
+
+void SelfCalibration::offsets(Eigen::Ref<Eigen::VectorXd> out) const {
+  for (Eigen::Index j = 0; j < sum_.size(); ++j) {
+    const double w = weight_[j] + options_.prior;
+    out[j] = w > 0 ? sum_[j] / w : 0.0;
+  }
 }
 
 }  // namespace manitrack::data

@@ -246,10 +246,18 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
     model.evidence_history = data::ObservationHistory::parse(ar.get_string("evidence_density:history"),
                                                              "model state: evidence_density:history");
     model.evidence_group_rows = get_vector(ar, "evidence_density:group_rows", -1);
-    model.evidence_sensor_outputs =
-        ar.has("evidence_density:sensor_outputs") && ar.get_int("evidence_density:sensor_outputs") == 1;
+    if (ar.has("evidence_density:sensor_outputs")) {
+      const std::int64_t v = ar.get_int("evidence_density:sensor_outputs");
+      if (v != 0 && v != 1)
+        throw Error("model state: evidence_density:sensor_outputs is " + std::to_string(v) + ", expected 0 or 1; the "
+                    "model file is corrupt.");
+      model.evidence_sensor_outputs = v == 1;
+    }
+    if (model.evidence_density->output_dim() != (model.evidence_sensor_outputs ? model.sensor_dim : 1))
+      throw Error("model state: the evidence density gives " + std::to_string(model.evidence_density->output_dim()) +
+                  " outputs, expected " + (model.evidence_sensor_outputs ? std::to_string(model.sensor_dim) + " (the sensor readings)" : std::string("1")) +
+                  "; the model file is corrupt.");
     if (!model.pooled_readout || !model.evidence_history.causal() ||
-        model.evidence_density->output_dim() != (model.evidence_sensor_outputs ? model.sensor_dim : 1) ||
         model.evidence_density->input_dim() !=
             model.sensor_dim * static_cast<Eigen::Index>(model.evidence_history.size()) ||
         model.evidence_density->group_count() != model.pooled_readout->group_count() ||

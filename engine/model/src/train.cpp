@@ -359,7 +359,8 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
   rep.readout_bandwidth = h;
   if (options.evidence_history) {
     // The density evidence: the same frames on the evidence feature; only the groups' kernel
-    // masses are read, so the output is one constant column (the cheapest the sums allow).
+    // masses are read, so the output is one constant column (the cheapest the sums allow), or
+    // s_t with evidence_sensor_readout (the reference of the evidence's own calibration).
     model.evidence_history = *options.evidence_history;
     const int ek = options.evidence_frame_step;
     const GroupedRows e = grouped_rows(history_rows(set, model.evidence_history, options.frame_step, rows), rows,

@@ -120,7 +120,7 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     if (use_evidence_density_) {
       const Regressor& e = *model_->evidence_density;
       if (e.group_count() != m_ || e.input_dim() != ds_ * static_cast<Eigen::Index>(model_->evidence_history.size()) ||
-          model_->evidence_group_rows.size() != m_)
+          model_->evidence_group_rows.size() != m_ || e.output_dim() != (model_->evidence_sensor_outputs ? ds_ : 1))
         throw Error("[tracker] activity_model = " + std::string(use_bank_ ? "bank" : "hmm") +
                     ": the model's evidence density does not match its " + std::to_string(m_) +
                     " manifolds and its history " + model_->evidence_history.to_string() + "; retrain the model");
@@ -132,15 +132,14 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
       log_evidence_rows_ = model_->evidence_group_rows.array().log().matrix();
     }
   }
-  own_evidence_calibration_ = options_.evidence_calibration == TrackerOptions::EvidenceCalibration::Own;
-  if (own_evidence_calibration_ &&
-      (!use_evidence_density_ || !model_->evidence_sensor_outputs ||
-       options_.self_calibration == TrackerOptions::SelfCalibration::None ||
-       options_.self_calibration == TrackerOptions::SelfCalibration::Evidence))
-    throw Error("[tracker] evidence_calibration = own: needs a model trained with [train] evidence_history and "
-                "evidence_sensor_readout = true, read by activity_model = hmm or bank (hmm_evidence_weight > 0, "
-                "pose_estimate = readout_bayes), and self_calibration = readout or filter for the rest; else use "
-                "evidence_calibration = shared");
+  // evidence_calibration = own applies where the evidence density is read (an ablation that turns
+  // the density off, e.g. activity_model = particles, leaves nothing to calibrate); it needs the
+  // density's sensor readout.
+  own_evidence_calibration_ =
+      options_.evidence_calibration == TrackerOptions::EvidenceCalibration::Own && use_evidence_density_;
+  if (own_evidence_calibration_ && !model_->evidence_sensor_outputs)
+    throw Error("[tracker] evidence_calibration = own: the model's evidence density gives no sensor readings; train "
+                "it with [train] evidence_sensor_readout = true, or use evidence_calibration = shared");
   if (reference_from_evidence_ && (!use_evidence_density_ || !model_->evidence_sensor_outputs))
     throw Error("[tracker] self_calibration = evidence: needs a model trained with [train] evidence_history and "
                 "evidence_sensor_readout = true, read by activity_model = hmm or bank with hmm_evidence_weight > 0 "
@@ -238,6 +237,8 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
       ds_, {options_.self_calibration_halflife, options_.self_calibration_prior, options_.self_calibration_clip});
   evidence_calibration_ = calibration_;
   evidence_input_.setZero(ds_);
+  offsets_.setZero(ds_);
+  evidence_offsets_.setZero(ds_);
   evidence_reference_.setZero(ds_);
   for (int m = 0; m < m_; ++m) tabulate_switching(m);
   reset(1);
@@ -468,7 +469,9 @@ void ParticleFilter::build_feature() {
   if (use_evidence_density_) {
     if (own_evidence_calibration_) {
       // completed_ = s - b; the evidence reads s - b_e = completed_ + b - b_e.
-      evidence_input_ = completed_ + calibration_.offsets() - evidence_calibration_.offsets();
+      calibration_.offsets(offsets_);
+      evidence_calibration_.offsets(evidence_offsets_);
+      evidence_input_ = completed_ + offsets_ - evidence_offsets_;
       evidence_history_.push(evidence_input_, evidence_feature_);
     } else {
       evidence_history_.push(completed_, evidence_feature_);

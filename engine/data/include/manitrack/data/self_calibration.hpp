@@ -36,6 +36,8 @@ class SelfCalibration {
   void update(const Eigen::Ref<const Eigen::VectorXd>& s, const Eigen::Ref<const Eigen::VectorXd>& reference);
   // The current offsets b (zeros before any frame when prior = 0, not 0/0).
   Eigen::VectorXd offsets() const;
+  // The same into out (columns() entries), without allocating: for per-frame use.
+  void offsets(Eigen::Ref<Eigen::VectorXd> out) const;
 
   Eigen::Index columns() const { return sum_.size(); }
   const SelfCalibrationOptions& options() const { return options_; }

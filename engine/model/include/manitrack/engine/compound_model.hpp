@@ -137,8 +137,9 @@ struct CompoundModel {
   // frames on another observation history (e.g. [s_t, d8]), grouped by activity like the pooled
   // readout. Its kernel mass per activity / evidence_group_rows is the density evidence of
   // [tracker] activity_model = hmm / bank in place of the pooled readout's, so the activity reads
-  // the motion while the pose is read out of readout_history's feature. Its one output column is
-  // a constant (only predict_group_sums' masses are used).
+  // the motion while the pose is read out of readout_history's feature. Its output is one
+  // constant column (only predict_group_sums' masses are used), or s_t with
+  // evidence_sensor_outputs.
   std::shared_ptr<Regressor> evidence_density;
   ComponentRecord evidence_density_record;
   data::ObservationHistory evidence_history;

@@ -245,7 +245,8 @@ struct TrackerOptions {
   // mean, b_j = Σ_k λ^(t-k) r_j,k / (Σ_k λ^(t-k) + P), λ = 2^(-1/self_calibration_halflife),
   // P = self_calibration_prior pseudo-frames of zero offset (shrinks the estimate while little
   // has been seen); the next frame's observation is s - b before anything else sees it (the
-  // sensor term, the readouts' history, the activity evidence). The reference: "readout" = the
+  // sensor term, the readouts' history, the activity evidence; evidence_calibration = own gives
+  // the evidence density offsets of its own). The reference: "readout" = the
   // model's sensor readout at this frame's (calibrated) feature, the kernel-weighted mean of the
   // calibrated training readings that look like it (needs a model trained with [train]
   // sensor_readout = true); "filter" = the filter's posterior predictive mean Σ_p w_p f_{x→s}(x_p).

@@ -245,7 +245,7 @@ class ParticleFilter {
   bool reference_from_evidence_ = false;  // self_calibration = evidence
   bool own_evidence_calibration_ = false;  // evidence_calibration = own
   data::SelfCalibration evidence_calibration_;
-  Eigen::VectorXd evidence_input_, evidence_reference_;  // d_s
+  Eigen::VectorXd evidence_input_, evidence_reference_, offsets_, evidence_offsets_;  // d_s
   // The evidence density's sensor readout of this frame (false before it was computed).
   bool evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> reference) const;
   bool evidence_ready_ = false;           // the evidence density's sums were computed this frame
