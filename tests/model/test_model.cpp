@@ -764,6 +764,15 @@ TEST_CASE("an evidence density on its own history is the HMM's density evidence,
     for (const auto& ov : pooled_readout({"train.evidence_history=0"})) same.set_override(ov);
     CHECK_THROWS_WITH(EngineOptions::from(same), Catch::Contains("is readout_history") &&
                                                      Catch::Contains("leave evidence_history empty"));
+    Config reference = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+    for (const auto& ov : pooled_readout({"train.evidence_history=0,d4", "tracker.evidence_calibration=own"}))
+      reference.set_override(ov);
+    CHECK_THROWS_WITH(EngineOptions::from(reference), Catch::Contains("evidence_calibration = own: needs [train] "
+                                                                      "evidence_sensor_readout = true"));
+    reference.set_override("tracker.evidence_calibration=shared");
+    reference.set_override("tracker.self_calibration=evidence");
+    CHECK_THROWS_WITH(EngineOptions::from(reference), Catch::Contains("self_calibration = evidence: needs [train] "
+                                                                      "evidence_history"));
     Config orphan = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
     for (const auto& ov : pooled_readout({"train.evidence_frame_step=8"})) orphan.set_override(ov);
     CHECK_THROWS_WITH(EngineOptions::from(orphan), Catch::Contains("evidence_frame_step is set") &&

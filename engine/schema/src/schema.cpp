@@ -391,6 +391,15 @@ EngineOptions EngineOptions::from(const Config& config) {
   o.data = DataOptions::from(section_values(config, data_section()));
   o.train = TrainOptions::from(section_values(config, train_section()));
   o.tracker = TrackerOptions::from(section_values(config, tracker_section()));
+  // Refused before any training time is spent: a calibration reference the model will not have.
+  const bool evidence_readout = o.train.evidence_history && o.train.evidence_sensor_readout;
+  if (o.tracker.self_calibration == TrackerOptions::SelfCalibration::Evidence && !evidence_readout)
+    throw Error("[tracker] self_calibration = evidence: needs [train] evidence_history (e.g. 0,d8) and "
+                "evidence_sensor_readout = true (the evidence density's sensor readout is its reference)");
+  if (o.tracker.evidence_calibration == TrackerOptions::EvidenceCalibration::Own && o.train.evidence_history &&
+      !o.train.evidence_sensor_readout)
+    throw Error("[tracker] evidence_calibration = own: needs [train] evidence_sensor_readout = true (the evidence "
+                "density's sensor readout is its reference), or use evidence_calibration = shared");
   // Refused before any training time is spent: the filter could not read the future online.
   if (!o.train.readout_history.causal() && o.tracker.mode != TrackerOptions::Mode::Offline) {
     const auto e = config.get("train", "readout_history");
