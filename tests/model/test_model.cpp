@@ -701,6 +701,20 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
   }
 }
 
+namespace {
+// The estimator's options with the activity HMM over the pooled readout (pose_estimate =
+// readout_bayes), the given evidence weights and no self-calibration.
+TrackerOptions hmm_options(const CompoundEstimator& compound, double evidence_weight, double filter_weight) {
+  TrackerOptions o = compound.options();
+  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
+  o.activity_model = TrackerOptions::ActivityModel::Hmm;
+  o.hmm_evidence_weight = evidence_weight;
+  o.hmm_filter_weight = filter_weight;
+  o.self_calibration = TrackerOptions::SelfCalibration::None;
+  return o;
+}
+}  // namespace
+
 // hmm_evidence_weight = 0 means the HMM hears the filter's particle mass alone. The density term
 // must then vanish, not become 0 * log 0 = NaN for an activity whose kernels are all cut off near
 // the feature: the evidence floor turned that NaN into -30 nats, a hidden density gate that
@@ -708,12 +722,7 @@ TEST_CASE("observation history and the activity HMM, online and offline", "[mode
 TEST_CASE("activity_model = hmm with hmm_evidence_weight = 0 reads the particle mass alone", "[model]") {
   const Trained& t = trained("compound", pooled_readout());
   auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
-  TrackerOptions o = compound.options();
-  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
-  o.activity_model = TrackerOptions::ActivityModel::Hmm;
-  o.hmm_evidence_weight = 0;
-  o.hmm_filter_weight = 1;
-  o.self_calibration = TrackerOptions::SelfCalibration::None;
+  TrackerOptions o = hmm_options(compound, 0, 1);
   o.validate();
   {
     TrackerOptions deaf = o;  // no evidence at all: refused, not a constant activity
@@ -792,12 +801,7 @@ TEST_CASE("an evidence density on its own history is the HMM's density evidence,
   // Every 2nd complete row: about half the pooled readout's rows (readout_frame_step 1).
   CHECK(model.evidence_group_rows.sum() == Approx(model.pooled_group_rows.sum() / 2).margin(2));
 
-  TrackerOptions o = compound.options();
-  o.pose_estimate = TrackerOptions::PoseEstimate::ReadoutBayes;
-  o.activity_model = TrackerOptions::ActivityModel::Hmm;
-  o.hmm_evidence_weight = 0.5;
-  o.hmm_filter_weight = 1;
-  o.self_calibration = TrackerOptions::SelfCalibration::None;
+  TrackerOptions o = hmm_options(compound, 0.5, 1);
   ParticleFilter filter(std::shared_ptr<const CompoundModel>(&model, [](const CompoundModel*) {}), o);
   const int m = static_cast<int>(model.manifolds.size());
   const Eigen::MatrixXd s = synthetic_set::test_stream(60);

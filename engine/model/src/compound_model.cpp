@@ -42,6 +42,29 @@ Eigen::VectorXd get_vector(const StateArchive& ar, const std::string& key, Eigen
 
 int major_version(const std::string& v) { return std::atoi(v.c_str()); }
 
+// A grouped kernel sum of the model (the pooled readout, the evidence density) under `prefix`:
+// the plugin's state and parameters, its input history, its rows per group and, when set, the
+// flag that its outputs end with the sensor readings.
+void put_grouped_sum(StateArchive& ar, const std::string& prefix, const Regressor& sum, const ComponentRecord& record,
+                     const data::ObservationHistory& history, const Eigen::VectorXd& group_rows, bool sensor_outputs) {
+  StateArchive inner;
+  sum.save(inner);
+  put_nested(ar, prefix, inner, record.version);
+  for (const auto& [k, v] : record.parameters) ar.put(prefix + ":param." + k, v);
+  ar.put(prefix + ":history", history.to_string());
+  ar.put(prefix + ":group_rows", as_column(group_rows));
+  if (sensor_outputs) ar.put(prefix + ":sensor_outputs", static_cast<std::int64_t>(1));
+}
+
+// An optional 0/1 entry (absent = false).
+bool get_flag(const StateArchive& ar, const std::string& key) {
+  if (!ar.has(key)) return false;
+  const std::int64_t v = ar.get_int(key);
+  if (v != 0 && v != 1)
+    throw Error("model state: " + key + " is " + std::to_string(v) + ", expected 0 or 1; the model file is corrupt.");
+  return v == 1;
+}
+
 template <class T>
 std::shared_ptr<T> restore(StateArchive& ar, const std::string& prefix, const std::string& activity,
                            const char* role, const PluginRegistry& registry, ComponentRecord& record,
@@ -137,24 +160,12 @@ void CompoundModel::save(StateArchive& ar) const {
   ar.put("sensor_dim", static_cast<std::int64_t>(sensor_dim));
   ar.put("standing_pose", as_column(standing_pose));
   ar.put("manifolds", static_cast<std::int64_t>(manifolds.size()));
-  if (pooled_readout) {
-    StateArchive inner;
-    pooled_readout->save(inner);
-    put_nested(ar, "pooled_readout", inner, pooled_readout_record.version);
-    for (const auto& [k, v] : pooled_readout_record.parameters) ar.put("pooled_readout:param." + k, v);
-    ar.put("pooled_readout:history", readout_history.to_string());
-    ar.put("pooled_readout:group_rows", as_column(pooled_group_rows));
-  }
-  if (pooled_readout && pooled_sensor_outputs) ar.put("pooled_readout:sensor_outputs", static_cast<std::int64_t>(1));
-  if (evidence_density) {
-    StateArchive inner;
-    evidence_density->save(inner);
-    put_nested(ar, "evidence_density", inner, evidence_density_record.version);
-    for (const auto& [k, v] : evidence_density_record.parameters) ar.put("evidence_density:param." + k, v);
-    ar.put("evidence_density:history", evidence_history.to_string());
-    ar.put("evidence_density:group_rows", as_column(evidence_group_rows));
-    if (evidence_sensor_outputs) ar.put("evidence_density:sensor_outputs", static_cast<std::int64_t>(1));
-  }
+  if (pooled_readout)
+    put_grouped_sum(ar, "pooled_readout", *pooled_readout, pooled_readout_record, readout_history, pooled_group_rows,
+                    pooled_sensor_outputs);
+  if (evidence_density)
+    put_grouped_sum(ar, "evidence_density", *evidence_density, evidence_density_record, evidence_history,
+                    evidence_group_rows, evidence_sensor_outputs);
   const std::vector<SwitchingTables::Table> tables =
       switching_tables ? switching_tables->tables() : std::vector<SwitchingTables::Table>();
   ar.put("switching_tables", static_cast<std::int64_t>(tables.size()));
@@ -216,13 +227,7 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
     if (ar.has("pooled_readout:history"))
       model.readout_history =
           data::ObservationHistory::parse(ar.get_string("pooled_readout:history"), "model state: pooled_readout:history");
-    if (ar.has("pooled_readout:sensor_outputs")) {
-      const std::int64_t v = ar.get_int("pooled_readout:sensor_outputs");
-      if (v != 0 && v != 1)
-        throw Error("model state: pooled_readout:sensor_outputs is " + std::to_string(v) + ", expected 0 or 1; the "
-                    "model file is corrupt.");
-      model.pooled_sensor_outputs = v == 1;
-    }
+    model.pooled_sensor_outputs = get_flag(ar, "pooled_readout:sensor_outputs");
     if (model.pooled_readout->output_dim() != model.pooled_output_dim())
       throw Error("model state: the pooled readout gives " + std::to_string(model.pooled_readout->output_dim()) +
                   " outputs, expected " + std::to_string(model.pooled_output_dim()) + " (the pose" +
@@ -246,13 +251,7 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
     model.evidence_history = data::ObservationHistory::parse(ar.get_string("evidence_density:history"),
                                                              "model state: evidence_density:history");
     model.evidence_group_rows = get_vector(ar, "evidence_density:group_rows", -1);
-    if (ar.has("evidence_density:sensor_outputs")) {
-      const std::int64_t v = ar.get_int("evidence_density:sensor_outputs");
-      if (v != 0 && v != 1)
-        throw Error("model state: evidence_density:sensor_outputs is " + std::to_string(v) + ", expected 0 or 1; the "
-                    "model file is corrupt.");
-      model.evidence_sensor_outputs = v == 1;
-    }
+    model.evidence_sensor_outputs = get_flag(ar, "evidence_density:sensor_outputs");
     if (model.evidence_density->output_dim() != (model.evidence_sensor_outputs ? model.sensor_dim : 1))
       throw Error("model state: the evidence density gives " + std::to_string(model.evidence_density->output_dim()) +
                   " outputs, expected " + (model.evidence_sensor_outputs ? std::to_string(model.sensor_dim) + " (the sensor readings)" : std::string("1")) +

@@ -366,10 +366,7 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
     const GroupedRows e = grouped_rows(history_rows(set, model.evidence_history, options.frame_step, rows), rows,
                                        rows.s, ek, global, activities);
     const std::string ewhat = "[train] evidence_history = " + model.evidence_history.to_string();
-    double he = 0;
-    std::map<std::string, std::string> eforced = tune_shared_bandwidth(ctx, e.z, e.y, ewhat, he);
-    if (options.evidence_truncation > 0) eforced["truncation_radius"] = format_real(options.evidence_truncation);
-    if (options.evidence_truncation > 0) {
+    if (options.evidence_truncation > 0) {  // refused before the tuning's time is spent
       const ComponentChoice choice = component(ctx.config, Role::PoseReadout, "");
       const auto& specs = ctx.registry.info(choice.plugin).parameters;
       if (std::none_of(specs.begin(), specs.end(), [](const ParameterSpec& p) { return p.name == "truncation_radius"; }))
@@ -377,6 +374,9 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
                     ": the [pose_readout] plugin '" + choice.plugin +
                     "' has no truncation_radius to set for the evidence density (nadaraya_watson has); use 0");
     }
+    double he = 0;
+    std::map<std::string, std::string> eforced = tune_shared_bandwidth(ctx, e.z, e.y, ewhat, he);
+    if (options.evidence_truncation > 0) eforced["truncation_radius"] = format_real(options.evidence_truncation);
     model.evidence_density =
         make_component<Regressor>(ctx, Role::PoseReadout, "", model.evidence_density_record, eforced);
     model.evidence_density_record.role = "evidence_density";

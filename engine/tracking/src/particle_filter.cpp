@@ -499,20 +499,7 @@ void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) 
     // The frame's pooled kernel sums (none on a frame whose feature had a missing value the
     // imputation could not fill): with uniform activity weights, their sensor columns are the
     // kernel regression of the calibrated training readings, Σ_α K_α mean_α / Σ_α K_α.
-    if (!reference_ready_) return;
-    double top = kNegInf;
-    for (int m = 0; m < m_; ++m)
-      if (std::isfinite(frame_.log_mass[m])) top = std::max(top, frame_.log_mass[m]);
-    if (!std::isfinite(top)) return;
-    sensor_reference_.setZero();
-    double total = 0;
-    for (int m = 0; m < m_; ++m) {
-      if (!std::isfinite(frame_.log_mass[m])) continue;
-      const double w = std::exp(frame_.log_mass[m] - top);
-      sensor_reference_ += w * frame_.means.row(m).tail(ds_).transpose();
-      total += w;
-    }
-    sensor_reference_ /= total;
+    if (!reference_ready_ || !mix_by_mass(frame_.log_mass, frame_.means.rightCols(ds_), sensor_reference_)) return;
   } else if (reference_from_evidence_) {
     if (!evidence_sensor_reference(sensor_reference_)) return;
   } else {
@@ -521,21 +508,31 @@ void ParticleFilter::update_offsets(const Eigen::Ref<const Eigen::VectorXd>& s) 
   calibration_.update(s, sensor_reference_);
 }
 
-bool ParticleFilter::evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> reference) const {
-  // As the readout's reference, from the evidence density's kernel sums on its own feature.
-  if (!evidence_ready_) return false;
-  const double top = evidence_log_mass_.row(0).maxCoeff();
+// Σ_α K_α mean_α / Σ_α K_α over the activities with kernel mass (log_mass finite): with uniform
+// activity weights, the kernel regression of the rows' outputs. False when no activity has mass.
+bool ParticleFilter::mix_by_mass(const Eigen::Ref<const Eigen::VectorXd>& log_mass,
+                                 const Eigen::Ref<const Eigen::MatrixXd>& means, Eigen::Ref<Eigen::VectorXd> out) {
+  double top = kNegInf;
+  for (Eigen::Index m = 0; m < log_mass.size(); ++m)
+    if (std::isfinite(log_mass[m])) top = std::max(top, log_mass[m]);
   if (!std::isfinite(top)) return false;
-  reference.setZero();
+  out.setZero();
   double total = 0;
-  for (int m = 0; m < m_; ++m) {
-    if (!std::isfinite(evidence_log_mass_(0, m))) continue;
-    const double w = std::exp(evidence_log_mass_(0, m) - top);
-    reference += w * evidence_means_.row(m).transpose();
+  for (Eigen::Index m = 0; m < log_mass.size(); ++m) {
+    if (!std::isfinite(log_mass[m])) continue;
+    const double w = std::exp(log_mass[m] - top);
+    out += w * means.row(m).transpose();
     total += w;
   }
-  reference /= total;
+  out /= total;
   return true;
+}
+
+bool ParticleFilter::evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> reference) const {
+  // As the readout's reference, from the evidence density's kernel sums on its own feature.
+  // (evidence_log_mass_ is 1 x M: its data are the M masses, mapped without a copy.)
+  return evidence_ready_ &&
+         mix_by_mass(Eigen::Map<const Eigen::VectorXd>(evidence_log_mass_.data(), m_), evidence_means_, reference);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -248,6 +248,8 @@ class ParticleFilter {
   Eigen::VectorXd evidence_input_, evidence_reference_, offsets_, evidence_offsets_;  // d_s
   // The evidence density's sensor readout of this frame (false before it was computed).
   bool evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> reference) const;
+  static bool mix_by_mass(const Eigen::Ref<const Eigen::VectorXd>& log_mass, const Eigen::Ref<const Eigen::MatrixXd>& means,
+                          Eigen::Ref<Eigen::VectorXd> out);
   bool evidence_ready_ = false;           // the evidence density's sums were computed this frame
   data::HistoryBuffer evidence_history_;
   Eigen::VectorXd evidence_feature_;
