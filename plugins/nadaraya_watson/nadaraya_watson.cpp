@@ -142,6 +142,7 @@ struct NadarayaWatson::Index {
   FloatRows scaled;           // rotated X / h, leaf order
   FloatRows targets;          // Z, same order
   std::vector<int> groups;    // grouped fit: the groups, same order (else empty)
+  std::vector<std::uint32_t> fit_row;  // the row of fit's X at each leaf-order row
   RowsAdaptor<float> adaptor;
   KdTree<float> tree;
   Index(const RowMatrix& X, const Eigen::VectorXd& h, const RowMatrix& Z, const std::vector<int>& g)
@@ -149,6 +150,7 @@ struct NadarayaWatson::Index {
         adaptor{scaled},
         tree(static_cast<int>(X.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize)) {
     const std::vector<std::uint32_t> order(tree.vAcc.begin(), tree.vAcc.end());
+    fit_row = order;
     FloatRows s(scaled.rows(), scaled.cols());
     targets.resize(Z.rows(), Z.cols());
     if (!g.empty()) groups.resize(g.size());
@@ -868,6 +870,176 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
   // Written only when it changes: trackers on other threads share the model (and this line).
   if (far_first != far_hint_->load(std::memory_order_relaxed)) far_hint_->store(far_first, std::memory_order_relaxed);
 }
+
+namespace {
+
+// nanoflann result set for predict_group_sums_reweighted: the rows inside the radius and their
+// scaled squared distances, in the order the traversal meets them (the order GroupAccumulator
+// adds them, so the first sums come out the same).
+template <class T>
+struct RowCollector {
+  T radius2;
+  std::vector<std::uint32_t>* rows;
+  std::vector<T>* dist2;
+  std::size_t size() const { return rows->size(); }
+  bool full() const { return true; }
+  T worstDist() const { return radius2; }
+  bool addPoint(T d2, std::uint32_t i) {
+    if (d2 >= radius2) return true;
+    rows->push_back(i);
+    dist2->push_back(d2);
+    return true;
+  }
+};
+
+}  // namespace
+
+void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const RowLogWeights& row_log_weights,
+                                                   Eigen::Ref<Eigen::MatrixXd> log_mass,
+                                                   Eigen::Ref<Eigen::MatrixXd> means,
+                                                   Eigen::Ref<Eigen::MatrixXd> log_mass2,
+                                                   Eigen::Ref<Eigen::MatrixXd> means2, Columns columns,
+                                                   Columns columns2) const {
+  const char* what = "predict_group_sums_reweighted";
+  require_fitted(what);
+  if (group_count_ == 0) fail(std::string(what) + ": the model was fitted without groups; use fit_grouped()");
+  const Eigen::Index G = group_count_, d_out = Z_.cols(), d = X_.cols();
+  const auto shape = [](const Eigen::Ref<Eigen::MatrixXd>& m) {
+    return std::to_string(m.rows()) + " x " + std::to_string(m.cols());
+  };
+  if (xq.rows() != 1 || xq.cols() != d || log_mass.rows() != 1 || log_mass.cols() != G || means.rows() != G ||
+      means.cols() != d_out || log_mass2.rows() != 1 || log_mass2.cols() != G || means2.rows() != G ||
+      means2.cols() != d_out)
+    fail(std::string(what) + ": query " + std::to_string(xq.rows()) + " x " + std::to_string(xq.cols()) +
+         ", log_mass " + shape(log_mass) + ", means " + shape(means) + ", log_mass2 " + shape(log_mass2) +
+         ", means2 " + shape(means2) + "; expected 1 x " + std::to_string(d) + ", 1 x " + std::to_string(G) +
+         " and " + std::to_string(G) + " x " + std::to_string(d_out) + " (twice)");
+  for (Columns* c : {&columns, &columns2}) {
+    if (c->end < 0) c->end = d_out;
+    if (c->begin < 0 || c->begin > c->end || c->end > d_out)
+      fail(std::string(what) + ": output columns [" + std::to_string(c->begin) + ", " + std::to_string(c->end) +
+           ") are not within the " + std::to_string(d_out) + " outputs");
+  }
+  if (!xq.allFinite()) fail(std::string(what) + ": a query value is not finite");
+  if (!row_log_weights) fail(std::string(what) + ": no row weights given");
+  // Per-thread buffers: trackers on several threads share one model.
+  thread_local std::vector<std::uint32_t> found;
+  thread_local std::vector<double> d2;
+  thread_local std::vector<float> d2f;
+  thread_local std::vector<Eigen::Index> rows;
+  thread_local std::vector<double> log_weight;
+  found.clear();
+  d2.clear();
+  const Index* ix = index();
+  const float* targets = nullptr;
+  const int* group = nullptr;
+  double shift = 0;
+  if (!ix) {  // evaluation = exact: every training row, in fit order
+    for (Eigen::Index i = 0; i < X_.rows(); ++i) {
+      found.push_back(static_cast<std::uint32_t>(i));
+      d2.push_back(((X_.row(i) - xq.row(0)).array() / h_.transpose().array()).square().sum());
+    }
+    shift = *std::min_element(d2.begin(), d2.end());
+  } else {
+    // The searches of predict_group_sums (near, else far around the nearest row), collecting.
+    const double radius2 = options_.truncation_radius * options_.truncation_radius;
+    const nanoflann::SearchParams unsorted(32, 0.0f, false);
+    Eigen::VectorXd u = xq.row(0).transpose().cwiseQuotient(h_);
+    Eigen::VectorXf v(d);
+    ix->query(u, v);
+    d2f.clear();
+    // As predict_group_sums: after a far query the nearest row is looked up first (the same
+    // rows either way).
+    std::uint32_t idx = 0;
+    float dmin2 = 0;
+    bool far = far_hint_->load(std::memory_order_relaxed);
+    RowCollector<float> near{static_cast<float>(radius2), &found, &d2f};
+    if (far) {
+      ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
+      far = !(dmin2 < near.radius2);
+      if (!far) {
+        ix->tree.findNeighbors(near, v.data(), unsorted);
+        far = found.empty();
+      }
+    } else {
+      ix->tree.findNeighbors(near, v.data(), unsorted);
+      if (found.empty()) {
+        ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
+        far = true;
+      }
+    }
+    if (far) {
+      found.clear();
+      d2f.clear();
+      RowCollector<float> wide{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
+                               &found, &d2f};
+      ix->tree.findNeighbors(wide, v.data(), unsorted);
+      shift = dmin2;
+    }
+    if (far != far_hint_->load(std::memory_order_relaxed)) far_hint_->store(far, std::memory_order_relaxed);
+    d2.assign(d2f.begin(), d2f.end());
+    targets = ix->targets.data();
+    group = ix->groups.data();
+  }
+  rows.resize(found.size());
+  for (std::size_t k = 0; k < found.size(); ++k)
+    rows[k] = ix ? static_cast<Eigen::Index>(ix->fit_row[found[k]]) : static_cast<Eigen::Index>(found[k]);
+  log_weight.assign(found.size(), 0.0);
+  row_log_weights(rows, d2, log_weight);
+  if (log_weight.size() != found.size())
+    fail(std::string(what) + ": the row weights gave " + std::to_string(log_weight.size()) + " values for " +
+         std::to_string(found.size()) + " rows");
+  // The second sums' shift: the largest log weight of a row, so that no weight underflows.
+  double top2 = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < found.size(); ++k) {
+    if (std::isnan(log_weight[k]) || log_weight[k] == std::numeric_limits<double>::infinity())
+      fail(std::string(what) + ": the log weight of row " + std::to_string(rows[k]) + " is " +
+           std::to_string(log_weight[k]) + ", expected finite or -inf");
+    top2 = std::max(top2, -0.5 * d2[k] + log_weight[k]);
+  }
+  thread_local std::vector<double> den, num, den2, num2;
+  den.assign(static_cast<std::size_t>(G), 0.0);
+  den2.assign(static_cast<std::size_t>(G), 0.0);
+  num.assign(static_cast<std::size_t>(G * d_out), 0.0);
+  num2.assign(static_cast<std::size_t>(G * d_out), 0.0);
+  for (std::size_t k = 0; k < found.size(); ++k) {
+    const std::size_t i = found[k];
+    const int g = ix ? group[i] : groups_[i];
+    const double w = std::exp(-0.5 * (d2[k] - shift));
+    const double w2 = std::isfinite(top2) ? std::exp(-0.5 * d2[k] + log_weight[k] - top2) : 0.0;
+    den[static_cast<std::size_t>(g)] += w;
+    den2[static_cast<std::size_t>(g)] += w2;
+    double* n = num.data() + static_cast<Eigen::Index>(g) * d_out;
+    double* n2 = num2.data() + static_cast<Eigen::Index>(g) * d_out;
+    const auto add = [&](const auto* z) {  // one row's targets, contiguous (float in the index)
+      for (Eigen::Index c = columns.begin; c < columns.end; ++c) n[c] += w * static_cast<double>(z[c]);
+      if (w2 > 0)
+        for (Eigen::Index c = columns2.begin; c < columns2.end; ++c) n2[c] += w2 * static_cast<double>(z[c]);
+    };
+    if (ix) add(targets + static_cast<Eigen::Index>(i) * d_out);
+    else add(Z_.data() + static_cast<Eigen::Index>(i) * d_out);
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN(), ninf = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index g = 0; g < G; ++g) {
+    const double D = den[static_cast<std::size_t>(g)], D2 = den2[static_cast<std::size_t>(g)];
+    if (D > 0) {
+      log_mass(0, g) = std::log(D) - 0.5 * shift;
+      for (Eigen::Index c = columns.begin; c < columns.end; ++c) means(g, c) = num[static_cast<std::size_t>(g * d_out + c)] / D;
+    } else {
+      log_mass(0, g) = ninf;
+      for (Eigen::Index c = columns.begin; c < columns.end; ++c) means(g, c) = nan;
+    }
+    if (D2 > 0) {
+      log_mass2(0, g) = std::log(D2) + top2;
+      for (Eigen::Index c = columns2.begin; c < columns2.end; ++c) means2(g, c) = num2[static_cast<std::size_t>(g * d_out + c)] / D2;
+    } else {
+      log_mass2(0, g) = ninf;
+      for (Eigen::Index c = columns2.begin; c < columns2.end; ++c) means2(g, c) = nan;
+    }
+  }
+}
+
+Eigen::Index NadarayaWatson::training_rows() const { return X_.rows(); }
 
 void NadarayaWatson::predict_grid(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> out) const {
   const RegularGrid& g = grid()->grid;

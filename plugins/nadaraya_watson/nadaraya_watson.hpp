@@ -73,7 +73,7 @@
 
 namespace manitrack::plugins {
 
-class NadarayaWatson final : public Regressor, public ReportsFit, public SharedBandwidth {
+class NadarayaWatson final : public Regressor, public ReportsFit, public SharedBandwidth, public ReweightedGroupSums {
  public:
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
@@ -136,6 +136,13 @@ class NadarayaWatson final : public Regressor, public ReportsFit, public SharedB
   // in truncated and grid mode: a group with no row inside the truncation radius has mass -inf).
   void predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> log_mass,
                           Eigen::Ref<Eigen::MatrixXd> means) const override;
+  // ReweightedGroupSums: the searches of predict_group_sums (so the first sums are its sums),
+  // collecting the rows, then both sums in one pass over them.
+  void predict_group_sums_reweighted(const MatrixRef& xq, const RowLogWeights& row_log_weights,
+                                     Eigen::Ref<Eigen::MatrixXd> log_mass, Eigen::Ref<Eigen::MatrixXd> means,
+                                     Eigen::Ref<Eigen::MatrixXd> log_mass2, Eigen::Ref<Eigen::MatrixXd> means2,
+                                     Columns columns, Columns columns2) const override;
+  Eigen::Index training_rows() const override;
   using Regressor::predict;
   Eigen::Index input_dim() const override { return X_.cols(); }
   Eigen::Index output_dim() const override { return Z_.cols(); }

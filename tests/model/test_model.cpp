@@ -879,6 +879,203 @@ TEST_CASE("an evidence density on its own history is the HMM's density evidence,
   }
 }
 
+// The readout product ([train] readout_product): every pooled readout row carries the evidence
+// feature's items after the readout's (here d4, the direction of the last 4 frames' change), so
+// the pooled readout's search also gives the sums of its kernel times a Gaussian kernel on them.
+// [tracker] pose_kernel = product reads the pose from those sums (the activity is untouched);
+// [train] evidence_kernel = product makes them the activity's density.
+TEST_CASE("the readout product: each readout row's direction, the pose and the evidence from one search", "[model]") {
+  SECTION("refused where it cannot work, before any training") {
+    auto refused = [](const std::vector<std::string>& more, const std::string& text) {
+      Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
+      for (const auto& ov : pooled_readout(more)) config.set_override(ov);
+      CHECK_THROWS_WITH(EngineOptions::from(config), Catch::Contains(text));
+    };
+    refused({"train.readout_product=true"}, "readout_product = true: there is no evidence history");
+    refused({"train.readout_history=0,-2", "train.evidence_history=0,d4", "train.readout_product=true"},
+            "must begin with readout_history's items (0,-2)");
+    refused({"train.evidence_history=0,d4", "train.evidence_kernel=product", "train.evidence_frame_step=2"},
+            "evidence_frame_step has nothing to set");
+    refused({"train.evidence_history=0,d4", "tracker.pose_kernel=product"},
+            "pose_kernel = product: needs the readout product");
+    refused({"train.evidence_history=0,d4", "train.evidence_kernel=product", "tracker.evidence_calibration=own"},
+            "evidence_calibration = own: with [train] evidence_kernel = product");
+  }
+  const Trained& t =
+      trained("compound", pooled_readout({"train.evidence_history=0,d4", "train.readout_product=true"}));
+  auto& compound = dynamic_cast<CompoundEstimator&>(*t.estimator);
+  const CompoundModel& model = compound.model();
+  REQUIRE(model.has_readout_product());
+  REQUIRE(model.evidence_density);  // evidence_kernel = density (the default) still has its own
+  CHECK_FALSE(model.evidence_product);
+  const auto* reweighted = capability<ReweightedGroupSums>(*model.pooled_readout);
+  REQUIRE(reweighted);
+  REQUIRE(model.readout_product_features.rows() == model.sensor_dim);
+  REQUIRE(model.readout_product_features.cols() == reweighted->training_rows());
+  CHECK(model.readout_product_bandwidth > 0);
+  CHECK(model.readout_product_group_rows.sum() == Approx(model.pooled_group_rows.sum()));
+
+  SECTION("each readout row carries the direction of its own training frame") {
+    // Query the pooled readout at a training frame's reading: the row at distance 0 is that frame,
+    // and its stored feature must be the frame's d4.
+    const TrainingSet set = synthetic_set::training_set();
+    int checked = 0;
+    for (const data::Recording& rec : set.recordings) {
+      const Eigen::MatrixXd f = model.evidence_history.features(rec.sensors);
+      for (Eigen::Index i = 5; i < f.rows(); i += 37) {
+        Eigen::Index hit = -1;
+        const ReweightedGroupSums::RowLogWeights find = [&](const std::vector<Eigen::Index>& rows,
+                                                            const std::vector<double>& u2, std::vector<double>& w) {
+          w.assign(rows.size(), 0.0);
+          for (std::size_t k = 0; k < rows.size(); ++k)
+            if (u2[k] < 1e-18) hit = rows[k];
+        };
+        const int m = static_cast<int>(model.manifolds.size());
+        Eigen::MatrixXd lm(1, m), mm(m, model.pooled_output_dim()), lm2(1, m), mm2(m, model.pooled_output_dim());
+        reweighted->predict_group_sums_reweighted(f.row(i).head(model.sensor_dim), find, lm, mm, lm2, mm2, {}, {});
+        REQUIRE(hit >= 0);
+        CHECK((model.readout_product_features.col(hit) - f.row(i).tail(model.sensor_dim).transpose()).cwiseAbs().maxCoeff() <
+              1e-12);
+        ++checked;
+      }
+    }
+    CHECK(checked > 10);
+  }
+
+  const int m = static_cast<int>(model.manifolds.size());
+  const Eigen::MatrixXd s = synthetic_set::test_stream(60);
+  TrackerOptions readout = hmm_options(compound, 0.5, 1);
+  TrackerOptions product = readout;
+  product.pose_kernel = TrackerOptions::PoseKernel::Product;
+  const auto shared_model = std::shared_ptr<const CompoundModel>(&model, [](const CompoundModel*) {});
+  // The expected product sums: the kernel on s_t times exp(-|d_t - d_i|^2 / 2h^2).
+  const double h = model.readout_product_bandwidth;
+  auto product_sums = [&](const Eigen::VectorXd& z, Eigen::MatrixXd& lm, Eigen::MatrixXd& mm, Eigen::MatrixXd& lm2,
+                          Eigen::MatrixXd& mm2) {
+    const ReweightedGroupSums::RowLogWeights w = [&](const std::vector<Eigen::Index>& rows, const std::vector<double>&,
+                                                     std::vector<double>& out) {
+      out.resize(rows.size());
+      for (std::size_t k = 0; k < rows.size(); ++k)
+        out[k] = -0.5 * (model.readout_product_features.col(rows[k]) - z.tail(model.sensor_dim)).squaredNorm() / (h * h);
+    };
+    reweighted->predict_group_sums_reweighted(z.head(model.sensor_dim).transpose(), w, lm, mm, lm2, mm2, {}, {});
+  };
+
+  SECTION("pose_kernel = product: the pose reads the product's sums, the activity is the readout kernel's") {
+    ParticleFilter a(shared_model, readout), b(shared_model, product);
+    a.reset(5);
+    b.reset(5);
+    data::HistoryBuffer history = data::HistoryBuffer::for_recording(model.evidence_history, model.sensor_dim);
+    Eigen::VectorXd z(history.feature_dim());
+    Eigen::MatrixXd lm(1, m), mm(m, model.pooled_output_dim()), lm2(1, m), mm2(m, model.pooled_output_dim());
+    FrameEstimate ea, eb;
+    double sums_gap = 0, pose_diff = 0;
+    int same_activity = 0;
+    for (Eigen::Index f = 0; f < s.rows(); ++f) {
+      a.step(s.row(f).transpose(), ea);
+      b.step(s.row(f).transpose(), eb);
+      history.push(s.row(f).transpose(), z);
+      product_sums(z, lm, mm, lm2, mm2);
+      const ParticleFilter::HmmFrame& frame = b.hmm_frame();
+      REQUIRE(frame.product);
+      sums_gap = std::max(sums_gap, (frame.product_log_mass - lm2.row(0).transpose()).cwiseAbs().maxCoeff());
+      sums_gap = std::max(sums_gap, (frame.log_mass - lm.row(0).transpose()).cwiseAbs().maxCoeff());
+      for (int g = 0; g < m; ++g)
+        if (std::isfinite(lm2(0, g)))
+          sums_gap = std::max(sums_gap, (frame.product_means.row(g).head(model.pose_dim) - mm2.row(g).head(model.pose_dim))
+                                            .cwiseAbs()
+                                            .maxCoeff());
+      // The pose is the HMM posterior's mix of the product's group means.
+      Eigen::VectorXd pose(model.pose_dim);
+      b.combine_groups(Eigen::VectorXd::Constant(m, 1.0 / m), frame, pose);
+      ParticleFilter::HmmFrame plain = frame;
+      plain.product = false;
+      Eigen::VectorXd plain_pose(model.pose_dim);
+      b.combine_groups(Eigen::VectorXd::Constant(m, 1.0 / m), plain, plain_pose);
+      pose_diff = std::max(pose_diff, (pose - plain_pose).cwiseAbs().maxCoeff());
+      same_activity += ea.activity == eb.activity;
+    }
+    CHECK(sums_gap < 1e-9);
+    CHECK(pose_diff > 1e-6);  // the direction kernel does change the pose
+    // Same particles, same evidence, same calibration: the same activity on every frame.
+    CHECK(same_activity == s.rows());
+  }
+
+  SECTION("stored and reloaded with the model; a corrupt product is refused") {
+    const std::string bytes = serialize_model(t.file);
+    std::unique_ptr<Estimator> reloaded = load_estimator(parse_model(bytes, "memory.mtm"), registry());
+    auto& back = dynamic_cast<CompoundEstimator&>(*reloaded);
+    REQUIRE(back.model().has_readout_product());
+    CHECK(back.model().readout_product_features.isApprox(model.readout_product_features));
+    CHECK(back.model().readout_product_bandwidth == model.readout_product_bandwidth);
+    compound.set_options(product);
+    back.set_options(product);
+    auto x = run(compound, s, 7), y = run(back, s, 7);
+    for (std::size_t f = 0; f < x.size(); ++f) {
+      CHECK(x[f].activity == y[f].activity);
+      CHECK(x[f].pose == y[f].pose);
+    }
+    StateArchive ar;
+    model.save(ar);
+    ar.put("readout_product:features", Eigen::MatrixXd::Zero(model.sensor_dim, 3));
+    CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("readout product") && Catch::Contains("corrupt"));
+  }
+
+  SECTION("pose_kernel = product is refused where the HMM's sums are not read, or the model has no product") {
+    TrackerOptions particles = product;
+    particles.activity_model = TrackerOptions::ActivityModel::Particles;
+    CHECK_THROWS_WITH(ParticleFilter(shared_model, particles), Catch::Contains("pose_kernel = product") &&
+                                                                   Catch::Contains("needs activity_model = hmm"));
+    const Trained& plain = trained("compound", pooled_readout({"train.evidence_history=0,d4"}));
+    const CompoundModel& pm = dynamic_cast<CompoundEstimator&>(*plain.estimator).model();
+    CHECK_FALSE(pm.has_readout_product());
+    CHECK_THROWS_WITH(ParticleFilter(std::shared_ptr<const CompoundModel>(&pm, [](const CompoundModel*) {}), product),
+                      Catch::Contains("the model has no readout product"));
+  }
+
+  SECTION("evidence_kernel = product: the activity's density is the product's") {
+    const Trained& tp = trained("compound", pooled_readout({"train.evidence_history=0,d4", "train.evidence_kernel=product"}));
+    const CompoundModel& pm = dynamic_cast<CompoundEstimator&>(*tp.estimator).model();
+    REQUIRE(pm.evidence_product);
+    CHECK_FALSE(pm.evidence_density);
+    CHECK(pm.evidence_group_rows == pm.readout_product_group_rows);
+    const auto* rw = capability<ReweightedGroupSums>(*pm.pooled_readout);
+    ParticleFilter filter(std::shared_ptr<const CompoundModel>(&pm, [](const CompoundModel*) {}), readout);
+    filter.reset(5);
+    data::HistoryBuffer history = data::HistoryBuffer::for_recording(pm.evidence_history, pm.sensor_dim);
+    Eigen::VectorXd z(history.feature_dim());
+    Eigen::MatrixXd lm(1, m), mm(m, pm.pooled_output_dim()), lm2(1, m), mm2(m, pm.pooled_output_dim());
+    FrameEstimate e;
+    double gap = 0;
+    const double hp = pm.readout_product_bandwidth;
+    for (Eigen::Index f = 0; f < s.rows(); ++f) {
+      filter.step(s.row(f).transpose(), e);
+      history.push(s.row(f).transpose(), z);
+      const ReweightedGroupSums::RowLogWeights w = [&](const std::vector<Eigen::Index>& rows, const std::vector<double>&,
+                                                       std::vector<double>& out) {
+        out.resize(rows.size());
+        for (std::size_t k = 0; k < rows.size(); ++k)
+          out[k] = -0.5 * (pm.readout_product_features.col(rows[k]) - z.tail(pm.sensor_dim)).squaredNorm() / (hp * hp);
+      };
+      rw->predict_group_sums_reweighted(z.head(pm.sensor_dim).transpose(), w, lm, mm, lm2, mm2, {}, {});
+      const Eigen::VectorXd wts = (filter.log_weights().array() - filter.log_weights().maxCoeff()).exp().matrix();
+      Eigen::VectorXd expect(m), mass = Eigen::VectorXd::Zero(m);
+      for (Eigen::Index p = 0; p < wts.size(); ++p)
+        mass[filter.particle_manifolds()[static_cast<std::size_t>(p)]] += wts[p] / wts.sum();
+      for (int a = 0; a < m; ++a)
+        expect[a] = 0.5 * (lm2(0, a) - std::log(pm.evidence_group_rows[a])) + std::log(mass[a] + 1e-3);
+      const double top = expect.maxCoeff();
+      for (int a = 0; a < m; ++a) expect[a] = std::max(expect[a], top - 30);
+      gap = std::max(gap, (filter.hmm_frame().evidence - expect).cwiseAbs().maxCoeff());
+    }
+    CHECK(gap < 1e-9);
+    TrackerOptions own = readout;
+    own.evidence_calibration = TrackerOptions::EvidenceCalibration::Own;
+    CHECK_THROWS_WITH(ParticleFilter(std::shared_ptr<const CompoundModel>(&pm, [](const CompoundModel*) {}), own),
+                      Catch::Contains("evidence_calibration = own"));
+  }
+}
+
 // A centred readout history ([train] readout_history with positive offsets) makes an offline-only
 // model: the offline pass reads the future frames from the recorded sequence, online use is refused.
 TEST_CASE("a readout history with future frames tracks recorded sequences only, and reads their future", "[model]") {

@@ -87,6 +87,17 @@ int ObservationHistory::past() const {
   return p;
 }
 
+bool ObservationHistory::extends(const ObservationHistory& prefix) const {
+  const auto starts_with = [](const std::vector<int>& v, const std::vector<int>& p) {
+    return p.size() <= v.size() && std::equal(p.begin(), p.end(), v.begin());
+  };
+  // Frame blocks come before direction blocks: a prefix's directions follow its offsets only
+  // when no further offset sits between them.
+  if (!starts_with(offsets_, prefix.offsets_)) return false;
+  if (prefix.directions_.empty()) return true;
+  return offsets_.size() == prefix.offsets_.size() && starts_with(directions_, prefix.directions_);
+}
+
 std::string ObservationHistory::to_string() const {
   std::string out;
   for (std::size_t i = 0; i < offsets_.size(); ++i) out += (i ? "," : "") + std::to_string(offsets_[i]);

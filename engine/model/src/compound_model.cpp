@@ -6,6 +6,7 @@
 
 #include "manitrack/engine/estimator.hpp"
 #include "manitrack/engine/registry.hpp"
+#include "manitrack/sdk/capabilities.hpp"
 #include "manitrack/sdk/error.hpp"
 
 namespace manitrack::engine {
@@ -166,6 +167,13 @@ void CompoundModel::save(StateArchive& ar) const {
   if (evidence_density)
     put_grouped_sum(ar, "evidence_density", *evidence_density, evidence_density_record, evidence_history,
                     evidence_group_rows, evidence_sensor_outputs);
+  if (has_readout_product()) {
+    ar.put("readout_product:history", evidence_history.to_string());
+    ar.put("readout_product:features", readout_product_features);
+    ar.put("readout_product:bandwidth", readout_product_bandwidth);
+    ar.put("readout_product:group_rows", as_column(readout_product_group_rows));
+    if (evidence_product) ar.put("readout_product:evidence", static_cast<std::int64_t>(1));
+  }
   const std::vector<SwitchingTables::Table> tables =
       switching_tables ? switching_tables->tables() : std::vector<SwitchingTables::Table>();
   ar.put("switching_tables", static_cast<std::int64_t>(tables.size()));
@@ -267,6 +275,36 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
                   std::to_string(model.evidence_density->group_count()) +
                   " groups) disagrees with the pooled readout, its history or its rows per group; the model file "
                   "is corrupt.");
+  }
+  if (ar.has("readout_product:features")) {
+    const data::ObservationHistory history = data::ObservationHistory::parse(
+        ar.get_string("readout_product:history"), "model state: readout_product:history");
+    if (model.evidence_density && history.to_string() != model.evidence_history.to_string())
+      throw Error("model state: readout_product:history " + history.to_string() +
+                  " is not the evidence density's history " + model.evidence_history.to_string() +
+                  "; the model file is corrupt.");
+    model.evidence_history = history;
+    model.readout_product_features = ar.get_matrix("readout_product:features");
+    model.readout_product_bandwidth = ar.get_real("readout_product:bandwidth");
+    model.readout_product_group_rows = get_vector(ar, "readout_product:group_rows", -1);
+    model.evidence_product = get_flag(ar, "readout_product:evidence");
+    const ReweightedGroupSums* reweighted =
+        model.pooled_readout ? capability<ReweightedGroupSums>(*model.pooled_readout) : nullptr;
+    const Eigen::Index extra = model.sensor_dim * static_cast<Eigen::Index>(history.size()) -
+                               (model.pooled_readout ? model.pooled_readout->input_dim() : 0);
+    if (!reweighted || !history.causal() || !history.extends(model.readout_history) || extra < 1 ||
+        model.readout_product_features.rows() != extra ||
+        model.readout_product_features.cols() != reweighted->training_rows() ||
+        model.readout_product_group_rows.size() != model.pooled_readout->group_count() ||
+        !(model.readout_product_group_rows.array() > 0).all() || !(model.readout_product_bandwidth > 0) ||
+        !std::isfinite(model.readout_product_bandwidth) || (model.evidence_product && model.evidence_density))
+      throw Error("model state: the readout product (history " + history.to_string() + ", " +
+                  std::to_string(model.readout_product_features.rows()) + " x " +
+                  std::to_string(model.readout_product_features.cols()) + " row features, bandwidth " +
+                  std::to_string(model.readout_product_bandwidth) +
+                  ") disagrees with the pooled readout, its history, its rows per group or the evidence density; "
+                  "the model file is corrupt.");
+    if (model.evidence_product) model.evidence_group_rows = model.readout_product_group_rows;
   }
   const std::int64_t count = ar.get_int("manifolds");
   if (count < 1 || count > 100000) throw Error("model state: 'manifolds' is " + std::to_string(count));

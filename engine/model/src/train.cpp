@@ -77,8 +77,9 @@ Eigen::MatrixXd every_kth(const Eigen::MatrixXd& m, int k) {
 // mocap repeat a pose exactly, hence its latent coordinates and clean sensor values, and
 // leave-one-out bandwidth selection collapses on such pairs. With `groups` (one per row) the
 // fit is grouped (Regressor::fit_grouped) and a row is a duplicate only within its group.
+// `kept` (optional): the rows of X that were fitted, in the fit's order.
 void fit_distinct(Regressor& r, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y,
-                  const std::vector<int>* groups = nullptr) {
+                  const std::vector<int>* groups = nullptr, std::vector<Eigen::Index>* kept = nullptr) {
   Eigen::MatrixXd key = X;
   if (groups) {
     key.conservativeResize(Eigen::NoChange, X.cols() + 1);
@@ -94,6 +95,7 @@ void fit_distinct(Regressor& r, const Eigen::MatrixXd& X, const Eigen::MatrixXd&
   }
   if (groups) r.fit_grouped(xu, yu, gu);
   else r.fit(xu, yu);
+  if (kept) *kept = distinct;
 }
 
 // Rows of s without a missing value.
@@ -266,6 +268,7 @@ Eigen::MatrixXd history_rows(const TrainingSet& set, const data::ObservationHist
 // their current readings, and the group of every k-th of them (k: the kernel sum's frame step).
 struct GroupedRows {
   Eigen::MatrixXd z, y, current;
+  std::vector<Eigen::Index> source;  // the row of the feature z (before dropping) of each row
   std::vector<int> groups;
   Eigen::VectorXd group_rows;
 };
@@ -274,6 +277,7 @@ GroupedRows grouped_rows(const Eigen::MatrixXd& z, const Rows& rows, const Eigen
                          bool global, std::size_t activities) {
   const std::vector<Eigen::Index> complete = complete_rows(z);
   GroupedRows g;
+  g.source = complete;
   g.z.resize(complete.size(), z.cols());
   g.y.resize(complete.size(), rows.y.cols());
   g.current.resize(complete.size(), current.cols());
@@ -349,9 +353,10 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
     outputs.resize(g.y.rows(), g.y.cols() + g.current.cols());
     outputs << g.y, g.current;
   }
+  std::vector<Eigen::Index> fitted;  // the rows of every_kth(g.z, k) in the pooled readout's fit order
   try {
     fit_distinct(*model.pooled_readout, every_kth(g.z, k), every_kth(options.sensor_readout ? outputs : g.y, k),
-                 &g.groups);
+                 &g.groups, &fitted);
   } catch (const std::exception& e) {
     throw Error(what + ": the [pose_readout] plugin '" + model.pooled_readout_record.plugin +
                 "' failed to fit the grouped pooled readout: " + e.what());
@@ -376,6 +381,44 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
     }
     double he = 0;
     std::map<std::string, std::string> eforced = tune_shared_bandwidth(ctx, e.z, e.y, ewhat, he);
+    rep.evidence_bandwidth = he;
+    if (options.readout_product) {
+      // The readout product: the feature's columns after the readout's for every pooled readout
+      // row, in its fit order (NaN where the row's evidence feature is incomplete), and the
+      // bandwidth just tuned on the whole feature.
+      const ReweightedGroupSums* reweighted = capability<ReweightedGroupSums>(*model.pooled_readout);
+      if (!reweighted)
+        throw Error("[train] readout_product: the [pose_readout] plugin '" + model.pooled_readout_record.plugin +
+                    "' cannot reweigh its group sums per row (SDK capability ReweightedGroupSums; nadaraya_watson "
+                    "can)");
+      const Eigen::MatrixXd ef = history_rows(set, model.evidence_history, options.frame_step, rows);
+      const Eigen::Index extra = ef.cols() - g.z.cols();
+      if (reweighted->training_rows() != static_cast<Eigen::Index>(fitted.size()))
+        throw Error("[train] readout_product: the pooled readout kept " + std::to_string(reweighted->training_rows()) +
+                    " of the " + std::to_string(fitted.size()) +
+                    " rows it was given; its rows cannot be matched to their features");
+      model.readout_product_bandwidth = he;
+      model.readout_product_features.resize(extra, static_cast<Eigen::Index>(fitted.size()));
+      model.readout_product_group_rows = Eigen::VectorXd::Zero(g.group_rows.size());
+      for (std::size_t r = 0; r < fitted.size(); ++r) {
+        const auto thinned = static_cast<std::size_t>(fitted[r]) * static_cast<std::size_t>(k);
+        auto col = model.readout_product_features.col(static_cast<Eigen::Index>(r));
+        col = ef.row(g.source[thinned]).tail(extra).transpose();
+        if (col.allFinite()) model.readout_product_group_rows[g.groups[static_cast<std::size_t>(fitted[r])]] += 1;
+      }
+      for (Eigen::Index a = 0; a < model.readout_product_group_rows.size(); ++a)
+        if (!(model.readout_product_group_rows[a] > 0))
+          throw Error("[train] readout_product: activity '" +
+                      (global ? std::string("all") : set.activities[static_cast<std::size_t>(a)]) +
+                      "' has no pooled readout row with a complete " + model.evidence_history.to_string() + " feature");
+      if (options.evidence_kernel == TrainOptions::EvidenceKernel::Product) {
+        // The activity's density is the readout product: no density of its own.
+        model.evidence_product = true;
+        model.evidence_group_rows = model.readout_product_group_rows;
+        rep.seconds_pooled_readout = seconds_since(t0);
+        return forced;
+      }
+    }
     if (options.evidence_truncation > 0) eforced["truncation_radius"] = format_real(options.evidence_truncation);
     model.evidence_density =
         make_component<Regressor>(ctx, Role::PoseReadout, "", model.evidence_density_record, eforced);

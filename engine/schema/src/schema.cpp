@@ -140,7 +140,16 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
                 "[0, )")
           .flag("evidence_sensor_readout", &T::evidence_sensor_readout,
                 "evidence_history: the evidence density's outputs are s_t, a sensor readout on its feature (the "
-                "reference of [tracker] self_calibration = evidence)");
+                "reference of [tracker] self_calibration = evidence)")
+          .flag("readout_product", &T::readout_product,
+                "evidence_history: the pooled readout's rows also carry the evidence feature's items after "
+                "readout_history's, for a product kernel in the readout's own search ([tracker] pose_kernel = "
+                "product, evidence_kernel = product; needs evidence_history to begin with readout_history's items)")
+          .choice("evidence_kernel", &T::evidence_kernel,
+                  {{"density", EvidenceKernel::Density}, {"product", EvidenceKernel::Product}},
+                  "evidence_history: density = its own kernel sum on the whole feature (thinned by "
+                  "evidence_frame_step); product = the readout product (readout_product), over the pooled "
+                  "readout's rows within its reach");
   return t;
 }
 
@@ -164,6 +173,27 @@ TrainOptions TrainOptions::from(const ParameterValues& values) {
       throw Error("[train] evidence_history = " + o.evidence_history->to_string() + " reads " +
                   std::to_string(o.evidence_history->future()) +
                   " future frames; the evidence density takes causal offsets (<= 0) and direction items only.");
+  }
+  if (o.evidence_kernel == EvidenceKernel::Product) o.readout_product = true;
+  if (o.readout_product) {
+    const std::string key = o.evidence_kernel == EvidenceKernel::Product ? "evidence_kernel = product" : "readout_product = true";
+    if (!o.evidence_history)
+      throw Error("[train] " + key + ": there is no evidence history to take the product with: set "
+                  "[train] evidence_history (e.g. 0,d8)");
+    if (!o.evidence_history->extends(o.readout_history))
+      throw Error("[train] " + key + ": evidence_history = " + o.evidence_history->to_string() +
+                  " must begin with readout_history's items (" + o.readout_history.to_string() +
+                  "), whose kernel is the pooled readout's; e.g. evidence_history = " + o.readout_history.to_string() +
+                  ",d8");
+  }
+  if (o.evidence_kernel == EvidenceKernel::Product) {
+    if (o.evidence_frame_step != 1 || o.evidence_truncation > 0 || o.evidence_sensor_readout)
+      throw Error(std::string("[train] evidence_kernel = product sums over the pooled readout's rows within its "
+                              "reach, so ") +
+                  (o.evidence_frame_step != 1 ? "evidence_frame_step"
+                                              : o.evidence_truncation > 0 ? "evidence_truncation" : "evidence_sensor_readout") +
+                  " has nothing to set (readout_frame_step, the [pose_readout] truncation_radius and sensor_readout "
+                  "apply); remove it");
   }
   if (!o.evidence_history && (o.evidence_frame_step != 1 || o.evidence_truncation > 0 || o.evidence_sensor_readout))
     throw Error(std::string("[train] ") +
@@ -249,6 +279,10 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                 "self_calibration: pseudo-frames of zero offset in the mean (shrinks early estimates)", "[0, )")
           .real("self_calibration_clip", &O::self_calibration_clip,
                 "self_calibration: a frame's residual is clipped to +-this (observation units)", "(0, )")
+          .choice("pose_kernel", &O::pose_kernel, {{"readout", PoseKernel::Readout}, {"product", PoseKernel::Product}},
+                  "activity_model = hmm: the pose's kernel sums: readout = the pooled readout's on its feature; "
+                  "product = the readout product ([train] readout_product: times a Gaussian kernel on the evidence "
+                  "feature's further items, e.g. d8)")
           .choice("evidence_calibration", &O::evidence_calibration,
                   {{"shared", EvidenceCalibration::Shared}, {"own", EvidenceCalibration::Own}},
                   "the observation of the evidence density ([train] evidence_history): shared = calibrated as the "
@@ -392,7 +426,19 @@ EngineOptions EngineOptions::from(const Config& config) {
   o.train = TrainOptions::from(section_values(config, train_section()));
   o.tracker = TrackerOptions::from(section_values(config, tracker_section()));
   // Refused before any training time is spent: a calibration reference the model will not have.
-  const bool evidence_readout = o.train.evidence_history && o.train.evidence_sensor_readout;
+  const bool product = o.train.evidence_kernel == TrainOptions::EvidenceKernel::Product;
+  const bool evidence_readout =
+      o.train.evidence_history && (product ? o.train.sensor_readout : o.train.evidence_sensor_readout);
+  if (o.tracker.pose_kernel == TrackerOptions::PoseKernel::Product && !o.train.readout_product)
+    throw Error("[tracker] pose_kernel = product: needs the readout product: set [train] readout_product = true (with "
+                "an evidence_history such as 0,d8), or use pose_kernel = readout");
+  if (product && o.tracker.evidence_calibration == TrackerOptions::EvidenceCalibration::Own)
+    throw Error("[tracker] evidence_calibration = own: with [train] evidence_kernel = product the evidence's s_t "
+                "part is the pooled readout's query, calibrated by self_calibration (and the direction items do not "
+                "move with a constant offset): nothing is left to calibrate apart; use evidence_calibration = shared");
+  if (product && o.tracker.self_calibration == TrackerOptions::SelfCalibration::Evidence && !o.train.sensor_readout)
+    throw Error("[tracker] self_calibration = evidence: with [train] evidence_kernel = product the reference is the "
+                "pooled readout's sensor readout reweighted by the product kernel; set [train] sensor_readout = true");
   if (o.tracker.self_calibration == TrackerOptions::SelfCalibration::Evidence && !evidence_readout)
     throw Error("[tracker] self_calibration = evidence: needs [train] evidence_history (e.g. 0,d8) and "
                 "evidence_sensor_readout = true (the evidence density's sensor readout is its reference)");

@@ -115,32 +115,68 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
     group_log_mass_.resize(1, m_);
     // The density evidence from the model's evidence density when it has one (the pose still
     // reads the pooled readout's feature).
-    use_evidence_density_ = model_->evidence_density && options_.hmm_evidence_weight > 0 &&
+    use_evidence_density_ = model_->has_evidence_density() && options_.hmm_evidence_weight > 0 &&
                             options_.pose_estimate == PoseEstimate::ReadoutBayes;
-    if (use_evidence_density_) {
+    // The readout product ([train] readout_product): for the pose (pose_kernel = product) and/or
+    // as the activity's density (evidence_kernel = product), in the pooled readout's own search.
+    pose_from_product_ = options_.pose_kernel == TrackerOptions::PoseKernel::Product;
+    if (pose_from_product_ && (use_bank_ || options_.pose_estimate != PoseEstimate::ReadoutBayes))
+      throw Error("[tracker] pose_kernel = product: reads the pose out of the HMM's group sums: needs activity_model = "
+                  "hmm and pose_estimate = readout_bayes, or use pose_kernel = readout");
+    if (pose_from_product_ && !model_->has_readout_product())
+      throw Error("[tracker] pose_kernel = product: the model has no readout product; train it with [train] "
+                  "readout_product = true (and an evidence_history such as 0,d8), or use pose_kernel = readout");
+    if (pose_from_product_ || (use_evidence_density_ && model_->evidence_product)) {
+      reweighted_ = capability<ReweightedGroupSums>(*model_->pooled_readout);
+      const Eigen::Index lead = model_->pooled_readout->input_dim();
+      const Eigen::Index extra = ds_ * static_cast<Eigen::Index>(model_->evidence_history.size()) - lead;
+      if (!reweighted_ || model_->readout_product_features.cols() != reweighted_->training_rows() ||
+          model_->readout_product_features.rows() != extra || model_->readout_product_group_rows.size() != m_)
+        throw Error("[tracker] the model's readout product does not match its pooled readout and its history " +
+                    model_->evidence_history.to_string() + "; retrain the model");
+      product_lead_ = lead;
+      product_scale_ = -0.5 / (model_->readout_product_bandwidth * model_->readout_product_bandwidth);
+      product_log_mass_.resize(1, m_);
+      product_means_.resize(m_, model_->pooled_output_dim());
+    }
+    use_evidence_history_ = use_evidence_density_ || reweighted_ != nullptr;
+    if (use_evidence_history_) {
+      evidence_history_ = data::HistoryBuffer::for_recording(model_->evidence_history, ds_);
+      evidence_feature_.resize(evidence_history_.feature_dim());
+    }
+    if (use_evidence_density_ && model_->evidence_product) {
+      log_evidence_rows_ = model_->evidence_group_rows.array().log().matrix();
+    } else if (use_evidence_density_) {
       const Regressor& e = *model_->evidence_density;
       if (e.group_count() != m_ || e.input_dim() != ds_ * static_cast<Eigen::Index>(model_->evidence_history.size()) ||
           model_->evidence_group_rows.size() != m_ || e.output_dim() != (model_->evidence_sensor_outputs ? ds_ : 1))
         throw Error("[tracker] activity_model = " + std::string(use_bank_ ? "bank" : "hmm") +
                     ": the model's evidence density does not match its " + std::to_string(m_) +
                     " manifolds and its history " + model_->evidence_history.to_string() + "; retrain the model");
-      evidence_history_ = data::HistoryBuffer::for_recording(model_->evidence_history, ds_);
-      evidence_feature_.resize(evidence_history_.feature_dim());
       evidence_obs_.resize(1, evidence_history_.feature_dim());
       evidence_log_mass_.resize(1, m_);
       evidence_means_.resize(m_, e.output_dim());
       log_evidence_rows_ = model_->evidence_group_rows.array().log().matrix();
     }
   }
+  if (options_.pose_kernel == TrackerOptions::PoseKernel::Product && !use_hmm_)
+    throw Error("[tracker] pose_kernel = product: reads the pose out of the HMM's group sums: needs activity_model = "
+                "hmm, or use pose_kernel = readout");
   // evidence_calibration = own applies where the evidence density is read (an ablation that turns
   // the density off, e.g. activity_model = particles, leaves nothing to calibrate); it needs the
   // density's sensor readout.
   own_evidence_calibration_ =
       options_.evidence_calibration == TrackerOptions::EvidenceCalibration::Own && use_evidence_density_;
+  if (own_evidence_calibration_ && model_->evidence_product)
+    throw Error("[tracker] evidence_calibration = own: the model's activity density is the readout product ([train] "
+                "evidence_kernel = product), whose s_t part is the pooled readout's query, calibrated by "
+                "self_calibration; use evidence_calibration = shared");
   if (own_evidence_calibration_ && !model_->evidence_sensor_outputs)
     throw Error("[tracker] evidence_calibration = own: the model's evidence density gives no sensor readings; train "
                 "it with [train] evidence_sensor_readout = true, or use evidence_calibration = shared");
-  if (reference_from_evidence_ && (!use_evidence_density_ || !model_->evidence_sensor_outputs))
+  if (reference_from_evidence_ &&
+      (!use_evidence_density_ ||
+       !(model_->evidence_product ? model_->pooled_sensor_outputs : model_->evidence_sensor_outputs)))
     throw Error("[tracker] self_calibration = evidence: needs a model trained with [train] evidence_history and "
                 "evidence_sensor_readout = true, read by activity_model = hmm or bank with hmm_evidence_weight > 0 "
                 "and pose_estimate = readout_bayes; or use self_calibration = readout");
@@ -439,7 +475,7 @@ void ParticleFilter::reset(std::uint64_t seed) {
   have_previous_ = false;
   diag_ = {};
   history_.reset();
-  if (use_evidence_density_) evidence_history_.reset();
+  if (use_evidence_history_) evidence_history_.reset();
   last_seen_.setZero(ds_);
   missing_for_.setConstant(ds_, std::numeric_limits<int>::max() / 2);
   calibration_.reset();
@@ -466,7 +502,7 @@ void ParticleFilter::build_feature() {
   }
   // The evidence history (causal only) after the readout's, which may refuse the frame: the two
   // stay in step.
-  if (use_evidence_density_) {
+  if (use_evidence_history_) {
     if (own_evidence_calibration_) {
       // completed_ = s - b; the evidence reads s - b_e = completed_ + b - b_e.
       calibration_.offsets(offsets_);
@@ -531,8 +567,11 @@ bool ParticleFilter::mix_by_mass(const Eigen::Ref<const Eigen::VectorXd>& log_ma
 bool ParticleFilter::evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> reference) const {
   // As the readout's reference, from the evidence density's kernel sums on its own feature.
   // (evidence_log_mass_ is 1 x M: its data are the M masses, mapped without a copy.)
-  return evidence_ready_ &&
-         mix_by_mass(Eigen::Map<const Eigen::VectorXd>(evidence_log_mass_.data(), m_), evidence_means_, reference);
+  if (!evidence_ready_) return false;
+  if (model_->evidence_product)  // the readout product's outputs are [y, s_t]: the sensor columns
+    return mix_by_mass(Eigen::Map<const Eigen::VectorXd>(product_log_mass_.data(), m_), product_means_.rightCols(ds_),
+                       reference);
+  return mix_by_mass(Eigen::Map<const Eigen::VectorXd>(evidence_log_mass_.data(), m_), evidence_means_, reference);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -893,6 +932,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   diag_.reinitialised = false;
   reference_ready_ = false;
   evidence_ready_ = false;
+  product_ready_ = false;
   if (!started_) {
     initialise();
     started_ = true;
@@ -931,8 +971,7 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
     // log e_α = bank_evidence_weight · log p(s_t | s_1..t-1, α) [+ the density] [+ the mass].
     bank_evidence();
     if (have_group_sums_) {
-      readout_obs_ = feature_.transpose();
-      model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
+      pooled_group_sums();
       frame_.log_mass = group_log_mass_.row(0).transpose();
       reference_ready_ = true;
     } else {
@@ -941,8 +980,7 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
     frame_.evidence = options_.bank_evidence_weight * bank_loglik_;
     if (have_group_sums_) add_density_evidence();
   } else if (frame_.complete) {
-    readout_obs_ = feature_.transpose();
-    model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
+    pooled_group_sums();
     frame_.log_mass = group_log_mass_.row(0).transpose();
     reference_ready_ = true;
     frame_.evidence.setZero();  // the density term (add_density_evidence), then the mass
@@ -985,6 +1023,53 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
   out.latent = latent_est_.head(d);
 }
 
+void ParticleFilter::pooled_group_sums() {
+  readout_obs_ = feature_.transpose();
+  frame_.product = false;
+  if (!reweighted_ || !evidence_feature_.allFinite()) {
+    model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
+    return;
+  }
+  // The readout product's sums in the same search: each found row's log kernel on the evidence
+  // feature's part after the readout's (the lambda is made here, not kept: a copied tracker must
+  // not read another's feature).
+  const auto weights = [this](const std::vector<Eigen::Index>& rows, const std::vector<double>& /*u2*/,
+                              std::vector<double>& log_weight) {
+    const Eigen::Index e = evidence_feature_.size() - product_lead_;
+    const double* q = evidence_feature_.data() + product_lead_;
+    const double* f = model_->readout_product_features.data();
+    log_weight.resize(rows.size());
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const double* r = f + rows[k] * e;
+      double d2 = 0;
+      for (Eigen::Index c = 0; c < e; ++c) d2 += (q[c] - r[c]) * (q[c] - r[c]);
+      log_weight[k] = std::isnan(d2) ? kNegInf : product_scale_ * d2;  // NaN: a row without the feature
+    }
+  };
+  // The columns each set is read for: the readout's pose unless the product gives it, its sensor
+  // columns (the readout reference); the product's pose for the pose, its sensor columns for
+  // self_calibration = evidence with the product as the activity's density.
+  const bool evidence_reference = reference_from_evidence_ && model_->evidence_product;
+  const ReweightedGroupSums::Columns columns{pose_from_product_ ? dy_ : 0, -1};
+  const ReweightedGroupSums::Columns columns2{pose_from_product_ ? 0 : dy_, evidence_reference ? -1 : dy_};
+  reweighted_->predict_group_sums_reweighted(readout_obs_, weights, group_log_mass_, frame_.means, product_log_mass_,
+                                             product_means_, columns, columns2);
+  product_ready_ = true;
+  if (pose_from_product_) {
+    // The pose reads the product where it has mass (a frame whose found rows all lack the
+    // feature keeps the readout's sums).
+    bool any = false;
+    for (int m = 0; m < m_; ++m) any = any || std::isfinite(product_log_mass_(0, m));
+    frame_.product = any;
+    if (any) {
+      frame_.product_log_mass = product_log_mass_.row(0).transpose();
+      frame_.product_means = product_means_;
+    } else {  // every row found lacks the feature: the readout's pose, which was not accumulated
+      model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
+    }
+  }
+}
+
 bool ParticleFilter::add_density_evidence() {
   // Weight 0 means no density term at all: 0 * log 0 would be NaN for an activity without
   // kernel support near the feature, and the floor would then exclude that activity, a hidden
@@ -995,6 +1080,13 @@ bool ParticleFilter::add_density_evidence() {
     return true;
   }
   if (!evidence_feature_.allFinite()) return false;  // a missing value in the evidence history
+  if (model_->evidence_product) {
+    if (!product_ready_) return false;  // (cannot happen: the pooled sums came first)
+    evidence_ready_ = true;
+    frame_.evidence.array() +=
+        options_.hmm_evidence_weight * (product_log_mass_.row(0).transpose() - log_evidence_rows_).array();
+    return true;
+  }
   evidence_obs_ = evidence_feature_.transpose();
   model_->evidence_density->predict_group_sums(evidence_obs_, evidence_log_mass_, evidence_means_);
   evidence_ready_ = true;
@@ -1007,24 +1099,28 @@ void ParticleFilter::combine_groups(const Eigen::Ref<const Eigen::VectorXd>& pos
                                     Eigen::Ref<Eigen::VectorXd> pose) const {
   // readout_bayes with the posterior as the activity weight: Σ_α w_α K_α mean_α / Σ_α w_α K_α.
   const double b = options_.readout_prior_blend;
+  // pose_kernel = product: the readout product's sums (the frame's log_mass/means stay the
+  // readout's, the calibration reference's).
+  const Eigen::VectorXd& log_mass = frame.product ? frame.product_log_mass : frame.log_mass;
+  const Eigen::MatrixXd& means = frame.product ? frame.product_means : frame.means;
   double top = kNegInf;
   for (int m = 0; m < m_; ++m)
-    if (std::isfinite(frame.log_mass[m])) top = std::max(top, frame.log_mass[m]);
+    if (std::isfinite(log_mass[m])) top = std::max(top, log_mass[m]);
   pose.setZero();
   double total = 0;
   for (int m = 0; m < m_; ++m) {
-    if (!std::isfinite(frame.log_mass[m])) continue;
-    const double w = ((1 - b) * posterior[m] + b / m_) * std::exp(frame.log_mass[m] - top);
+    if (!std::isfinite(log_mass[m])) continue;
+    const double w = ((1 - b) * posterior[m] + b / m_) * std::exp(log_mass[m] - top);
     if (!(w > 0)) continue;
-    pose += w * frame.means.row(m).head(dy_).transpose();
+    pose += w * means.row(m).head(dy_).transpose();
     total += w;
   }
   if (total > 0) {
     pose /= total;
   } else {  // cannot happen with a fitted pooled readout (the nearest group has mass); be safe
     for (int m = 0; m < m_; ++m)
-      if (std::isfinite(frame.log_mass[m])) {
-        pose = frame.means.row(m).head(dy_).transpose();
+      if (std::isfinite(log_mass[m])) {
+        pose = means.row(m).head(dy_).transpose();
         return;
       }
   }

@@ -11,6 +11,8 @@
 #include "regression_support.hpp"
 
 using manitrack::Error;
+using manitrack::ReweightedGroupSums;
+using manitrack::capability;
 using manitrack::ParameterValues;
 using manitrack::StateArchive;
 using manitrack::plugins::NadarayaWatson;
@@ -614,4 +616,134 @@ TEST_CASE("nadaraya_watson group sums: far and near queries in any order give th
       }
     }
   }
+}
+
+// ReweightedGroupSums (the readout product): in one search, the plain group sums (exactly
+// predict_group_sums') and the sums with each row's kernel times exp(a_i), a_i given per row by
+// the caller from the fit-order row index (here a Gaussian kernel on a second feature F that the
+// regressor does not index), over the same rows; rows with a_i = -inf drop out of the second
+// sums; each set of means only in its column range.
+TEST_CASE("nadaraya_watson reweighted group sums: the plain sums and the product kernel's in one search") {
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Index n = 600, G = 3, d = 3, e = 2;
+  Eigen::MatrixXd X(n, d), Z(n, 3), F(e, n);
+  std::vector<int> groups(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int g = static_cast<int>(i % G);
+    groups[static_cast<std::size_t>(i)] = g;
+    for (Eigen::Index k = 0; k < d; ++k) X(i, k) = normal(rng) + 0.5 * g;
+    for (Eigen::Index k = 0; k < e; ++k) F(k, i) = normal(rng) + (k == 0 ? 1.0 * g : 0.0);
+    Z.row(i) << X(i, 0) * X(i, 1), F(0, i), static_cast<double>(g);
+  }
+  F(0, 7) = std::numeric_limits<double>::quiet_NaN();  // a row without the second feature
+  const double h = 0.6, hf = 0.8;
+  const Eigen::Vector2d fq(0.7, -0.2);
+  auto log_weight = [&](Eigen::Index i) {
+    const double d2 = (F.col(i) - fq).squaredNorm();
+    return std::isnan(d2) ? -INFINITY : -0.5 * d2 / (hf * hf);
+  };
+  std::vector<Eigen::Index> seen;
+  const ReweightedGroupSums::RowLogWeights weights = [&](const std::vector<Eigen::Index>& rows,
+                                                         const std::vector<double>& u2, std::vector<double>& out) {
+    REQUIRE(u2.size() == rows.size());
+    out.resize(rows.size());
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      REQUIRE(rows[k] >= 0);
+      REQUIRE(rows[k] < n);
+      out[k] = log_weight(rows[k]);
+    }
+    seen = rows;
+  };
+  Eigen::MatrixXd Q(12, d);
+  for (Eigen::Index q = 0; q < Q.rows(); ++q)
+    for (Eigen::Index k = 0; k < d; ++k) Q(q, k) = normal(rng) + 0.5;
+  Q.row(11).array() += 9.0;  // far from every row: the far path
+  for (const char* eval : {"exact", "truncated"}) {
+    INFO(eval);
+    NadarayaWatson nw =
+        make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.6"}, {"evaluation", eval}, {"truncation_radius", "4"}});
+    nw.fit_grouped(X, Z, groups);
+    const ReweightedGroupSums* rw = capability<ReweightedGroupSums>(nw);
+    REQUIRE(rw != nullptr);
+    CHECK(rw->training_rows() == n);
+    for (Eigen::Index q = 0; q < Q.rows(); ++q) {
+      INFO("query " << q);
+      Eigen::MatrixXd lm(1, G), mm(G, 3), lm2(1, G), mm2(G, 3), plain_lm(1, G), plain_mm(G, 3);
+      rw->predict_group_sums_reweighted(Q.row(q), weights, lm, mm, lm2, mm2, {}, {});
+      nw.predict_group_sums(Q.row(q), plain_lm, plain_mm);
+      for (Eigen::Index g = 0; g < G; ++g) {
+        if (std::isfinite(plain_lm(0, g))) {
+          CHECK(lm(0, g) == Approx(plain_lm(0, g)).margin(1e-12));
+          CHECK((mm.row(g) - plain_mm.row(g)).cwiseAbs().maxCoeff() < 1e-9);
+        } else {
+          CHECK_FALSE(std::isfinite(lm(0, g)));
+        }
+      }
+      // The product kernel over the rows the search found (every row in exact mode; in
+      // truncated mode those within the reach, which the exact sums of the found rows give).
+      std::vector<bool> found(static_cast<std::size_t>(n), false);
+      for (Eigen::Index r : seen) found[static_cast<std::size_t>(r)] = true;
+      if (std::string(eval) == "exact") CHECK(seen.size() == static_cast<std::size_t>(n));
+      // log sum over the found rows of group g of the kernel (times exp(a_i) when `product`),
+      // and the weighted mean of Z.
+      auto sums = [&](Eigen::Index g, bool product, Eigen::RowVector3d& mean) {
+        double top = -INFINITY;
+        auto exponent = [&](Eigen::Index i) {
+          return -0.5 * (X.row(i) - Q.row(q)).squaredNorm() / (h * h) + (product ? log_weight(i) : 0.0);
+        };
+        for (Eigen::Index i = 0; i < n; ++i)
+          if (found[static_cast<std::size_t>(i)] && groups[static_cast<std::size_t>(i)] == g)
+            top = std::max(top, exponent(i));
+        double den = 0;
+        mean.setZero();
+        for (Eigen::Index i = 0; i < n; ++i) {
+          if (!found[static_cast<std::size_t>(i)] || groups[static_cast<std::size_t>(i)] != g || !std::isfinite(exponent(i)))
+            continue;
+          const double w = std::exp(exponent(i) - top);
+          den += w;
+          mean += w * Z.row(i);
+        }
+        mean /= den;
+        return den > 0 ? top + std::log(den) : -INFINITY;
+      };
+      for (Eigen::Index g = 0; g < G; ++g) {
+        Eigen::RowVector3d plain_mean, product_mean;
+        const double plain = sums(g, false, plain_mean), product = sums(g, true, product_mean);
+        if (std::isfinite(product)) {
+          // The same additive constant as the plain sums.
+          CHECK(lm2(0, g) - lm(0, g) == Approx(product - plain).margin(1e-6));
+          CHECK((mm2.row(g) - product_mean).cwiseAbs().maxCoeff() < 1e-5);
+        } else {
+          CHECK_FALSE(std::isfinite(lm2(0, g)));
+        }
+      }
+    }
+    // Column ranges: only the asked columns are written.
+    Eigen::MatrixXd lm(1, G), mm = Eigen::MatrixXd::Constant(G, 3, 42.0), lm2(1, G),
+                    mm2 = Eigen::MatrixXd::Constant(G, 3, 42.0), full_lm(1, G), full_mm(G, 3), full_lm2(1, G), full_mm2(G, 3);
+    rw->predict_group_sums_reweighted(Q.row(0), weights, full_lm, full_mm, full_lm2, full_mm2, {}, {});
+    rw->predict_group_sums_reweighted(Q.row(0), weights, lm, mm, lm2, mm2, {2, -1}, {0, 2});
+    CHECK((mm.col(2) - full_mm.col(2)).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((mm.leftCols(2).array() == 42.0).all());
+    CHECK((mm2.leftCols(2) - full_mm2.leftCols(2)).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((mm2.col(2).array() == 42.0).all());
+    CHECK(lm == full_lm);
+    CHECK(lm2 == full_lm2);
+    CHECK_THROWS_WITH(rw->predict_group_sums_reweighted(Q.row(0), weights, lm, mm, lm2, mm2, {0, 4}, {}),
+                      Catch::Contains("not within the 3 outputs"));
+    CHECK_THROWS_WITH(rw->predict_group_sums_reweighted(Q.topRows(2), weights, lm, mm, lm2, mm2, {}, {}),
+                      Catch::Contains("expected 1 x 3"));
+    const ReweightedGroupSums::RowLogWeights bad = [](const std::vector<Eigen::Index>& rows, const std::vector<double>&,
+                                                      std::vector<double>& out) {
+      out.assign(rows.size(), std::numeric_limits<double>::quiet_NaN());
+    };
+    CHECK_THROWS_WITH(rw->predict_group_sums_reweighted(Q.row(0), bad, lm, mm, lm2, mm2, {}, {}),
+                      Catch::Contains("expected finite or -inf"));
+  }
+  NadarayaWatson plain = make_nw({{"bandwidth_rule", "fixed"}, {"bandwidth", "0.6"}});
+  plain.fit(X, Z);
+  Eigen::MatrixXd lm(1, 1), mm(1, 3);
+  CHECK_THROWS_WITH(plain.predict_group_sums_reweighted(Q.row(0), weights, lm, mm, lm, mm, {}, {}),
+                    Catch::Contains("without groups"));
 }

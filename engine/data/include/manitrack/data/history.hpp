@@ -56,6 +56,9 @@ class ObservationHistory {
   int past() const;    // frames read before the current one (offsets and direction lags)
   bool is_current_only() const { return offsets_.size() == 1 && offsets_[0] == 0 && directions_.empty(); }
   std::string to_string() const;  // "0,-4,-8" or "0,-4,d8"
+  // Whether this feature's first blocks are `prefix`'s feature (same items in the same order),
+  // e.g. "0,d8" extends "0"; a prefix with direction items needs the same frame offsets.
+  bool extends(const ObservationHistory& prefix) const;
 
   // Features of every row of `frames` (n x d) -> n x (d * size()), edges clamped as above.
   Eigen::MatrixXd features(const Eigen::Ref<const Eigen::MatrixXd>& frames) const;

@@ -146,6 +146,23 @@ struct CompoundModel {
   Eigen::VectorXd evidence_group_rows;
   // [train] evidence_sensor_readout: its outputs are s_t (sensor_dim columns), not the constant.
   bool evidence_sensor_outputs = false;
+  // Optional ([train] readout_product): the readout product, the pooled readout's kernel times
+  // exp(-|e_q - e_i|^2 / 2 h^2), h = readout_product_bandwidth, where e is the part of the
+  // evidence_history feature after readout_history's (e.g. the direction d8), summed per group
+  // in the pooled readout's own search (SDK capability ReweightedGroupSums): every readout row
+  // counts, at the cost of one more distance per row found. Column i of
+  // readout_product_features is e of the pooled readout's row i in its fit order (a column per
+  // row: one row's values are contiguous; NaN where that row's evidence feature was incomplete:
+  // it then drops out of the product); readout_product_group_rows counts the rows that stay.
+  // Read by [tracker] pose_kernel = product, and as the activity's density when
+  // evidence_product ([train] evidence_kernel = product: evidence_density is then empty).
+  Eigen::MatrixXd readout_product_features;  // extra dims x pooled readout rows (empty = none)
+  double readout_product_bandwidth = 0;
+  Eigen::VectorXd readout_product_group_rows;
+  bool evidence_product = false;
+  bool has_readout_product() const { return readout_product_features.size() > 0; }
+  // Whether the activity evidence has its own density (either kind).
+  bool has_evidence_density() const { return evidence_density != nullptr || evidence_product; }
   // Tables of the switching prior made by trackers of this model (saved with it; shared by
   // copies of the model). Not restored when a load overrides the pose_regressor's parameters.
   std::shared_ptr<SwitchingTables> switching_tables = std::make_shared<SwitchingTables>();

@@ -72,6 +72,7 @@ data::FoldOptions fold_options(const ParameterValues& data_values);
 struct TrainOptions {
   enum class ReadoutInputs { LatentAndSensors, Sensors };
   enum class ReadoutBandwidth { Own, Pooled };
+  enum class EvidenceKernel { Density, Product };
 
   // Activities whose clips start standing, used for y0, as written (comma separated). Empty =
   // automatic: every clip whose first `standing_lead_frames` move at most twice the median speed.
@@ -122,6 +123,20 @@ struct TrainOptions {
   // so it also gives a sensor readout on its own feature, the reference of [tracker]
   // self_calibration = evidence.
   bool evidence_sensor_readout = false;
+  // evidence_history: the pooled readout's rows also carry the evidence feature's items after
+  // readout_history's (e.g. the direction d8; CompoundModel::readout_product_features), so that
+  // its kernel can be multiplied by a Gaussian kernel on them (bandwidth: the one tuned on the
+  // whole evidence feature) in the same search (SDK capability ReweightedGroupSums): the "readout
+  // product", read by [tracker] pose_kernel = product and evidence_kernel = product. Needs
+  // evidence_history to begin with readout_history's items.
+  bool readout_product = false;
+  // evidence_history: how the activity's density is evaluated. "density" = its own grouped kernel
+  // sum on the whole feature (CompoundModel::evidence_density, thinned by evidence_frame_step).
+  // "product" = the readout product (implies readout_product; no density is fitted): every
+  // readout row at the cost of one more distance per row found, but only the rows within the
+  // pooled readout's reach of s_t (docs/results.md section 22: better on seen styles, worse on
+  // an unseen one).
+  EvidenceKernel evidence_kernel = EvidenceKernel::Density;
 
   // Filled by from():
   std::vector<std::string> standing_activities;
@@ -156,6 +171,7 @@ struct TrackerOptions {
   enum class MissingValues { Impute, Fallback };
   enum class SelfCalibration { None, Filter, Readout, Evidence };
   enum class EvidenceCalibration { Shared, Own };
+  enum class PoseKernel { Readout, Product };
 
   // n, the number of particles over all activities (docs/method.md: 400 for 10 activities; scale it
   // linearly with the number of activities). At start they are split evenly across manifolds.
@@ -267,6 +283,13 @@ struct TrackerOptions {
   // evidence_sensor_readout = true), while the filter and the pose keep self_calibration's. The
   // two references disagree on what a calibrated sensor reads: one from s_t, one from [s_t, dir_8].
   EvidenceCalibration evidence_calibration = EvidenceCalibration::Shared;
+  // activity_model = hmm, pose_estimate = readout_bayes: the kernel the pose is read out with.
+  // "readout" = the pooled readout's on readout_history's feature; "product" = the readout
+  // product ([train] readout_product: that kernel times a Gaussian kernel on the evidence
+  // feature's further items, e.g. the direction of the last 8 frames), so the pose reads how the
+  // sensors move as well as where they are. The self-calibration reference and the activity
+  // evidence keep their own kernels.
+  PoseKernel pose_kernel = PoseKernel::Readout;
   // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
   // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
   // probability hmm_stay per frame, and its evidence at frame t is

@@ -40,6 +40,7 @@
 #include "manitrack/engine/compound_model.hpp"
 #include "manitrack/engine/estimator.hpp"
 #include "manitrack/engine/schema.hpp"
+#include "manitrack/sdk/capabilities.hpp"
 #include "manitrack/sdk/parameters.hpp"
 #include "manitrack/sdk/plugin.hpp"
 
@@ -98,6 +99,11 @@ class ParticleFilter {
     Eigen::MatrixXd latents;             // M x max d_x
     Eigen::VectorXd raw_pose;            // d_y
     bool complete = false;               // the observation feature had no missing value
+    // pose_kernel = product: the readout product's sums, which the pose reads instead (false:
+    // none this frame, the pose reads log_mass/means).
+    bool product = false;
+    Eigen::VectorXd product_log_mass;  // M
+    Eigen::MatrixXd product_means;     // M x pooled_output_dim
   };
   bool uses_hmm() const { return use_hmm_; }
   bool uses_bank() const { return use_bank_; }
@@ -255,6 +261,21 @@ class ParticleFilter {
   Eigen::VectorXd evidence_feature_;
   Eigen::MatrixXd evidence_obs_, evidence_log_mass_, evidence_means_;  // 1 x d_e, 1 x M, M x 1
   Eigen::VectorXd log_evidence_rows_;
+  // The readout product (CompoundModel::readout_product_features), read for the pose
+  // (pose_kernel = product) and/or as the activity's density (evidence_kernel = product): the
+  // pooled readout's reweighted sums (null when neither reads it), the readout's part of the
+  // evidence feature (product_lead_ values; the rest is the product's), -1/(2 h^2), this frame's
+  // product sums and whether they were computed.
+  const ReweightedGroupSums* reweighted_ = nullptr;
+  bool pose_from_product_ = false;
+  bool use_evidence_history_ = false;  // the evidence history is kept (density or product)
+  Eigen::Index product_lead_ = 0;
+  double product_scale_ = 0;
+  Eigen::MatrixXd product_log_mass_, product_means_;  // 1 x M, M x pooled_output_dim
+  bool product_ready_ = false;
+  // The frame's pooled readout group sums (group_log_mass_, frame_.means) and, with the readout
+  // product, its sums in the same search.
+  void pooled_group_sums();
   // The HMM's density term of this frame: weight · (log K_α - log N_α), or false when the frame
   // has no density (a missing value the imputation could not fill).
   bool add_density_evidence();
