@@ -283,6 +283,9 @@ const OptionTable<TrackerOptions>& TrackerOptions::table() {
                   "activity_model = hmm: the pose's kernel sums: readout = the pooled readout's on its feature; "
                   "product = the readout product ([train] readout_product: times a Gaussian kernel on the evidence "
                   "feature's further items, e.g. d8)")
+          .real("product_bandwidth_scale", &O::product_bandwidth_scale,
+                "multiplies the readout product's direction bandwidth (the one tuned on the whole evidence feature)",
+                "(0, )")
           .choice("evidence_calibration", &O::evidence_calibration,
                   {{"shared", EvidenceCalibration::Shared}, {"own", EvidenceCalibration::Own}},
                   "the observation of the evidence density ([train] evidence_history): shared = calibrated as the "

@@ -135,7 +135,8 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
         throw Error("[tracker] the model's readout product does not match its pooled readout and its history " +
                     model_->evidence_history.to_string() + "; retrain the model");
       product_lead_ = lead;
-      product_scale_ = -0.5 / (model_->readout_product_bandwidth * model_->readout_product_bandwidth);
+      const double h = options_.product_bandwidth_scale * model_->readout_product_bandwidth;
+      product_scale_ = -0.5 / (h * h);
       product_log_mass_.resize(1, m_);
       product_means_.resize(m_, model_->pooled_output_dim());
     }

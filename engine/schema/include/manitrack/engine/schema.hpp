@@ -290,6 +290,11 @@ struct TrackerOptions {
   // sensors move as well as where they are. The self-calibration reference and the activity
   // evidence keep their own kernels.
   PoseKernel pose_kernel = PoseKernel::Readout;
+  // The readout product's direction bandwidth is this times the one tuned on the whole evidence
+  // feature (CompoundModel::readout_product_bandwidth): that one was tuned with the evidence
+  // density's wider kernel on s_t, while the product's s_t part is the pooled readout's
+  // narrower one. default.ini: 2.2 (inner folds, docs/results.md section 22b).
+  double product_bandwidth_scale = 1.0;
   // Which activity is reported. "particles" = the vote of the top_fraction highest-weight
   // particles (paper). "hmm" = engine::ActivityHmm over activities: the activity stays with
   // probability hmm_stay per frame, and its evidence at frame t is

@@ -64,6 +64,7 @@
 
 #include <Eigen/Core>
 
+#include "manitrack/sdk/capabilities.hpp"
 #include "manitrack/sdk/archive.hpp"
 #include "manitrack/sdk/error.hpp"
 #include "manitrack/sdk/parameters.hpp"
@@ -659,6 +660,42 @@ class RegressorDriver final : public KindDriver {
         fail("predict_group_sums does not recombine into predict_grouped (largest gap " + std::to_string(worst) + ")");
       }
       sums = "predict_group_sums recombines into predict_grouped";
+      // ReweightedGroupSums: the first sums are predict_group_sums'; zero log weights give the
+      // same second sums; -inf on every row empties them.
+      if (const auto* rw = capability<ReweightedGroupSums>(*r)) {
+        if (rw->training_rows() != d.X.rows())
+          fail("ReweightedGroupSums::training_rows() is " + std::to_string(rw->training_rows()) + ", fitted on " +
+               std::to_string(d.X.rows()) + " rows");
+        const ReweightedGroupSums::RowLogWeights zero = [&](const std::vector<Eigen::Index>& rows,
+                                                            const std::vector<double>& u2, std::vector<double>& w) {
+          if (u2.size() != rows.size()) fail("ReweightedGroupSums: the row weights were asked with mismatched sizes");
+          for (Eigen::Index k : rows)
+            if (k < 0 || k >= d.X.rows()) fail("ReweightedGroupSums: a row index " + std::to_string(k) + " outside the fit");
+          w.assign(rows.size(), 0.0);
+        };
+        const ReweightedGroupSums::RowLogWeights none = [](const std::vector<Eigen::Index>& rows,
+                                                           const std::vector<double>&, std::vector<double>& w) {
+          w.assign(rows.size(), -std::numeric_limits<double>::infinity());
+        };
+        double gap2 = 0.0;
+        for (Eigen::Index i = 0; i < q.rows(); ++i) {
+          Eigen::MatrixXd lm(1, 3), mm(3, o_.pose_dim), lm2(1, 3), mm2(3, o_.pose_dim);
+          rw->predict_group_sums_reweighted(q.row(i), zero, lm, mm, lm2, mm2, {}, {});
+          for (Eigen::Index g = 0; g < 3; ++g) {
+            if (std::isfinite(log_mass(i, g)) != std::isfinite(lm(0, g)) || std::isfinite(lm(0, g)) != std::isfinite(lm2(0, g)))
+              fail("predict_group_sums_reweighted: group " + std::to_string(g) + " has mass in one set of sums only");
+            if (!std::isfinite(lm(0, g))) continue;
+            gap2 = std::max({gap2, std::abs(lm(0, g) - log_mass(i, g)), std::abs(lm2(0, g) - lm(0, g)),
+                             (mm.row(g) - means.row(i * 3 + g)).cwiseAbs().maxCoeff() / scale,
+                             (mm2.row(g) - mm.row(g)).cwiseAbs().maxCoeff() / scale});
+          }
+          rw->predict_group_sums_reweighted(q.row(i), none, lm, mm, lm2, mm2, {}, {});
+          for (Eigen::Index g = 0; g < 3; ++g)
+            if (std::isfinite(lm2(0, g))) fail("predict_group_sums_reweighted: weight 0 on every row left mass in group " + std::to_string(g));
+        }
+        if (!(gap2 <= 1e-8)) fail("predict_group_sums_reweighted disagrees with predict_group_sums (largest gap " + std::to_string(gap2) + ")");
+        sums += "; ReweightedGroupSums gives them back with weight 1";
+      }
     }
     return "fit_grouped: 3 groups; equal weights = predict (largest gap " + std::to_string(gap) + "); " + sums +
            "; kept by save/load";
