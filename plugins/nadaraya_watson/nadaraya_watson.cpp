@@ -761,6 +761,10 @@ struct GroupAccumulator {
   std::size_t size() const { return count; }
   bool full() const { return true; }
   T worstDist() const { return radius2; }
+  void widen(T r2, double s) {  // the far path's search (nothing was added)
+    radius2 = r2;
+    shift = s;
+  }
   bool addPoint(T dist2, std::uint32_t i) {
     if (dist2 >= radius2) return true;
     const double w = std::exp(-0.5 * (static_cast<double>(dist2) - shift));
@@ -773,6 +777,40 @@ struct GroupAccumulator {
     return true;
   }
 };
+
+// The search of a group-sums query with result set `acc` (GroupAccumulator, RowCollector): the rows
+// within the radius, or, a query with no row there (far), the same relative cut-off around the
+// nearest row: acc.widen(nearest + r^2, nearest). The radius search that finds nothing costs a
+// whole traversal, so after a far query the next one asks for the nearest row first (`far` in: the
+// hint; far queries come in runs, e.g. a motion unlike the training data). Either order takes the
+// same path with the same rows: the search finds nothing exactly when the nearest row is not inside
+// the radius (and should the radius search's float pruning miss a row the nearest-row search saw
+// right at the radius, the far path runs as it would have). `far` out: whether it was far.
+// Returns the shift (0 near, the nearest row's squared distance far).
+template <class Acc>
+double search_in_reach(const KdTree<float>& tree, const float* v, Acc& acc, bool& far) {
+  const nanoflann::SearchParams unsorted(32, 0.0f, false);
+  std::uint32_t idx = 0;
+  float dmin2 = 0;
+  if (far) {
+    tree.knnSearch(v, 1, &idx, &dmin2);
+    far = !(dmin2 < acc.radius2);
+    if (!far) {
+      tree.findNeighbors(acc, v, unsorted);
+      far = acc.size() == 0;
+    }
+  } else {
+    tree.findNeighbors(acc, v, unsorted);
+    if (acc.size() == 0) {
+      tree.knnSearch(v, 1, &idx, &dmin2);
+      far = true;
+    }
+  }
+  if (!far) return 0.0;
+  acc.widen(std::nextafter(dmin2 + acc.radius2, std::numeric_limits<float>::infinity()), dmin2);
+  tree.findNeighbors(acc, v, unsorted);
+  return dmin2;
+}
 
 }  // namespace
 
@@ -821,10 +859,9 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
     return;
   }
   const double radius2 = options_.truncation_radius * options_.truncation_radius;
-  const nanoflann::SearchParams unsorted(32, 0.0f, false);
   Eigen::VectorXd u(d);
   Eigen::VectorXf v(d);
-  bool far_first = far_hint_->load(std::memory_order_relaxed);
+  bool far = far_hint_->load(std::memory_order_relaxed);
   for (Eigen::Index q = 0; q < m; ++q) {
     u = Xq.row(q).transpose().cwiseQuotient(h_);
     ix->query(u, v);
@@ -832,43 +869,11 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
     std::fill(num.begin(), num.end(), 0.0);
     GroupAccumulator<float> acc{static_cast<float>(radius2), ix->targets.data(), d_out, ix->groups.data(),
                                 den.data(), num.data()};
-    // A query with no row within the radius takes the far path: the same relative cut-off around
-    // the nearest row. The radius search that finds nothing costs a whole traversal, so after a
-    // far query the next one asks for the nearest row first (far queries come in runs, e.g. a
-    // motion unlike the training data). Either order takes the same path with the same sums:
-    // the search finds nothing exactly when the nearest row is not inside the radius (and should
-    // the radius search's float pruning miss a row the nearest-row search saw right at the
-    // radius, the far path runs as it would have).
-    double shift = 0;
-    std::uint32_t idx = 0;
-    float dmin2 = 0;
-    bool far = far_first;
-    if (far_first) {
-      ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
-      far = !(dmin2 < acc.radius2);
-      if (!far) {
-        ix->tree.findNeighbors(acc, v.data(), unsorted);
-        far = acc.count == 0;
-      }
-    } else {
-      ix->tree.findNeighbors(acc, v.data(), unsorted);
-      if (acc.count == 0) {
-        ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
-        far = true;
-      }
-    }
-    if (far) {
-      GroupAccumulator<float> wide{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
-                                   ix->targets.data(), d_out, ix->groups.data(), den.data(), num.data()};
-      wide.shift = dmin2;
-      ix->tree.findNeighbors(wide, v.data(), unsorted);
-      shift = dmin2;
-    }
-    far_first = far;
+    const double shift = search_in_reach(ix->tree, v.data(), acc, far);  // far: this query's, the next one's hint
     finish(q, shift);
   }
   // Written only when it changes: trackers on other threads share the model (and this line).
-  if (far_first != far_hint_->load(std::memory_order_relaxed)) far_hint_->store(far_first, std::memory_order_relaxed);
+  if (far != far_hint_->load(std::memory_order_relaxed)) far_hint_->store(far, std::memory_order_relaxed);
 }
 
 namespace {
@@ -884,6 +889,7 @@ struct RowCollector {
   std::size_t size() const { return rows->size(); }
   bool full() const { return true; }
   T worstDist() const { return radius2; }
+  void widen(T r2, double /*shift: the caller's*/) { radius2 = r2; }
   bool addPoint(T d2, std::uint32_t i) {
     if (d2 >= radius2) return true;
     rows->push_back(i);
@@ -941,41 +947,15 @@ void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const Ro
     }
     shift = *std::min_element(d2.begin(), d2.end());
   } else {
-    // The searches of predict_group_sums (near, else far around the nearest row), collecting.
     const double radius2 = options_.truncation_radius * options_.truncation_radius;
-    const nanoflann::SearchParams unsorted(32, 0.0f, false);
     Eigen::VectorXd u = xq.row(0).transpose().cwiseQuotient(h_);
     Eigen::VectorXf v(d);
     ix->query(u, v);
     d2f.clear();
-    // As predict_group_sums: after a far query the nearest row is looked up first (the same
-    // rows either way).
-    std::uint32_t idx = 0;
-    float dmin2 = 0;
+    // The searches of predict_group_sums (the same rows, the same far-query hint).
     bool far = far_hint_->load(std::memory_order_relaxed);
-    RowCollector<float> near{static_cast<float>(radius2), &found, &d2f};
-    if (far) {
-      ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
-      far = !(dmin2 < near.radius2);
-      if (!far) {
-        ix->tree.findNeighbors(near, v.data(), unsorted);
-        far = found.empty();
-      }
-    } else {
-      ix->tree.findNeighbors(near, v.data(), unsorted);
-      if (found.empty()) {
-        ix->tree.knnSearch(v.data(), 1, &idx, &dmin2);
-        far = true;
-      }
-    }
-    if (far) {
-      found.clear();
-      d2f.clear();
-      RowCollector<float> wide{std::nextafter(dmin2 + static_cast<float>(radius2), std::numeric_limits<float>::infinity()),
-                               &found, &d2f};
-      ix->tree.findNeighbors(wide, v.data(), unsorted);
-      shift = dmin2;
-    }
+    RowCollector<float> collect{static_cast<float>(radius2), &found, &d2f};
+    shift = search_in_reach(ix->tree, v.data(), collect, far);
     if (far != far_hint_->load(std::memory_order_relaxed)) far_hint_->store(far, std::memory_order_relaxed);
     d2.assign(d2f.begin(), d2f.end());
     targets = ix->targets.data();

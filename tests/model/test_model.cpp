@@ -879,6 +879,23 @@ TEST_CASE("an evidence density on its own history is the HMM's density evidence,
   }
 }
 
+// The readout product's sums at the evidence feature z = [s_t, d]: the pooled readout's kernel at s_t
+// times exp(-|d - d_i|^2 / 2h^2) (h: the model's product bandwidth, scale 1), through the capability.
+void readout_product_sums(const CompoundModel& model, const Eigen::VectorXd& z, Eigen::MatrixXd& lm, Eigen::MatrixXd& mm,
+                          Eigen::MatrixXd& lm2, Eigen::MatrixXd& mm2) {
+  const double h = model.readout_product_bandwidth;
+  const Eigen::Index ds = model.sensor_dim;
+  const ReweightedGroupSums::RowLogWeights w = [&](const std::vector<Eigen::Index>& rows, const std::vector<double>&,
+                                                   std::vector<double>& out) {
+    out.resize(rows.size());
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      out[k] = -0.5 * (model.readout_product_features.col(rows[k]) - z.tail(ds)).squaredNorm() / (h * h);
+  };
+  const auto* reweighted = capability<ReweightedGroupSums>(*model.pooled_readout);
+  REQUIRE(reweighted);
+  reweighted->predict_group_sums_reweighted(z.head(ds).transpose(), w, lm, mm, lm2, mm2, {}, {});
+}
+
 // The readout product ([train] readout_product): every pooled readout row carries the evidence
 // feature's items after the readout's (here d4, the direction of the last 4 frames' change), so
 // the pooled readout's search also gives the sums of its kernel times a Gaussian kernel on them.
@@ -948,18 +965,6 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
   TrackerOptions product = readout;
   product.pose_kernel = TrackerOptions::PoseKernel::Product;
   const auto shared_model = std::shared_ptr<const CompoundModel>(&model, [](const CompoundModel*) {});
-  // The expected product sums: the kernel on s_t times exp(-|d_t - d_i|^2 / 2h^2).
-  const double h = model.readout_product_bandwidth;
-  auto product_sums = [&](const Eigen::VectorXd& z, Eigen::MatrixXd& lm, Eigen::MatrixXd& mm, Eigen::MatrixXd& lm2,
-                          Eigen::MatrixXd& mm2) {
-    const ReweightedGroupSums::RowLogWeights w = [&](const std::vector<Eigen::Index>& rows, const std::vector<double>&,
-                                                     std::vector<double>& out) {
-      out.resize(rows.size());
-      for (std::size_t k = 0; k < rows.size(); ++k)
-        out[k] = -0.5 * (model.readout_product_features.col(rows[k]) - z.tail(model.sensor_dim)).squaredNorm() / (h * h);
-    };
-    reweighted->predict_group_sums_reweighted(z.head(model.sensor_dim).transpose(), w, lm, mm, lm2, mm2, {}, {});
-  };
 
   SECTION("pose_kernel = product: the pose reads the product's sums, the activity is the readout kernel's") {
     ParticleFilter a(shared_model, readout), b(shared_model, product);
@@ -975,7 +980,7 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
       a.step(s.row(f).transpose(), ea);
       b.step(s.row(f).transpose(), eb);
       history.push(s.row(f).transpose(), z);
-      product_sums(z, lm, mm, lm2, mm2);
+      readout_product_sums(model, z, lm, mm, lm2, mm2);
       const ParticleFilter::HmmFrame& frame = b.hmm_frame();
       REQUIRE(frame.product);
       sums_gap = std::max(sums_gap, (frame.product_log_mass - lm2.row(0).transpose()).cwiseAbs().maxCoeff());
@@ -1039,7 +1044,6 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
     REQUIRE(pm.evidence_product);
     CHECK_FALSE(pm.evidence_density);
     CHECK(pm.evidence_group_rows == pm.readout_product_group_rows);
-    const auto* rw = capability<ReweightedGroupSums>(*pm.pooled_readout);
     ParticleFilter filter(std::shared_ptr<const CompoundModel>(&pm, [](const CompoundModel*) {}), readout);
     filter.reset(5);
     data::HistoryBuffer history = data::HistoryBuffer::for_recording(pm.evidence_history, pm.sensor_dim);
@@ -1047,17 +1051,10 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
     Eigen::MatrixXd lm(1, m), mm(m, pm.pooled_output_dim()), lm2(1, m), mm2(m, pm.pooled_output_dim());
     FrameEstimate e;
     double gap = 0;
-    const double hp = pm.readout_product_bandwidth;
     for (Eigen::Index f = 0; f < s.rows(); ++f) {
       filter.step(s.row(f).transpose(), e);
       history.push(s.row(f).transpose(), z);
-      const ReweightedGroupSums::RowLogWeights w = [&](const std::vector<Eigen::Index>& rows, const std::vector<double>&,
-                                                       std::vector<double>& out) {
-        out.resize(rows.size());
-        for (std::size_t k = 0; k < rows.size(); ++k)
-          out[k] = -0.5 * (pm.readout_product_features.col(rows[k]) - z.tail(pm.sensor_dim)).squaredNorm() / (hp * hp);
-      };
-      rw->predict_group_sums_reweighted(z.head(pm.sensor_dim).transpose(), w, lm, mm, lm2, mm2, {}, {});
+      readout_product_sums(pm, z, lm, mm, lm2, mm2);
       const Eigen::VectorXd wts = (filter.log_weights().array() - filter.log_weights().maxCoeff()).exp().matrix();
       Eigen::VectorXd expect(m), mass = Eigen::VectorXd::Zero(m);
       for (Eigen::Index p = 0; p < wts.size(); ++p)
