@@ -1006,6 +1006,28 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
     CHECK(same_activity == s.rows());
   }
 
+  SECTION("missing cells: imputed, the pose still reads the product; unfilled (fallback), the frame's pose is f_x->y") {
+    Eigen::MatrixXd holes = s;
+    for (Eigen::Index f = 10; f < s.rows(); f += 9) holes(f, f % holes.cols()) = std::numeric_limits<double>::quiet_NaN();
+    for (const auto mode : {TrackerOptions::MissingValues::Impute, TrackerOptions::MissingValues::Fallback}) {
+      TrackerOptions o = product;
+      o.missing_values = mode;
+      ParticleFilter filter(shared_model, o);
+      filter.reset(3);
+      FrameEstimate e;
+      int with_product = 0;
+      for (Eigen::Index f = 0; f < holes.rows(); ++f) {
+        filter.step(holes.row(f).transpose(), e);
+        REQUIRE(e.pose.allFinite());
+        with_product += filter.hmm_frame().product;
+        // A frame whose feature was not filled reads no group sums, so no product either.
+        if (!filter.hmm_frame().complete) CHECK_FALSE(filter.hmm_frame().product);
+      }
+      if (mode == TrackerOptions::MissingValues::Impute) CHECK(with_product == holes.rows());
+      else CHECK(with_product < holes.rows());
+    }
+  }
+
   SECTION("stored and reloaded with the model; a corrupt product is refused") {
     const std::string bytes = serialize_model(t.file);
     std::unique_ptr<Estimator> reloaded = load_estimator(parse_model(bytes, "memory.mtm"), registry());

@@ -934,6 +934,7 @@ void ParticleFilter::step(const Eigen::Ref<const Eigen::VectorXd>& s, FrameEstim
   reference_ready_ = false;
   evidence_ready_ = false;
   product_ready_ = false;
+  frame_.product = false;  // set by pooled_group_sums when the pose reads the product this frame
   if (!started_) {
     initialise();
     started_ = true;
