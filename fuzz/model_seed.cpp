@@ -120,6 +120,17 @@ int main(int argc, char** argv) {
       TrainedMethod t = train_method(method, set, sensors, ctx, text);
       write_model_file(std::string(argv[1]) + "/" + method + ".mtm", t.file);
     }
+    // A compound model with the pooled readout, an evidence density and the readout product
+    // (its features, bandwidth and rows per activity are parsed and checked on load).
+    const std::string product_text =
+        text +
+        "[pose_readout]\nplugin = nadaraya_watson\nbandwidth_mode = scalar\nevaluation = exact\n"
+        "[train]\nreadout_inputs = sensors\nreadout_bandwidth = pooled\nsensor_readout = true\n"
+        "evidence_history = 0,d4\nreadout_product = true\n";
+    const Config product_config = Config::from_string(product_text, "product.ini");
+    const TrainContext product_ctx{product_config, registry, nullptr, false};
+    TrainedMethod product = train_method("compound", set, sensors, product_ctx, product_text);
+    write_model_file(std::string(argv[1]) + "/readout_product.mtm", product.file);
     const std::string lookup_text =
         text + "\n[temporal_lookup]\noffsets = 0,-2\nactivity = hmm\nhmm_neighbours = 5\nself_calibration = neighbours\n";
     const Config lookup_config = Config::from_string(lookup_text, "synthetic.ini");

@@ -929,11 +929,15 @@ void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const Ro
   if (!xq.allFinite()) fail(std::string(what) + ": a query value is not finite");
   if (!row_log_weights) fail(std::string(what) + ": no row weights given");
   // Per-thread buffers: trackers on several threads share one model.
-  thread_local std::vector<std::uint32_t> found;
-  thread_local std::vector<double> d2;
-  thread_local std::vector<float> d2f;
-  thread_local std::vector<Eigen::Index> rows;
-  thread_local std::vector<double> log_weight;
+  // One thread-local block (one TLS lookup per call, not nine).
+  struct Buffers {
+    std::vector<std::uint32_t> found;
+    std::vector<double> d2, log_weight, den, num, den2, num2;
+    std::vector<float> d2f;
+    std::vector<Eigen::Index> rows;
+  };
+  thread_local Buffers buffers;
+  auto& [found, d2, log_weight, den, num, den2, num2, d2f, rows] = buffers;
   found.clear();
   d2.clear();
   const Index* ix = index();
@@ -977,7 +981,6 @@ void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const Ro
            std::to_string(log_weight[k]) + ", expected finite or -inf");
     top2 = std::max(top2, -0.5 * d2[k] + log_weight[k]);
   }
-  thread_local std::vector<double> den, num, den2, num2;
   den.assign(static_cast<std::size_t>(G), 0.0);
   den2.assign(static_cast<std::size_t>(G), 0.0);
   num.assign(static_cast<std::size_t>(G * d_out), 0.0);
