@@ -921,7 +921,7 @@ void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const Ro
          ", means2 " + shape(means2) + "; expected 1 x " + std::to_string(d) + ", 1 x " + std::to_string(G) +
          " and " + std::to_string(G) + " x " + std::to_string(d_out) + " (twice)");
   for (Columns* c : {&columns, &columns2}) {
-    if (c->end < 0) c->end = d_out;
+    if (c->end == -1) c->end = d_out;
     if (c->begin < 0 || c->begin > c->end || c->end > d_out)
       fail(std::string(what) + ": output columns [" + std::to_string(c->begin) + ", " + std::to_string(c->end) +
            ") are not within the " + std::to_string(d_out) + " outputs");

@@ -990,14 +990,18 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
           sums_gap = std::max(sums_gap, (frame.product_means.row(g).head(model.pose_dim) - mm2.row(g).head(model.pose_dim))
                                             .cwiseAbs()
                                             .maxCoeff());
-      // The pose is the HMM posterior's mix of the product's group means.
-      Eigen::VectorXd pose(model.pose_dim);
+      // The pose mixes the product's group means; the readout-kernel tracker's frame (same
+      // particles, same evidence) its own.
+      Eigen::VectorXd pose(model.pose_dim), plain_pose(model.pose_dim);
       b.combine_groups(Eigen::VectorXd::Constant(m, 1.0 / m), frame, pose);
-      ParticleFilter::HmmFrame plain = frame;
-      plain.product = false;
-      Eigen::VectorXd plain_pose(model.pose_dim);
-      b.combine_groups(Eigen::VectorXd::Constant(m, 1.0 / m), plain, plain_pose);
+      CHECK_FALSE(a.hmm_frame().product);
+      a.combine_groups(Eigen::VectorXd::Constant(m, 1.0 / m), a.hmm_frame(), plain_pose);
+      REQUIRE(pose.allFinite());
+      REQUIRE(plain_pose.allFinite());
       pose_diff = std::max(pose_diff, (pose - plain_pose).cwiseAbs().maxCoeff());
+      // The same readout sums in both (the calibration reference's); the product frame's pose
+      // columns of them are not computed.
+      sums_gap = std::max(sums_gap, (frame.log_mass - a.hmm_frame().log_mass).cwiseAbs().maxCoeff());
       same_activity += ea.activity == eb.activity;
     }
     CHECK(sums_gap < 1e-9);
@@ -1045,7 +1049,18 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
     StateArchive ar;
     model.save(ar);
     ar.put("readout_product:features", Eigen::MatrixXd::Zero(model.sensor_dim, 3));
-    CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("readout product") && Catch::Contains("corrupt"));
+    CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("readout_product:features are") &&
+                                                               Catch::Contains("x 3, expected") && Catch::Contains("corrupt"));
+    Eigen::MatrixXd inf = model.readout_product_features;
+    inf(0, 1) = std::numeric_limits<double>::infinity();
+    ar.put("readout_product:features", inf);
+    CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("infinite value"));
+    ar.put("readout_product:features", model.readout_product_features);
+    ar.put("readout_product:bandwidth", 0.0);
+    CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("readout_product:bandwidth is"));
+    ar.put("readout_product:bandwidth", model.readout_product_bandwidth);
+    ar.put("readout_product:group_rows", Eigen::MatrixXd::Ones(5, 1));
+    CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("readout_product:group_rows has 5 entries"));
   }
 
   SECTION("pose_kernel = product is refused where the HMM's sums are not read, or the model has no product") {

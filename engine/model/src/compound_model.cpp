@@ -36,7 +36,7 @@ Eigen::VectorXd get_vector(const StateArchive& ar, const std::string& key, Eigen
   const Eigen::MatrixXd& m = ar.get_matrix(key);
   if (m.cols() != 1 || (expected >= 0 && m.rows() != expected)) {
     throw Error("model state: '" + key + "' is " + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) +
-                ", expected " + std::to_string(expected) + " x 1");
+                ", expected " + (expected >= 0 ? std::to_string(expected) + " x 1" : std::string("one column")));
   }
   return m.col(0);
 }
@@ -290,20 +290,31 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
     model.evidence_product = get_flag(ar, "readout_product:evidence");
     const ReweightedGroupSums* reweighted =
         model.pooled_readout ? capability<ReweightedGroupSums>(*model.pooled_readout) : nullptr;
-    const Eigen::Index extra = model.sensor_dim * static_cast<Eigen::Index>(history.size()) -
-                               (model.pooled_readout ? model.pooled_readout->input_dim() : 0);
-    if (!reweighted || !history.causal() || !history.extends(model.readout_history) || extra < 1 ||
-        model.readout_product_features.rows() != extra ||
-        model.readout_product_features.cols() != reweighted->training_rows() ||
-        model.readout_product_group_rows.size() != model.pooled_readout->group_count() ||
-        !(model.readout_product_group_rows.array() > 0).all() || !(model.readout_product_bandwidth > 0) ||
-        !std::isfinite(model.readout_product_bandwidth) || (model.evidence_product && model.evidence_density))
-      throw Error("model state: the readout product (history " + history.to_string() + ", " +
-                  std::to_string(model.readout_product_features.rows()) + " x " +
-                  std::to_string(model.readout_product_features.cols()) + " row features, bandwidth " +
-                  std::to_string(model.readout_product_bandwidth) +
-                  ") disagrees with the pooled readout, its history, its rows per group or the evidence density; "
-                  "the model file is corrupt.");
+    const auto corrupt = [](const std::string& what) {
+      return Error("model state: the readout product's " + what + "; the model file is corrupt.");
+    };
+    if (!reweighted)
+      throw corrupt("pooled readout is missing or cannot reweigh its sums (SDK capability ReweightedGroupSums)");
+    if (!history.causal() || !history.extends(model.readout_history))
+      throw corrupt("history " + history.to_string() + " is not causal or does not begin with the readout's (" +
+                    model.readout_history.to_string() + ")");
+    const Eigen::Index extra =
+        model.sensor_dim * static_cast<Eigen::Index>(history.size()) - model.pooled_readout->input_dim();
+    const Eigen::MatrixXd& f = model.readout_product_features;
+    if (extra < 1 || f.rows() != extra || f.cols() != reweighted->training_rows())
+      throw corrupt("readout_product:features are " + std::to_string(f.rows()) + " x " + std::to_string(f.cols()) +
+                    ", expected " + std::to_string(extra) + " x " + std::to_string(reweighted->training_rows()) +
+                    " (the history's further values x the pooled readout's rows)");
+    if ((f.array().isInf()).any()) throw corrupt("readout_product:features hold an infinite value (expected finite or NaN)");
+    if (model.readout_product_group_rows.size() != model.pooled_readout->group_count() ||
+        !(model.readout_product_group_rows.array() > 0).all())
+      throw corrupt("readout_product:group_rows has " + std::to_string(model.readout_product_group_rows.size()) +
+                    " entries, expected " + std::to_string(model.pooled_readout->group_count()) + " values > 0");
+    const double h = model.readout_product_bandwidth;
+    if (!(h > 1e-150) || !(h < 1e150))
+      throw corrupt("readout_product:bandwidth is " + std::to_string(h) + ", expected between 1e-150 and 1e150");
+    if (model.evidence_product && model.evidence_density)
+      throw corrupt("readout_product:evidence is set next to an evidence density (expected one of them)");
     if (model.evidence_product) model.evidence_group_rows = model.readout_product_group_rows;
   }
   const std::int64_t count = ar.get_int("manifolds");

@@ -102,7 +102,8 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
       log_group_rows_ = model_->pooled_group_rows.array().log().matrix();
     frame_.evidence.resize(m_);
     frame_.log_mass.resize(m_);
-    frame_.means.resize(m_, model_->pooled_output_dim());
+    // NaN until computed: with pose_kernel = product the pose columns are not accumulated.
+    frame_.means.setConstant(m_, model_->pooled_output_dim(), std::numeric_limits<double>::quiet_NaN());
     frame_.latents.resize(m_, std::max<Eigen::Index>(1, model_->max_latent_dim()));
     // Each training embedding's centre, the latent of a manifold without particles (computed once:
     // after resampling most manifolds hold none, and the mean is over every training frame).
@@ -137,6 +138,10 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
       product_lead_ = lead;
       const double h = options_.product_bandwidth_scale * model_->readout_product_bandwidth;
       product_scale_ = -0.5 / (h * h);
+      if (!std::isfinite(product_scale_) || !(product_scale_ < 0))
+        throw Error("[tracker] product_bandwidth_scale = " + std::to_string(options_.product_bandwidth_scale) +
+                    " makes the readout product's bandwidth " + std::to_string(h) +
+                    ", whose kernel cannot be evaluated; expected a bandwidth between 1e-150 and 1e150");
       product_log_mass_.resize(1, m_);
       product_means_.resize(m_, model_->pooled_output_dim());
     }
@@ -1084,6 +1089,9 @@ bool ParticleFilter::add_density_evidence() {
   if (!evidence_feature_.allFinite()) return false;  // a missing value in the evidence history
   if (model_->evidence_product) {
     if (!product_ready_) return false;  // (cannot happen: the pooled sums came first)
+    // Every row found without the feature (an incomplete training row): no density this frame,
+    // as for a missing value, rather than -inf for every activity.
+    if (!product_log_mass_.array().isFinite().any()) return false;
     evidence_ready_ = true;
     frame_.evidence.array() +=
         options_.hmm_evidence_weight * (product_log_mass_.row(0).transpose() - log_evidence_rows_).array();

@@ -70,7 +70,8 @@ class MANITRACK_SDK_API ReweightedGroupSums {
   // kernel is exp(-u2 / 2): for a Gaussian kernel the squared distance in bandwidths); writes
   // each row's log extra weight into `log_weight` (rows.size() values; -inf leaves the row out
   // of the second sums). Why a batch: one call per query, not per row. Why u2: a caller can
-  // also reshape the kernel within its reach (e.g. widen it).
+  // also reshape the kernel within its reach (e.g. widen it). The callback must not query the
+  // same regressor again (the regressor may hold the rows in per-thread buffers meanwhile).
   using RowLogWeights = std::function<void(const std::vector<Eigen::Index>& rows, const std::vector<double>& u2,
                                            std::vector<double>& log_weight)>;
   // Output columns [begin, end) of a set of means that the caller reads (end = -1: to the last);

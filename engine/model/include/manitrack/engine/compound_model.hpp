@@ -154,6 +154,10 @@ struct CompoundModel {
   // readout_product_features is e of the pooled readout's row i in its fit order (a column per
   // row: one row's values are contiguous; NaN where that row's evidence feature was incomplete:
   // it then drops out of the product); readout_product_group_rows counts the rows that stay.
+  // (The pooled readout keeps one of training rows with the same feature and activity, e.g. a
+  // held pose: the product keeps that row's direction.) The items read the evidence history's
+  // observation (with [tracker] evidence_calibration = own, the evidence's offsets; a direction
+  // does not move with a constant offset).
   // Read by [tracker] pose_kernel = product, and as the activity's density when
   // evidence_product ([train] evidence_kernel = product: evidence_density is then empty).
   Eigen::MatrixXd readout_product_features;  // extra dims x pooled readout rows (empty = none)

@@ -100,7 +100,8 @@ class ParticleFilter {
     Eigen::VectorXd raw_pose;            // d_y
     bool complete = false;               // the observation feature had no missing value
     // pose_kernel = product: the readout product's sums, which the pose reads instead (false:
-    // none this frame, the pose reads log_mass/means).
+    // none this frame, the pose reads log_mass/means). With product true, the pose columns of
+    // `means` are not computed (only the sensor columns, the calibration reference's).
     bool product = false;
     Eigen::VectorXd product_log_mass;  // M
     Eigen::MatrixXd product_means;     // M x pooled_output_dim
