@@ -759,6 +759,19 @@ TEST_CASE("activity_model = hmm with hmm_evidence_weight = 0 reads the particle 
 
 // [train] evidence_history: a second, density-only grouped kernel sum on its own history is the
 // HMM's density evidence; the pose still reads the pooled readout at s_t.
+// A model and its reloaded copy track `s` alike under options `o` (seed 7): the same activity and
+// pose on every frame.
+void same_run(CompoundEstimator& a, CompoundEstimator& b, const TrackerOptions& o, const Eigen::MatrixXd& s) {
+  a.set_options(o);
+  b.set_options(o);
+  const auto x = run(a, s, 7), y = run(b, s, 7);
+  REQUIRE(x.size() == y.size());
+  for (std::size_t f = 0; f < x.size(); ++f) {
+    CHECK(x[f].activity == y[f].activity);
+    CHECK(x[f].pose == y[f].pose);
+  }
+}
+
 TEST_CASE("an evidence density on its own history is the HMM's density evidence, the pose reads s_t", "[model]") {
   SECTION("refused where it cannot work, before any training") {
     Config config = Config::from_string(synthetic_set::config_text(), "synthetic.ini");
@@ -840,13 +853,7 @@ TEST_CASE("an evidence density on its own history is the HMM's density evidence,
     REQUIRE(back.model().evidence_density);
     CHECK(back.model().evidence_history.to_string() == "0,d4");
     CHECK(back.model().evidence_group_rows == model.evidence_group_rows);
-    compound.set_options(o);
-    back.set_options(o);
-    auto a = run(compound, s, 7), b = run(back, s, 7);
-    for (std::size_t f = 0; f < a.size(); ++f) {
-      CHECK(a[f].activity == b[f].activity);
-      CHECK(a[f].pose == b[f].pose);
-    }
+    same_run(compound, back, o, s);
   }
   SECTION("the bank's HMM adds the same density term to its filters' likelihoods") {
     TrackerOptions b = o;
@@ -1039,13 +1046,7 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
     REQUIRE(back.model().has_readout_product());
     CHECK(back.model().readout_product_features.isApprox(model.readout_product_features));
     CHECK(back.model().readout_product_bandwidth == model.readout_product_bandwidth);
-    compound.set_options(product);
-    back.set_options(product);
-    auto x = run(compound, s, 7), y = run(back, s, 7);
-    for (std::size_t f = 0; f < x.size(); ++f) {
-      CHECK(x[f].activity == y[f].activity);
-      CHECK(x[f].pose == y[f].pose);
-    }
+    same_run(compound, back, product, s);
     StateArchive ar;
     model.save(ar);
     ar.put("readout_product:features", Eigen::MatrixXd::Zero(model.sensor_dim, 3));
