@@ -1062,6 +1062,12 @@ TEST_CASE("the readout product: each readout row's direction, the pose and the e
     ar.put("readout_product:bandwidth", model.readout_product_bandwidth);
     ar.put("readout_product:group_rows", Eigen::MatrixXd::Ones(5, 1));
     CHECK_THROWS_WITH(CompoundModel::load(ar, registry()), Catch::Contains("readout_product:group_rows has 5 entries"));
+    // (Found by fuzz_model: a label too large for an int was cast, undefined behaviour.)
+    StateArchive labels;
+    model.save(labels);
+    labels.put("manifold.0.activity_train", Eigen::MatrixXd::Constant(3, 1, 6.3e100));
+    CHECK_THROWS_WITH(CompoundModel::load(labels, registry()),
+                      Catch::Contains("manifold.0.activity_train") && Catch::Contains("activity numbers 0..1"));
   }
 
   SECTION("pose_kernel = product is refused where the HMM's sums are not read, or the model has no product") {

@@ -330,7 +330,18 @@ CompoundModel CompoundModel::load(StateArchive ar, const PluginRegistry& registr
     a.var_s_residual = get_vector(ar, p + ".var_s_residual", model.sensor_dim);
     a.var_y = get_vector(ar, p + ".var_y", model.pose_dim);
     a.latent_train = ar.get_matrix(p + ".latent_train");
-    a.activity_train = ar.get_matrix(p + ".activity_train").col(0).cast<int>();
+    {
+      // Activity labels of the training frames (global_manifold): whole numbers below the
+      // activity count, checked before the cast (a double out of int's range is undefined).
+      const Eigen::MatrixXd& labels = ar.get_matrix(p + ".activity_train");
+      const double count = static_cast<double>(model.activities.size());
+      if (labels.cols() != 1 ||
+          !(labels.array() >= 0 && labels.array() < count && labels.array() == labels.array().floor()).all())
+        throw Error("model state: '" + p + ".activity_train' is " + std::to_string(labels.rows()) + " x " +
+                    std::to_string(labels.cols()) + ", expected one column of activity numbers 0.." +
+                    std::to_string(static_cast<long long>(model.activities.size()) - 1) + "; the model file is corrupt.");
+      a.activity_train = labels.col(0).cast<int>();
+    }
     a.embedding_report = ar.get_string(p + ".embedding_report");
     a.components.resize(5);
     a.embedder = restore<Embedder>(ar, p + ".embedder", a.name, kRoles[0], registry, a.components[0], overrides);
