@@ -812,6 +812,19 @@ double search_in_reach(const KdTree<float>& tree, const float* v, Acc& acc, bool
   return dmin2;
 }
 
+// One group's part of predict_group_sums: log_mass = log D + log_offset and, in output columns
+// [begin, end), the mean num / D written to row `row` of `means`; -inf and NaN without mass.
+void write_group(double D, const double* num, double log_offset, Eigen::Index begin, Eigen::Index end,
+                 double& log_mass, Eigen::Ref<Eigen::MatrixXd> means, Eigen::Index row) {
+  if (D > 0) {
+    log_mass = std::log(D) + log_offset;
+    for (Eigen::Index c = begin; c < end; ++c) means(row, c) = num[c] / D;
+  } else {
+    log_mass = -std::numeric_limits<double>::infinity();
+    for (Eigen::Index c = begin; c < end; ++c) means(row, c) = std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
 }  // namespace
 
 void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::MatrixXd> log_mass,
@@ -829,16 +842,9 @@ void NadarayaWatson::predict_group_sums(const MatrixRef& Xq, Eigen::Ref<Eigen::M
   if (!Xq.allFinite()) fail("predict_group_sums: a query value is not finite");
   std::vector<double> den(static_cast<std::size_t>(G)), num(static_cast<std::size_t>(G * d_out));
   const auto finish = [&](Eigen::Index q, double shift) {
-    for (Eigen::Index g = 0; g < G; ++g) {
-      const double D = den[static_cast<std::size_t>(g)];
-      if (D > 0) {
-        log_mass(q, g) = std::log(D) - 0.5 * shift;
-        for (Eigen::Index c = 0; c < d_out; ++c) means(q * G + g, c) = num[static_cast<std::size_t>(g * d_out + c)] / D;
-      } else {
-        log_mass(q, g) = -std::numeric_limits<double>::infinity();
-        means.row(q * G + g).setConstant(std::numeric_limits<double>::quiet_NaN());
-      }
-    }
+    for (Eigen::Index g = 0; g < G; ++g)
+      write_group(den[static_cast<std::size_t>(g)], num.data() + g * d_out, -0.5 * shift, 0, d_out, log_mass(q, g), means,
+                  q * G + g);
   };
   const Index* ix = index();
   if (!ix) {  // evaluation = exact: every training row
@@ -885,7 +891,7 @@ template <class T>
 struct RowCollector {
   T radius2;
   std::vector<std::uint32_t>* rows;
-  std::vector<T>* dist2;
+  std::vector<double>* dist2;
   std::size_t size() const { return rows->size(); }
   bool full() const { return true; }
   T worstDist() const { return radius2; }
@@ -928,16 +934,15 @@ void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const Ro
   }
   if (!xq.allFinite()) fail(std::string(what) + ": a query value is not finite");
   if (!row_log_weights) fail(std::string(what) + ": no row weights given");
-  // Per-thread buffers: trackers on several threads share one model.
-  // One thread-local block (one TLS lookup per call, not nine).
+  // Per-thread buffers (trackers on several threads share one model), in one block: one TLS
+  // lookup per call.
   struct Buffers {
     std::vector<std::uint32_t> found;
     std::vector<double> d2, log_weight, den, num, den2, num2;
-    std::vector<float> d2f;
     std::vector<Eigen::Index> rows;
   };
   thread_local Buffers buffers;
-  auto& [found, d2, log_weight, den, num, den2, num2, d2f, rows] = buffers;
+  auto& [found, d2, log_weight, den, num, den2, num2, rows] = buffers;
   found.clear();
   d2.clear();
   const Index* ix = index();
@@ -955,13 +960,11 @@ void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const Ro
     Eigen::VectorXd u = xq.row(0).transpose().cwiseQuotient(h_);
     Eigen::VectorXf v(d);
     ix->query(u, v);
-    d2f.clear();
     // The searches of predict_group_sums (the same rows, the same far-query hint).
     bool far = far_hint_->load(std::memory_order_relaxed);
-    RowCollector<float> collect{static_cast<float>(radius2), &found, &d2f};
+    RowCollector<float> collect{static_cast<float>(radius2), &found, &d2};
     shift = search_in_reach(ix->tree, v.data(), collect, far);
     if (far != far_hint_->load(std::memory_order_relaxed)) far_hint_->store(far, std::memory_order_relaxed);
-    d2.assign(d2f.begin(), d2f.end());
     targets = ix->targets.data();
     group = ix->groups.data();
   }
@@ -1002,23 +1005,10 @@ void NadarayaWatson::predict_group_sums_reweighted(const MatrixRef& xq, const Ro
     if (ix) add(targets + static_cast<Eigen::Index>(i) * d_out);
     else add(Z_.data() + static_cast<Eigen::Index>(i) * d_out);
   }
-  const double nan = std::numeric_limits<double>::quiet_NaN(), ninf = -std::numeric_limits<double>::infinity();
   for (Eigen::Index g = 0; g < G; ++g) {
-    const double D = den[static_cast<std::size_t>(g)], D2 = den2[static_cast<std::size_t>(g)];
-    if (D > 0) {
-      log_mass(0, g) = std::log(D) - 0.5 * shift;
-      for (Eigen::Index c = columns.begin; c < columns.end; ++c) means(g, c) = num[static_cast<std::size_t>(g * d_out + c)] / D;
-    } else {
-      log_mass(0, g) = ninf;
-      for (Eigen::Index c = columns.begin; c < columns.end; ++c) means(g, c) = nan;
-    }
-    if (D2 > 0) {
-      log_mass2(0, g) = std::log(D2) + top2;
-      for (Eigen::Index c = columns2.begin; c < columns2.end; ++c) means2(g, c) = num2[static_cast<std::size_t>(g * d_out + c)] / D2;
-    } else {
-      log_mass2(0, g) = ninf;
-      for (Eigen::Index c = columns2.begin; c < columns2.end; ++c) means2(g, c) = nan;
-    }
+    const std::size_t k = static_cast<std::size_t>(g);
+    write_group(den[k], num.data() + g * d_out, -0.5 * shift, columns.begin, columns.end, log_mass(0, g), means, g);
+    write_group(den2[k], num2.data() + g * d_out, top2, columns2.begin, columns2.end, log_mass2(0, g), means2, g);
   }
 }
 

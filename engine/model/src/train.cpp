@@ -439,7 +439,6 @@ std::map<std::string, std::string> train_pooled_readout(const TrainingSet& set, 
       throw Error(ewhat + ": the [pose_readout] plugin '" + model.evidence_density_record.plugin +
                   "' failed to fit the grouped evidence density: " + ex.what());
     }
-    rep.evidence_bandwidth = he;
   }
   rep.seconds_pooled_readout = seconds_since(t0);
   return forced;

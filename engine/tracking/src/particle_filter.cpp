@@ -142,8 +142,9 @@ ParticleFilter::ParticleFilter(std::shared_ptr<const CompoundModel> model, Track
         throw Error("[tracker] product_bandwidth_scale = " + std::to_string(options_.product_bandwidth_scale) +
                     " makes the readout product's bandwidth " + std::to_string(h) +
                     ", whose kernel cannot be evaluated; expected a bandwidth between 1e-150 and 1e150");
-      product_log_mass_.resize(1, m_);
-      product_means_.resize(m_, model_->pooled_output_dim());
+      // The product's sums are written into the frame (the pose and the offline pass read them).
+      frame_.product_log_mass.resize(m_);
+      frame_.product_means.setConstant(m_, model_->pooled_output_dim(), std::numeric_limits<double>::quiet_NaN());
     }
     use_evidence_history_ = use_evidence_density_ || reweighted_ != nullptr;
     if (use_evidence_history_) {
@@ -575,8 +576,7 @@ bool ParticleFilter::evidence_sensor_reference(Eigen::Ref<Eigen::VectorXd> refer
   // (evidence_log_mass_ is 1 x M: its data are the M masses, mapped without a copy.)
   if (!evidence_ready_) return false;
   if (model_->evidence_product)  // the readout product's outputs are [y, s_t]: the sensor columns
-    return mix_by_mass(Eigen::Map<const Eigen::VectorXd>(product_log_mass_.data(), m_), product_means_.rightCols(ds_),
-                       reference);
+    return mix_by_mass(frame_.product_log_mass, frame_.product_means.rightCols(ds_), reference);
   return mix_by_mass(Eigen::Map<const Eigen::VectorXd>(evidence_log_mass_.data(), m_), evidence_means_, reference);
 }
 
@@ -1032,7 +1032,6 @@ void ParticleFilter::decide_by_hmm(FrameEstimate& out) {
 
 void ParticleFilter::pooled_group_sums() {
   readout_obs_ = feature_.transpose();
-  frame_.product = false;
   if (!reweighted_ || !evidence_feature_.allFinite()) {
     model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
     return;
@@ -1059,22 +1058,14 @@ void ParticleFilter::pooled_group_sums() {
   const bool evidence_reference = reference_from_evidence_ && model_->evidence_product;
   const ReweightedGroupSums::Columns columns{pose_from_product_ ? dy_ : 0, -1};
   const ReweightedGroupSums::Columns columns2{pose_from_product_ ? 0 : dy_, evidence_reference ? -1 : dy_};
-  reweighted_->predict_group_sums_reweighted(readout_obs_, weights, group_log_mass_, frame_.means, product_log_mass_,
-                                             product_means_, columns, columns2);
-  product_ready_ = true;
-  if (pose_from_product_) {
-    // The pose reads the product where it has mass (a frame whose found rows all lack the
-    // feature keeps the readout's sums).
-    bool any = false;
-    for (int m = 0; m < m_; ++m) any = any || std::isfinite(product_log_mass_(0, m));
-    frame_.product = any;
-    if (any) {
-      frame_.product_log_mass = product_log_mass_.row(0).transpose();
-      frame_.product_means = product_means_;
-    } else {  // every row found lacks the feature: the readout's pose, which was not accumulated
-      model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
-    }
-  }
+  Eigen::Map<Eigen::MatrixXd> product_log_mass(frame_.product_log_mass.data(), 1, m_);
+  reweighted_->predict_group_sums_reweighted(readout_obs_, weights, group_log_mass_, frame_.means, product_log_mass,
+                                             frame_.product_means, columns, columns2);
+  // Usable where some activity has mass: a frame whose found rows all lack the feature has none.
+  product_ready_ = frame_.product_log_mass.array().isFinite().any();
+  frame_.product = pose_from_product_ && product_ready_;
+  if (pose_from_product_ && !product_ready_)  // the readout's pose, which was not accumulated
+    model_->pooled_readout->predict_group_sums(readout_obs_, group_log_mass_, frame_.means);
 }
 
 bool ParticleFilter::add_density_evidence() {
@@ -1088,13 +1079,11 @@ bool ParticleFilter::add_density_evidence() {
   }
   if (!evidence_feature_.allFinite()) return false;  // a missing value in the evidence history
   if (model_->evidence_product) {
-    if (!product_ready_) return false;  // (cannot happen: the pooled sums came first)
-    // Every row found without the feature (an incomplete training row): no density this frame,
-    // as for a missing value, rather than -inf for every activity.
-    if (!product_log_mass_.array().isFinite().any()) return false;
+    // No product with mass (every row found lacks the feature): no density this frame, as for a
+    // missing value, rather than -inf for every activity.
+    if (!product_ready_) return false;
     evidence_ready_ = true;
-    frame_.evidence.array() +=
-        options_.hmm_evidence_weight * (product_log_mass_.row(0).transpose() - log_evidence_rows_).array();
+    frame_.evidence.array() += options_.hmm_evidence_weight * (frame_.product_log_mass - log_evidence_rows_).array();
     return true;
   }
   evidence_obs_ = evidence_feature_.transpose();

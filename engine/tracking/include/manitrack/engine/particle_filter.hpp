@@ -99,9 +99,10 @@ class ParticleFilter {
     Eigen::MatrixXd latents;             // M x max d_x
     Eigen::VectorXd raw_pose;            // d_y
     bool complete = false;               // the observation feature had no missing value
-    // pose_kernel = product: the readout product's sums, which the pose reads instead (false:
-    // none this frame, the pose reads log_mass/means). With product true, the pose columns of
-    // `means` are not computed (only the sensor columns, the calibration reference's).
+    // The readout product's sums of this frame (when the tracker reads one), and whether the pose
+    // reads them (pose_kernel = product, and some activity has mass; false: the pose reads
+    // log_mass/means). With product true, the pose columns of `means` are not computed (only the
+    // sensor columns, the calibration reference's).
     bool product = false;
     Eigen::VectorXd product_log_mass;  // M
     Eigen::MatrixXd product_means;     // M x pooled_output_dim
@@ -265,14 +266,13 @@ class ParticleFilter {
   // The readout product (CompoundModel::readout_product_features), read for the pose
   // (pose_kernel = product) and/or as the activity's density (evidence_kernel = product): the
   // pooled readout's reweighted sums (null when neither reads it), the readout's part of the
-  // evidence feature (product_lead_ values; the rest is the product's), -1/(2 h^2), this frame's
-  // product sums and whether they were computed.
+  // evidence feature (product_lead_ values; the rest is the product's), -1/(2 h^2), and whether
+  // this frame's product sums (in frame_.product_log_mass / product_means) have mass.
   const ReweightedGroupSums* reweighted_ = nullptr;
   bool pose_from_product_ = false;
   bool use_evidence_history_ = false;  // the evidence history is kept (density or product)
   Eigen::Index product_lead_ = 0;
   double product_scale_ = 0;
-  Eigen::MatrixXd product_log_mass_, product_means_;  // 1 x M, M x pooled_output_dim
   bool product_ready_ = false;
   // The frame's pooled readout group sums (group_log_mass_, frame_.means) and, with the readout
   // product, its sums in the same search.
